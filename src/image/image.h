@@ -1,0 +1,33 @@
+// A float RGB image with alpha, and its file formats.
+#pragma once
+
+#include <cmath>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace murk {
+
+struct Image {
+  int width = 0, height = 0;
+  std::vector<float> rgb;    // width * height * 3, row 0 at the top
+  std::vector<float> alpha;  // width * height (may be empty)
+  float* pixel(int x, int y) { return &rgb[(size_t(y) * width + x) * 3]; }
+  const float* pixel(int x, int y) const { return &rgb[(size_t(y) * width + x) * 3]; }
+};
+
+// Writes by extension: .exr (linear float RGBA, metadata as string
+// attributes) or .png (sRGB, clamped). The file appears atomically: it is
+// written under a temporary name in the same folder, then renamed.
+void writeImage(const std::string& path, const Image& img,
+                const std::map<std::string, std::string>& metadata = {});
+
+// Reads RGB (and A if present) as linear floats; metadata filled if asked.
+Image readImage(const std::string& path, std::map<std::string, std::string>* metadata = nullptr);
+
+inline float linearToSrgb(float v) {
+  v = v < 0 ? 0 : (v > 1 ? 1 : v);
+  return v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f;
+}
+
+}  // namespace murk

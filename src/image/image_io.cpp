@@ -1,0 +1,85 @@
+#include <cstdio>
+#include <filesystem>
+
+#include <OpenImageIO/imageio.h>
+#include <unistd.h>
+
+#include "core/error.h"
+#include "image/image.h"
+
+namespace murk {
+
+namespace fs = std::filesystem;
+
+void writeImage(const std::string& path, const Image& img, const std::map<std::string, std::string>& metadata) {
+  std::string ext = fs::path(path).extension().string();
+  for (auto& c : ext) c = char(std::tolower(c));
+  const bool exr = ext == ".exr";
+  if (!exr && ext != ".png") fail(path, ": unsupported output format \"", ext, "\" (use .exr or .png)");
+  const fs::path target(path);
+  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  if (!fs::is_directory(dir)) fail(path, ": output folder \"", dir.string(), "\" does not exist");
+  const fs::path tmp = dir / strCat(".", target.filename().string(), ".tmp", ::getpid(), ext);
+
+  auto out = OIIO::ImageOutput::create(path);
+  if (!out) fail(path, ": cannot create an image writer: ", OIIO::geterror());
+  const int nc = exr && !img.alpha.empty() ? 4 : 3;
+  OIIO::ImageSpec spec(img.width, img.height, nc, exr ? OIIO::TypeDesc::FLOAT : OIIO::TypeDesc::UINT8);
+  if (nc == 4) spec.alpha_channel = 3;
+  std::vector<float> data(size_t(img.width) * img.height * nc);
+  for (size_t i = 0; i < size_t(img.width) * img.height; ++i) {
+    for (int c = 0; c < 3; ++c) {
+      const float v = img.rgb[i * 3 + c];
+      data[i * nc + c] = exr ? v : linearToSrgb(v);
+    }
+    if (nc == 4) data[i * nc + 3] = img.alpha[i];
+  }
+  if (exr) {
+    spec.attribute("compression", "zip");
+    for (const auto& [k, v] : metadata) spec.attribute(k, v);
+  } else {
+    spec.attribute("oiio:ColorSpace", "sRGB");
+  }
+  if (!out->open(tmp.string(), spec)) fail(path, ": cannot open for writing: ", out->geterror());
+  const bool ok = out->write_image(OIIO::TypeDesc::FLOAT, data.data());
+  const bool closed = out->close();
+  if (!ok || !closed) {
+    std::remove(tmp.string().c_str());
+    fail(path, ": write failed: ", out->geterror());
+  }
+  std::error_code ec;
+  fs::rename(tmp, target, ec);
+  if (ec) {
+    std::remove(tmp.string().c_str());
+    fail(path, ": cannot move the finished image into place: ", ec.message());
+  }
+}
+
+Image readImage(const std::string& path, std::map<std::string, std::string>* metadata) {
+  auto in = OIIO::ImageInput::open(path);
+  if (!in) fail(path, ": cannot read image: ", OIIO::geterror());
+  const OIIO::ImageSpec& spec = in->spec();
+  if (spec.nchannels < 3) fail(path, ": expected at least 3 channels (RGB), found ", spec.nchannels);
+  Image img;
+  img.width = spec.width;
+  img.height = spec.height;
+  std::vector<float> data(size_t(spec.width) * spec.height * spec.nchannels);
+  if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, data.data()))
+    fail(path, ": cannot read pixels: ", in->geterror());
+  const size_t n = size_t(spec.width) * spec.height;
+  img.rgb.resize(n * 3);
+  const bool hasAlpha = spec.alpha_channel >= 0 || spec.nchannels >= 4;
+  const int ai = spec.alpha_channel >= 0 ? spec.alpha_channel : 3;
+  if (hasAlpha) img.alpha.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    for (int c = 0; c < 3; ++c) img.rgb[i * 3 + c] = data[i * spec.nchannels + c];
+    if (hasAlpha) img.alpha[i] = data[i * spec.nchannels + ai];
+  }
+  if (metadata) {
+    for (const auto& p : spec.extra_attribs) metadata->emplace(p.name().string(), p.get_string());
+  }
+  in->close();
+  return img;
+}
+
+}  // namespace murk

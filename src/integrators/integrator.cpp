@@ -1,0 +1,18 @@
+#include "integrators/integrator.h"
+
+#include "core/error.h"
+#include "integrators/path.h"
+#include "render/scene.h"
+
+namespace murk {
+
+std::unique_ptr<Integrator> makeIntegrator(const Scene& scene) {
+  const std::string& name = scene.desc.render.integrator;
+  if (name == "path") return std::make_unique<PathIntegrator>(scene);
+  if (name == "photon")
+    fail(scene.desc.sourceName, ": render.integrator: \"photon\" is not implemented yet in this build; "
+         "use \"path\" (e.g. --set render.integrator=path)");
+  fail(scene.desc.sourceName, ": render.integrator: unknown integrator \"", name, "\"");
+}
+
+}  // namespace murk

@@ -1,0 +1,45 @@
+// What every integrator provides to the render loop.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+
+#include "core/math.h"
+#include "core/rng.h"
+#include "media/media.h"
+
+namespace murk {
+
+struct Scene;
+
+// Per-thread state handed to Li; counters are summed after the render.
+struct ThreadState {
+  std::unique_ptr<MediaContext> media;
+  uint64_t rays = 0;           // surface intersection + occlusion queries
+  uint64_t cameraPaths = 0;
+  uint64_t scatterEvents = 0;  // real collisions in media
+  uint64_t nanSamples = 0;
+};
+
+struct RadianceSample {
+  RGB L;
+  double alpha = 0;  // 1 on a surface hit, else 1 - transmittance
+};
+
+class Integrator {
+ public:
+  virtual ~Integrator() = default;
+  virtual std::string name() const = 0;
+  // Work before the camera pass (photon maps); threads as for the render.
+  virtual void preprocess(int threads, bool progress) {}
+  virtual RadianceSample Li(const Ray& cameraRay, RNG& rng, ThreadState& ts) const = 0;
+  // Settings the integrator actually used, for the summary and EXR header.
+  virtual std::map<std::string, std::string> effectiveSettings() const { return {}; }
+  virtual std::map<std::string, std::string> statistics() const { return {}; }
+};
+
+std::unique_ptr<Integrator> makeIntegrator(const Scene& scene);
+
+}  // namespace murk

@@ -1,0 +1,161 @@
+#include "integrators/path.h"
+
+#include "core/error.h"
+#include "materials/bsdf.h"
+#include "render/scene.h"
+
+namespace murk {
+
+PathIntegrator::PathIntegrator(const Scene& scene) : scene_(scene), maxDepth_(scene.desc.render.maxDepth) {}
+
+std::map<std::string, std::string> PathIntegrator::effectiveSettings() const {
+  return {{"integrator", "path"}, {"max_depth", std::to_string(maxDepth_)}};
+}
+
+RGB PathIntegrator::shadow(const Vec3& origin, const Vec3& p, const LightSample& ls, RNG& rng,
+                           ThreadState& ts) const {
+  Ray r{origin, ls.wi};
+  double tMax = kInfinity;
+  if (!std::isinf(ls.dist)) {
+    // Aim from the (offset) origin at the sampled light point and stop just
+    // short of it: quad lights are geometry too.
+    const Vec3 d = p + ls.wi * ls.dist - origin;
+    const double len = length(d);
+    r.d = d / len;
+    tMax = len * (1 - 1e-5);
+  }
+  ++ts.rays;
+  if (scene_.geometry->occluded(r, tMax)) return RGB(0.0);
+  return scene_.media.transmittance(r, tMax, rng, *ts.media);
+}
+
+RGB PathIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, RNG& rng,
+                                 ThreadState& ts) const {
+  LightSample ls;
+  const double uSel = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
+  if (!scene_.lights->sample(p, uSel, u1, u2, &ls)) return RGB(0.0);
+  const double f = ph.eval(dot(ls.wi, d));  // cos t between light's travel directions
+  if (f <= 0 || ls.Li.isBlack()) return RGB(0.0);
+  const RGB Tr = shadow(p, p, ls, rng, ts);
+  if (Tr.isBlack()) return RGB(0.0);
+  const double w = ls.isDelta ? 1.0 : powerHeuristic(ls.pdf, f);
+  return ls.Li * Tr * (f * w / ls.pdf);
+}
+
+RGB PathIntegrator::directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng, int material,
+                                  RNG& rng, ThreadState& ts) const {
+  LightSample ls;
+  const double uSel = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
+  if (!scene_.lights->sample(p, uSel, u1, u2, &ls)) return RGB(0.0);
+  const MaterialDesc& m = scene_.material(material);
+  const RGB f = evalDiffuse(m, wo, ls.wi, ns, ng);
+  if (f.isBlack() || ls.Li.isBlack()) return RGB(0.0);
+  const RGB Tr = shadow(offsetRayOrigin(p, ng, ls.wi), p, ls, rng, ts);
+  if (Tr.isBlack()) return RGB(0.0);
+  const double w = ls.isDelta ? 1.0 : powerHeuristic(ls.pdf, pdfDiffuse(wo, ls.wi, ns, ng));
+  return f * ls.Li * Tr * (w / ls.pdf);
+}
+
+// Survival probability follows the throughput, so it never cuts paths of
+// weight 1 (albedo-1 media stay exact; no 0.95 cap as in Mitsuba).
+static bool russianRoulette(int depth, RGB& beta, RNG& rng) {
+  if (beta.isBlack()) return false;
+  if (depth <= 2) return true;
+  const double m = beta.maxComponent();
+  if (m >= 1) return true;
+  if (rng.uniform() >= m) return false;
+  beta *= 1.0 / m;
+  return true;
+}
+
+RadianceSample PathIntegrator::Li(const Ray& cameraRay, RNG& rng, ThreadState& ts) const {
+  const Lights& lights = *scene_.lights;
+  const MediaSystem& media = scene_.media;
+  RadianceSample out;
+  RGB L(0.0), beta(1.0);
+  // Product of the media's channel-pdf ratios p_c / p_hero; contributions are
+  // divided by its average (spectral MIS). Identically 1 in grey media.
+  RGB rMedium(1.0);
+  const int hero = int(rng.uniformInt(3));
+  int depth = 0;
+  bool specularBounce = true;  // emitters seen directly or via delta BSDFs take full weight
+  double prevPdf = 0;
+  Vec3 prevP;
+  Ray ray = cameraRay;
+  ++ts.cameraPaths;
+
+  for (bool primary = true;; primary = false) {
+    SurfaceHit hit;
+    ++ts.rays;
+    const bool hitSurface = scene_.geometry->intersect(ray, kInfinity, &hit);
+    const double tMax = hitSurface ? hit.t : kInfinity;
+    if (primary) {
+      out.alpha = hitSurface ? 1.0 : 1.0 - media.transmittance(ray, kInfinity, rng, *ts.media).average();
+    }
+
+    if (!media.empty()) {
+      const FreeFlight ff = media.sampleFreeFlight(ray, tMax, rng, *ts.media, hero);
+      if (ff.event == FreeFlight::Event::Absorbed) break;
+      if (!(ff.weight.r == 1 && ff.weight.g == 1 && ff.weight.b == 1)) {
+        beta *= ff.weight;
+        rMedium *= ff.weight;
+        const double avg = rMedium.average();
+        if (!(avg > 0)) break;
+        // Keep beta as the MIS-weighted throughput: f / sum_c p_c / 3.
+        beta *= 1.0 / avg;
+        rMedium *= 1.0 / avg;
+      }
+      if (ff.event == FreeFlight::Event::Scattered) {
+        ++ts.scatterEvents;
+        if (++depth > maxDepth_) break;
+        const Vec3 p = ray.at(ff.t);
+        L += beta * directMedium(p, ray.d, *ff.phase, rng, ts);
+        double pdf = 0;
+        const double u1 = rng.uniform(), u2 = rng.uniform();
+        const Vec3 wi = ff.phase->sample(ray.d, u1, u2, &pdf);
+        // Exact sampling: phase / pdf == 1, beta unchanged.
+        specularBounce = false;
+        prevPdf = pdf;
+        prevP = p;
+        ray = Ray{p, wi};
+        if (!russianRoulette(depth, beta, rng)) break;
+        continue;
+      }
+    }
+
+    if (!hitSurface) {
+      if (lights.hasEnvironment()) {
+        const double w = specularBounce ? 1.0 : powerHeuristic(prevPdf, lights.environmentPdf());
+        L += beta * lights.environmentRadiance() * w;
+      }
+      break;
+    }
+    if (hit.light >= 0) {  // quad lights are opaque and reflect nothing
+      const RGB Le = lights.quadEmission(hit.light, ray.d);
+      if (!Le.isBlack()) {
+        const double w = specularBounce ? 1.0 : powerHeuristic(prevPdf, lights.quadPdf(hit.light, prevP, hit.p));
+        L += beta * Le * w;
+      }
+      break;
+    }
+    if (++depth > maxDepth_) break;
+    {
+      const MaterialDesc& m = scene_.material(hit.material);
+      const Vec3 wo = -ray.d;
+      if (m.type == MaterialDesc::Type::Diffuse) L += beta * directSurface(hit.p, wo, hit.ns, hit.ng, hit.material, rng, ts);
+      BSDFSample bs;
+      const double uc = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
+      if (!sampleBSDF(m, wo, hit.ns, hit.ng, uc, u1, u2, TransportMode::Radiance, &bs)) break;
+      beta *= bs.weight;
+      specularBounce = bs.specular;
+      prevPdf = bs.pdf;
+      prevP = hit.p;
+      ray = Ray{offsetRayOrigin(hit.p, hit.ng, bs.wi), bs.wi};
+    }
+    if (!russianRoulette(depth, beta, rng)) break;
+  }
+  out.L = L;
+  return out;
+}
+
+}  // namespace murk

@@ -1,0 +1,30 @@
+// Unbiased volumetric path tracing: the reference every other method is
+// measured against. Delta/spectral tracking for free flights, ratio tracking
+// for shadow rays, next-event estimation with MIS (power heuristic) for quad
+// and environment lights, Russian roulette on the throughput.
+#pragma once
+
+#include "integrators/integrator.h"
+#include "lights/lights.h"
+
+namespace murk {
+
+class PathIntegrator final : public Integrator {
+ public:
+  explicit PathIntegrator(const Scene& scene);
+  std::string name() const override { return "path"; }
+  RadianceSample Li(const Ray& cameraRay, RNG& rng, ThreadState& ts) const override;
+  std::map<std::string, std::string> effectiveSettings() const override;
+
+ private:
+  RGB directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, RNG& rng, ThreadState& ts) const;
+  RGB directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng, int material, RNG& rng,
+                    ThreadState& ts) const;
+  // Transmittance to the light, or 0 when a surface blocks it.
+  RGB shadow(const Vec3& origin, const Vec3& p, const LightSample& ls, RNG& rng, ThreadState& ts) const;
+
+  const Scene& scene_;
+  int maxDepth_;
+};
+
+}  // namespace murk

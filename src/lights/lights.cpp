@@ -1,0 +1,116 @@
+#include "lights/lights.h"
+
+#include "core/sampling.h"
+
+namespace murk {
+
+Lights::Lights(const std::vector<LightDesc>& lights, const BBox& bounds) {
+  if (!bounds.empty()) {
+    center_ = bounds.center();
+    radius_ = std::max(1e-6, 0.5 * length(bounds.diagonal()));
+  }
+  for (const LightDesc& l : lights) {
+    if (l.type == LightDesc::Type::Environment) {
+      envRadiance_ += l.radiance;
+      if (envIndex_ >= 0) continue;  // merged
+      envIndex_ = int(lights_.size());
+    }
+    lights_.push_back(l);
+  }
+  if (envIndex_ >= 0) lights_[envIndex_].radiance = envRadiance_;
+  const double disk = kPi * radius_ * radius_;
+  double total = 0;
+  for (const LightDesc& l : lights_) {
+    double p = 0;
+    switch (l.type) {
+      case LightDesc::Type::Point: p = 4 * kPi * l.intensity.average(); break;
+      case LightDesc::Type::Quad: p = kPi * length(cross(l.u, l.v)) * l.radiance.average(); break;
+      case LightDesc::Type::Directional: p = disk * l.irradiance.average(); break;
+      case LightDesc::Type::Environment: p = 4 * kPi * disk * l.radiance.average(); break;
+    }
+    power_.push_back(p);
+    total += p;
+  }
+  double acc = 0;
+  for (size_t i = 0; i < lights_.size(); ++i) {
+    prob_.push_back(total > 0 ? power_[i] / total : 1.0 / lights_.size());
+    acc += prob_.back();
+    cdf_.push_back(acc);
+  }
+  if (!cdf_.empty()) cdf_.back() = 1.0;
+}
+
+bool Lights::sample(const Vec3& p, double uSelect, double u1, double u2, LightSample* s) const {
+  if (lights_.empty()) return false;
+  int li = 0;
+  while (li + 1 < int(cdf_.size()) && uSelect >= cdf_[li]) ++li;
+  const LightDesc& l = lights_[li];
+  const double sel = prob_[li];
+  if (sel <= 0) return false;
+  s->light = li;
+  switch (l.type) {
+    case LightDesc::Type::Point: {
+      const Vec3 d = l.position - p;
+      const double d2 = length2(d);
+      s->dist = std::sqrt(d2);
+      s->wi = d / s->dist;
+      s->Li = l.intensity / d2;
+      s->pdf = sel;
+      s->isDelta = true;
+      return true;
+    }
+    case LightDesc::Type::Directional:
+      s->wi = -l.direction;
+      s->dist = kInfinity;
+      s->Li = l.irradiance;
+      s->pdf = sel;
+      s->isDelta = true;
+      return true;
+    case LightDesc::Type::Environment:
+      s->wi = sampleUniformSphere(u1, u2);
+      s->dist = kInfinity;
+      s->Li = l.radiance;
+      s->pdf = sel * uniformSpherePdf();
+      s->isDelta = false;
+      return true;
+    case LightDesc::Type::Quad: {
+      const Vec3 q = l.corner + l.u * u1 + l.v * u2;
+      const Vec3 nc = cross(l.u, l.v);
+      const double area = length(nc);
+      const Vec3 n = nc / area;
+      const Vec3 d = q - p;
+      const double d2 = length2(d);
+      s->dist = std::sqrt(d2);
+      s->wi = d / s->dist;
+      const double cosL = -dot(n, s->wi);
+      if (cosL <= 0 || d2 == 0) return false;  // back side is black
+      s->Li = l.radiance;
+      s->pdf = sel * d2 / (cosL * area);
+      s->isDelta = false;
+      return true;
+    }
+  }
+  return false;
+}
+
+RGB Lights::quadEmission(int li, const Vec3& d) const {
+  const LightDesc& l = lights_[li];
+  return dot(cross(l.u, l.v), d) < 0 ? l.radiance : RGB(0.0);
+}
+
+double Lights::quadPdf(int li, const Vec3& p, const Vec3& q) const {
+  const LightDesc& l = lights_[li];
+  const Vec3 nc = cross(l.u, l.v);
+  const double area = length(nc);
+  const Vec3 d = q - p;
+  const double d2 = length2(d);
+  const double cosL = -dot(nc / area, d / std::sqrt(d2));
+  if (cosL <= 0) return 0;
+  return prob_[li] * d2 / (cosL * area);
+}
+
+double Lights::environmentPdf() const {
+  return envIndex_ >= 0 ? prob_[envIndex_] * uniformSpherePdf() : 0.0;
+}
+
+}  // namespace murk

@@ -1,0 +1,59 @@
+// The scene's lights for next-event estimation and emission lookups. Lights
+// are chosen in proportion to an estimate of their power.
+#pragma once
+
+#include <vector>
+
+#include "core/math.h"
+#include "scene/scene_desc.h"
+
+namespace murk {
+
+struct LightSample {
+  Vec3 wi;              // unit direction from the shading point to the light
+  double dist = kInfinity;
+  RGB Li;               // incident radiance (or irradiance for delta lights)
+  double pdf = 0;       // solid-angle pdf times the selection probability;
+                        // for delta lights just the selection probability
+  bool isDelta = false;
+  int light = -1;
+};
+
+class Lights {
+ public:
+  // bounds: the finite region that matters (surfaces, media, camera), used
+  // for the power of directional and environment lights.
+  Lights(const std::vector<LightDesc>& lights, const BBox& bounds);
+
+  bool empty() const { return lights_.empty(); }
+  size_t size() const { return lights_.size(); }
+  const LightDesc& desc(size_t i) const { return lights_[i]; }
+
+  bool sample(const Vec3& p, double uSelect, double u1, double u2, LightSample* s) const;
+
+  // Radiance seen along a ray that hits quad light li at q, travelling d.
+  RGB quadEmission(int li, const Vec3& d) const;
+  // pdf (solid angle, with selection) that sample() picks the point q of
+  // quad light li from p.
+  double quadPdf(int li, const Vec3& p, const Vec3& q) const;
+
+  bool hasEnvironment() const { return envIndex_ >= 0; }
+  RGB environmentRadiance() const { return envRadiance_; }
+  double environmentPdf() const;  // solid angle, with selection
+  double selectionProbability(int li) const { return prob_[li]; }
+  // Scene bounding sphere used for directional and environment power.
+  Vec3 sceneCenter() const { return center_; }
+  double sceneRadius() const { return radius_; }
+  // Power estimate per light (average over channels), W.
+  double power(int li) const { return power_[li]; }
+
+ private:
+  std::vector<LightDesc> lights_;
+  std::vector<double> power_, prob_, cdf_;
+  int envIndex_ = -1;  // all environment lights merge into this one
+  RGB envRadiance_;
+  Vec3 center_;
+  double radius_ = 1;
+};
+
+}  // namespace murk

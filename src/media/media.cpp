@@ -1,0 +1,191 @@
+#include "media/media.h"
+
+#include "core/error.h"
+
+namespace murk {
+
+namespace {
+
+// Merges the majorant pieces of several media into pieces of their sum.
+class CombinedSegments {
+ public:
+  CombinedSegments(const std::vector<std::unique_ptr<Medium>>& media, const Ray& r, double tMax,
+                   MediaContext& ctx)
+      : media_(media), ctx_(ctx), n_(int(media.size())), tMax_(tMax) {
+    for (int i = 0; i < n_; ++i) {
+      media_[i]->beginSegments(r, 0.0, tMax, &cursors_[i]);
+      valid_[i] = media_[i]->nextSegment(&cursors_[i], ctx.states[i].get(), &cur_[i]);
+    }
+  }
+  // Next piece [t0, t1) with non-zero majorant; false when none is left.
+  bool next(MajorantSegment* out) {
+    for (;;) {
+      if (t_ >= tMax_) return false;
+      double end = tMax_, start = kInfinity;
+      bool any = false;
+      for (int i = 0; i < n_; ++i) {
+        while (valid_[i] && cur_[i].t1 <= t_)
+          valid_[i] = media_[i]->nextSegment(&cursors_[i], ctx_.states[i].get(), &cur_[i]);
+        if (valid_[i]) { any = true; start = std::min(start, std::max(t_, cur_[i].t0)); }
+      }
+      if (!any) return false;
+      t_ = start;  // skip the gap where no medium has a piece
+      double maj = 0;
+      RGB sigmaT(0.0);
+      bool exact = true;
+      for (int i = 0; i < n_; ++i) {
+        if (!valid_[i]) continue;
+        if (cur_[i].t0 > t_) { end = std::min(end, cur_[i].t0); continue; }
+        end = std::min(end, cur_[i].t1);
+        maj += cur_[i].sigmaMaj;
+        exact = exact && cur_[i].exact;
+        sigmaT += cur_[i].sigmaT;
+      }
+      out->t0 = t_;
+      out->t1 = end;
+      out->sigmaMaj = maj;
+      out->exact = exact;
+      out->sigmaT = sigmaT;
+      t_ = end;
+      if (maj > 0 && out->t1 > out->t0) return true;
+    }
+  }
+
+ private:
+  const std::vector<std::unique_ptr<Medium>>& media_;
+  MediaContext& ctx_;
+  int n_;
+  double tMax_, t_ = 0;
+  SegmentCursor cursors_[MediaSystem::kMaxMedia];
+  MajorantSegment cur_[MediaSystem::kMaxMedia];
+  bool valid_[MediaSystem::kMaxMedia] = {};
+};
+
+}  // namespace
+
+void MediaSystem::add(std::unique_ptr<Medium> m) {
+  if (media_.size() >= size_t(kMaxMedia)) fail("at most ", kMaxMedia, " media are supported");
+  media_.push_back(std::move(m));
+}
+
+BBox MediaSystem::bounds() const {
+  BBox b;
+  for (const auto& m : media_) b.expand(m->bounds());
+  return b;
+}
+
+std::unique_ptr<MediaContext> MediaSystem::makeContext() const {
+  auto ctx = std::make_unique<MediaContext>();
+  for (const auto& m : media_) ctx->states.push_back(m->makeThreadState());
+  return ctx;
+}
+
+void MediaSystem::coefficients(const Vec3& p, MediaContext& ctx, RGB* sigmaA, RGB* sigmaS) const {
+  *sigmaA = RGB(0.0);
+  *sigmaS = RGB(0.0);
+  for (size_t i = 0; i < media_.size(); ++i) {
+    RGB a, s;
+    media_[i]->coefficients(p, ctx.states[i].get(), &a, &s);
+    *sigmaA += a;
+    *sigmaS += s;
+  }
+}
+
+const PhaseFunction& MediaSystem::phaseAt(const Vec3& p, MediaContext& ctx) const {
+  if (media_.size() == 1) return media_[0]->phase();
+  size_t best = 0;
+  double bestS = -1;
+  for (size_t i = 0; i < media_.size(); ++i) {
+    RGB a, s;
+    media_[i]->coefficients(p, ctx.states[i].get(), &a, &s);
+    if (s.average() > bestS) { bestS = s.average(); best = i; }
+  }
+  return media_[best]->phase();
+}
+
+FreeFlight MediaSystem::sampleFreeFlight(const Ray& r, double tMax, RNG& rng, MediaContext& ctx,
+                                         int hero) const {
+  FreeFlight f;
+  if (media_.empty()) return f;
+  ++ctx.flights;
+  CombinedSegments segs(media_, r, tMax, ctx);
+  MajorantSegment seg;
+  while (segs.next(&seg)) {
+    const double sigmaMaj = seg.sigmaMaj;
+    double t = seg.t0;
+    for (;;) {
+      t -= std::log(1.0 - rng.uniform()) / sigmaMaj;
+      if (!(t < seg.t1)) break;
+      ++ctx.trackingSteps;
+      const Vec3 p = r.at(t);
+      RGB sigmaA, sigmaS;
+      coefficients(p, ctx, &sigmaA, &sigmaS);
+      RGB sigmaN = RGB(sigmaMaj) - sigmaA - sigmaS;
+      for (int c = 0; c < 3; ++c) sigmaN[c] = std::max(0.0, sigmaN[c]);
+      // sigma_a + sigma_s + sigma_n = sigma_maj in the hero channel, so the
+      // three event probabilities sum to one.
+      const double pA = sigmaA[hero] / sigmaMaj;
+      const double pS = sigmaS[hero] / sigmaMaj;
+      const double u = rng.uniform();
+      if (u < pA) {
+        f.event = FreeFlight::Event::Absorbed;
+        f.t = t;
+        return f;
+      }
+      if (u < pA + pS) {
+        f.event = FreeFlight::Event::Scattered;
+        f.t = t;
+        f.weight *= sigmaS / sigmaS[hero];
+        f.phase = &phaseAt(p, ctx);
+        return f;
+      }
+      // Null collision: chosen with probability sigma_n[hero] / sigma_maj > 0.
+      f.weight *= sigmaN / sigmaN[hero];
+    }
+  }
+  return f;
+}
+
+RGB MediaSystem::transmittance(const Ray& r, double tMax, RNG& rng, MediaContext& ctx) const {
+  RGB T(1.0);
+  if (media_.empty()) return T;
+  ++ctx.flights;
+  CombinedSegments segs(media_, r, tMax, ctx);
+  MajorantSegment seg;
+  while (segs.next(&seg)) {
+    if (seg.exact) {
+      const double len = seg.t1 - seg.t0;
+      for (int c = 0; c < 3; ++c)
+        T[c] *= seg.sigmaT[c] > 0 ? std::exp(-seg.sigmaT[c] * len) : 1.0;
+    } else {
+      const double sigmaMaj = seg.sigmaMaj;
+      double t = seg.t0;
+      for (;;) {
+        t -= std::log(1.0 - rng.uniform()) / sigmaMaj;
+        if (!(t < seg.t1)) break;
+        ++ctx.trackingSteps;
+        RGB sigmaA, sigmaS;
+        coefficients(r.at(t), ctx, &sigmaA, &sigmaS);
+        for (int c = 0; c < 3; ++c)
+          T[c] *= std::max(0.0, 1.0 - (sigmaA[c] + sigmaS[c]) / sigmaMaj);
+        const double m = T.maxComponent();
+        if (m <= 0) return RGB(0.0);
+        if (m < 0.1) {  // Russian roulette keeps the estimator unbiased
+          const double q = 0.75;
+          if (rng.uniform() < q) return RGB(0.0);
+          T *= 1.0 / (1.0 - q);
+        }
+      }
+    }
+    if (T.maxComponent() <= 0) return RGB(0.0);
+  }
+  return T;
+}
+
+size_t MediaSystem::memoryBytes() const {
+  size_t b = 0;
+  for (const auto& m : media_) b += m->memoryBytes();
+  return b;
+}
+
+}  // namespace murk

@@ -1,0 +1,63 @@
+// All media of a scene as one field: coefficients add where media overlap.
+// Free-flight sampling (delta/spectral tracking) and transmittance (ratio
+// tracking) run against the sum of the per-medium majorants.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "core/math.h"
+#include "core/rng.h"
+#include "media/medium.h"
+
+namespace murk {
+
+// Per-thread scratch: each medium's accessor caches and counters.
+struct MediaContext {
+  std::vector<std::unique_ptr<MediumThreadState>> states;
+  uint64_t trackingSteps = 0;  // tentative collisions evaluated
+  uint64_t flights = 0;        // free-flight / transmittance queries
+};
+
+struct FreeFlight {
+  enum class Event { Escaped, Scattered, Absorbed };
+  Event event = Event::Escaped;
+  double t = 0;         // distance to the scattering event
+  RGB weight{1.0};      // throughput factor (1 for grey media)
+  const PhaseFunction* phase = nullptr;
+};
+
+class MediaSystem {
+ public:
+  static constexpr int kMaxMedia = 16;
+  void add(std::unique_ptr<Medium> m);
+  bool empty() const { return media_.empty(); }
+  size_t size() const { return media_.size(); }
+  const Medium& medium(size_t i) const { return *media_[i]; }
+  BBox bounds() const;  // union of the media bounds
+  std::unique_ptr<MediaContext> makeContext() const;
+
+  void coefficients(const Vec3& p, MediaContext& ctx, RGB* sigmaA, RGB* sigmaS) const;
+  // The phase function of the medium with the larger sigma_s at p (first on a tie).
+  const PhaseFunction& phaseAt(const Vec3& p, MediaContext& ctx) const;
+
+  // Samples the first real collision along r in (0, tMax) by delta tracking
+  // (Woodcock 1965) with event probabilities of the `hero` channel. The
+  // weight is f / p_hero per channel, i.e. the ratio p_c / p_hero of the
+  // channel pdfs; a path divides its throughput by the average of these
+  // ratios, which is the one-sample balance heuristic over channels (spectral
+  // MIS, as pbrt-v4's r_u). For grey media the weight is exactly 1.
+  FreeFlight sampleFreeFlight(const Ray& r, double tMax, RNG& rng, MediaContext& ctx, int hero = 0) const;
+
+  // Unbiased transmittance estimate along r over (0, tMax): ratio tracking
+  // (Novak et al. 2014), exact on homogeneous pieces, Russian roulette once
+  // the estimate is small.
+  RGB transmittance(const Ray& r, double tMax, RNG& rng, MediaContext& ctx) const;
+
+  size_t memoryBytes() const;
+
+ private:
+  std::vector<std::unique_ptr<Medium>> media_;
+};
+
+}  // namespace murk

@@ -1,0 +1,65 @@
+// The medium interface: a field of absorption and scattering coefficients
+// plus a piecewise-constant majorant along rays (pbrt-v4's RayMajorantIterator
+// idea, kept allocation-free: the cursor is plain data on the caller's stack).
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "core/math.h"
+#include "media/phase.h"
+
+namespace murk {
+
+// One piece of the majorant along a ray: for t in [t0, t1) the extinction
+// sigma_t(x(t)) <= sigmaMaj in every channel. Where `exact` holds, sigma_t is
+// the constant `sigmaT` on the whole piece (homogeneous media).
+struct MajorantSegment {
+  double t0 = 0, t1 = 0;
+  double sigmaMaj = 0;
+  bool exact = false;
+  RGB sigmaT;
+};
+
+// Traversal state for one medium along one ray. Plain data, so nested
+// traversals (shadow rays from inside a march) each keep their own.
+struct SegmentCursor {
+  Ray ray;          // in the medium's traversal space (index space for VDB)
+  double t = 0, tEnd = 0;
+  bool done = true;
+  int cell[3] = {0, 0, 0}, step[3] = {0, 0, 0};
+  double tNext[3] = {0, 0, 0}, tDelta[3] = {0, 0, 0};
+};
+
+// Per-thread caches of a medium (VDB value accessors). Not shared between
+// threads.
+class MediumThreadState {
+ public:
+  virtual ~MediumThreadState() = default;
+};
+
+class Medium {
+ public:
+  explicit Medium(const PhaseFunction& phase) : phase_(phase) {}
+  virtual ~Medium() = default;
+
+  const PhaseFunction& phase() const { return phase_; }
+  // World-space box outside which sigma_t is zero (may be infinite).
+  virtual BBox bounds() const = 0;
+  virtual std::unique_ptr<MediumThreadState> makeThreadState() const = 0;
+  virtual void coefficients(const Vec3& p, MediumThreadState* ts, RGB* sigmaA,
+                            RGB* sigmaS) const = 0;
+  // Starts a traversal of the world ray r (unit direction) over [tMin, tMax].
+  virtual void beginSegments(const Ray& r, double tMin, double tMax,
+                             SegmentCursor* c) const = 0;
+  // Next majorant piece in order of increasing t; false when exhausted.
+  virtual bool nextSegment(SegmentCursor* c, MediumThreadState* ts,
+                           MajorantSegment* out) const = 0;
+  virtual std::string describe() const = 0;
+  virtual size_t memoryBytes() const { return 0; }
+
+ private:
+  PhaseFunction phase_;
+};
+
+}  // namespace murk

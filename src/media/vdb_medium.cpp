@@ -1,0 +1,331 @@
+#include "media/vdb_medium.h"
+
+#include <mutex>
+
+#include <openvdb/openvdb.h>
+#include <openvdb/tools/Count.h>
+#include <openvdb/tools/Interpolation.h>
+
+#include "core/error.h"
+
+namespace murk {
+
+void initVdb() {
+  static std::once_flag once;
+  std::call_once(once, [] { openvdb::initialize(); });
+}
+
+PhaseFunction makePhase(const PhaseDesc& d) {
+  switch (d.type) {
+    case PhaseDesc::Type::Isotropic: return PhaseFunction::isotropic();
+    case PhaseDesc::Type::HenyeyGreenstein: return PhaseFunction::hg(d.param);
+    case PhaseDesc::Type::Schlick: return PhaseFunction::schlick(d.param);
+  }
+  return PhaseFunction::isotropic();
+}
+
+namespace {
+
+// Coarse majorant cells span kCell^3 voxels, aligned with VDB leaf nodes.
+constexpr int kCellLog2 = 3;
+constexpr int kCell = 1 << kCellLog2;
+
+inline int floorDiv(int a) { return a >> kCellLog2; }  // arithmetic shift floors
+
+// OpenVDB maps transform row vectors (p * M); murk's Affine maps columns.
+Affine affineFromVdb(const openvdb::math::Transform& xf, const std::string& where) {
+  if (!xf.isLinear()) fail(where, ": grid transform is not linear (frustum maps are not supported)");
+  const openvdb::Mat4d m = xf.baseMap()->getAffineMap()->getMat4();
+  Affine a;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 4; ++j) a.m[i][j] = m(j, i);
+  return a;
+}
+
+struct VdbThreadState final : MediumThreadState {
+  openvdb::FloatGrid::ConstAccessor density;
+  openvdb::FloatGrid::ConstAccessor majorant;
+  VdbThreadState(const openvdb::FloatGrid& d, const openvdb::FloatGrid& m)
+      : density(d.getConstAccessor()), majorant(m.getConstAccessor()) {}
+};
+
+class VdbMedium final : public Medium {
+ public:
+  VdbMedium(openvdb::FloatGrid::Ptr density, const Affine& indexToWorld, const RGB& sigmaA,
+            const RGB& sigmaS, const PhaseFunction& phase, std::string name)
+      : Medium(phase), density_(std::move(density)), indexToWorld_(indexToWorld),
+        worldToIndex_(indexToWorld.inverse()), sigmaA_(sigmaA), sigmaS_(sigmaS),
+        name_(std::move(name)) {
+    sigmaTMax_ = (sigmaA_ + sigmaS_).maxComponent();
+    buildMajorant();
+  }
+
+  BBox bounds() const override { return worldBounds_; }
+
+  std::unique_ptr<MediumThreadState> makeThreadState() const override {
+    return std::make_unique<VdbThreadState>(*density_, *majorant_);
+  }
+
+  void coefficients(const Vec3& p, MediumThreadState* ts, RGB* sa, RGB* ss) const override {
+    auto& acc = static_cast<VdbThreadState*>(ts)->density;
+    const Vec3 q = worldToIndex_.point(p);
+    const double d = openvdb::tools::BoxSampler::sample(acc, openvdb::Vec3R(q.x, q.y, q.z));
+    *sa = sigmaA_ * d;
+    *ss = sigmaS_ * d;
+  }
+
+  void beginSegments(const Ray& r, double tMin, double tMax, SegmentCursor* c) const override {
+    c->done = true;
+    if (empty_ || sigmaTMax_ <= 0) return;
+    Ray ri{worldToIndex_.point(r.o), worldToIndex_.vector(r.d)};
+    double t0 = tMin, t1 = tMax;
+    if (!indexClip_.intersect(ri, t0, t1) || !(t0 < t1)) return;
+    c->ray = ri;
+    c->t = t0;
+    c->tEnd = t1;
+    c->done = false;
+    const Vec3 p = ri.at(t0);
+    for (int a = 0; a < 3; ++a) {
+      int cell = int(std::floor(p[a] / kCell));
+      cell = std::max(cellLo_[a], std::min(cellHi_[a], cell));
+      c->cell[a] = cell;
+      const double da = ri.d[a];
+      if (da > 0) {
+        c->step[a] = 1;
+        c->tNext[a] = t0 + ((cell + 1) * double(kCell) - p[a]) / da;
+        c->tDelta[a] = kCell / da;
+      } else if (da < 0) {
+        c->step[a] = -1;
+        c->tNext[a] = t0 + (cell * double(kCell) - p[a]) / da;
+        c->tDelta[a] = -kCell / da;
+      } else {
+        c->step[a] = 0;
+        c->tNext[a] = kInfinity;
+        c->tDelta[a] = kInfinity;
+      }
+    }
+  }
+
+  // Amanatides & Woo DDA over the coarse cells. Empty cells yield nothing:
+  // the caller treats gaps between segments as zero majorant.
+  bool nextSegment(SegmentCursor* c, MediumThreadState* ts, MajorantSegment* out) const override {
+    auto& acc = static_cast<VdbThreadState*>(ts)->majorant;
+    while (!c->done) {
+      const float maj = acc.getValue(openvdb::Coord(c->cell[0], c->cell[1], c->cell[2]));
+      const int axis = (c->tNext[0] < c->tNext[1]) ? (c->tNext[0] < c->tNext[2] ? 0 : 2)
+                                                   : (c->tNext[1] < c->tNext[2] ? 1 : 2);
+      const double tEntry = c->t;
+      const double tExit = std::min(c->tNext[axis], c->tEnd);
+      c->t = tExit;
+      c->cell[axis] += c->step[axis];
+      c->tNext[axis] += c->tDelta[axis];
+      if (tExit >= c->tEnd || c->cell[axis] < cellLo_[axis] || c->cell[axis] > cellHi_[axis])
+        c->done = true;
+      if (maj > 0 && tExit > tEntry) {
+        out->t0 = tEntry;
+        out->t1 = tExit;
+        out->sigmaMaj = double(maj) * sigmaTMax_;
+        out->exact = false;
+        return true;
+      }
+    }
+    return false;
+  }
+
+  std::string describe() const override {
+    return strCat("vdb ", name_, " (", density_->activeVoxelCount(), " active voxels, ",
+                  majorant_->activeVoxelCount(), " majorant cells)");
+  }
+  size_t memoryBytes() const override { return density_->memUsage() + majorant_->memUsage(); }
+
+ private:
+  void buildMajorant() {
+    majorant_ = openvdb::FloatGrid::create(0.0f);
+    auto macc = majorant_->getAccessor();
+    openvdb::CoordBBox ibox;
+    empty_ = !density_->tree().evalActiveVoxelBoundingBox(ibox) || density_->activeVoxelCount() == 0;
+    if (empty_) return;
+    // A trilinear sample at p reads voxels floor(p) and floor(p)+1, so voxel i
+    // influences points in (i-1, i+1): cells floor((i-1)/8) .. floor(i/8).
+    for (auto it = density_->tree().cbeginValueOn(); it; ++it) {
+      const float v = *it;
+      if (v <= 0) continue;
+      const openvdb::CoordBBox b = it.getBoundingBox();
+      const openvdb::Coord lo(floorDiv(b.min().x() - 1), floorDiv(b.min().y() - 1), floorDiv(b.min().z() - 1));
+      const openvdb::Coord hi(floorDiv(b.max().x()), floorDiv(b.max().y()), floorDiv(b.max().z()));
+      for (int x = lo.x(); x <= hi.x(); ++x)
+        for (int y = lo.y(); y <= hi.y(); ++y)
+          for (int z = lo.z(); z <= hi.z(); ++z) {
+            const openvdb::Coord cc(x, y, z);
+            if (macc.getValue(cc) < v) macc.setValue(cc, v);
+          }
+    }
+    // Densities are non-zero only inside the open index box (min-1, max+1).
+    indexClip_.lo = Vec3(ibox.min().x() - 1, ibox.min().y() - 1, ibox.min().z() - 1);
+    indexClip_.hi = Vec3(ibox.max().x() + 1, ibox.max().y() + 1, ibox.max().z() + 1);
+    for (int a = 0; a < 3; ++a) {
+      cellLo_[a] = floorDiv(ibox.min()[a] - 1);
+      cellHi_[a] = floorDiv(ibox.max()[a]);
+    }
+    worldBounds_ = BBox();
+    for (int i = 0; i < 8; ++i) {
+      const Vec3 q((i & 1) ? indexClip_.hi.x : indexClip_.lo.x, (i & 2) ? indexClip_.hi.y : indexClip_.lo.y,
+                   (i & 4) ? indexClip_.hi.z : indexClip_.lo.z);
+      worldBounds_.expand(indexToWorld_.point(q));
+    }
+  }
+
+  openvdb::FloatGrid::Ptr density_, majorant_;
+  Affine indexToWorld_, worldToIndex_;
+  RGB sigmaA_, sigmaS_;
+  double sigmaTMax_ = 0;
+  std::string name_;
+  bool empty_ = true;
+  BBox indexClip_, worldBounds_;
+  int cellLo_[3] = {0, 0, 0}, cellHi_[3] = {-1, -1, -1};
+};
+
+openvdb::GridBase::Ptr readGrid(const std::string& path, const std::string& gridName,
+                                const std::string& where) {
+  initVdb();
+  openvdb::io::File file(path);
+  try {
+    file.open(false);
+  } catch (const std::exception& e) {
+    fail(where, ": cannot open VDB file \"", path, "\": ", e.what());
+  }
+  if (!file.hasGrid(gridName)) {
+    std::string names;
+    for (auto it = file.beginName(); it != file.endName(); ++it)
+      names += (names.empty() ? "" : ", ") + it.gridName();
+    file.close();
+    fail(where, ": VDB file \"", path, "\" has no grid named \"", gridName, "\"; it has: ",
+         names.empty() ? "(no grids)" : names);
+  }
+  openvdb::GridBase::Ptr g;
+  try {
+    g = file.readGrid(gridName);
+  } catch (const std::exception& e) {
+    fail(where, ": failed to read grid \"", gridName, "\" from \"", path, "\": ", e.what());
+  }
+  file.close();
+  return g;
+}
+
+// Converts a scalar grid to float, checks its values and makes inactive
+// voxels read as the background (0), as the scene format requires.
+template <typename GridT>
+openvdb::FloatGrid::Ptr toCheckedFloat(const GridT& g, const std::string& where) {
+  const double bg = double(g.background());
+  if (bg != 0.0) fail(where, ": grid background is ", bg, ", must be 0 (is this a level set?)");
+  for (auto it = g.tree().cbeginValueOn(); it; ++it) {
+    const double v = double(*it);
+    if (!std::isfinite(v) || v < 0) {
+      const openvdb::Coord c = it.getCoord();
+      fail(where, ": ", it.isVoxelValue() ? "voxel " : "tile at ", "(", c.x(), ", ", c.y(), ", ",
+           c.z(), ") has density ", v, "; densities must be finite and >= 0");
+    }
+  }
+  // Deep copy; for double grids the converting constructor narrows values.
+  openvdb::FloatGrid::Ptr out =
+      openvdb::FloatGrid::create(openvdb::FloatTree::Ptr(new openvdb::FloatTree(g.tree())));
+  out->setTransform(g.transform().copy());
+  out->setName(g.getName());
+  for (auto it = out->tree().beginValueOff(); it; ++it)
+    if (*it != 0.0f) it.setValue(0.0f);
+  return out;
+}
+
+}  // namespace
+
+std::unique_ptr<Medium> loadVdbMedium(const MediumDesc& desc, const std::string& context) {
+  const std::string where = strCat(context, ": ", desc.jsonPath, ": \"", desc.file, "\" grid \"", desc.grid, "\"");
+  openvdb::GridBase::Ptr base = readGrid(desc.file, desc.grid, strCat(context, ": ", desc.jsonPath));
+  openvdb::FloatGrid::Ptr density;
+  if (auto fg = openvdb::gridPtrCast<openvdb::FloatGrid>(base)) {
+    density = toCheckedFloat(*fg, where);
+  } else if (auto dg = openvdb::gridPtrCast<openvdb::DoubleGrid>(base)) {
+    density = toCheckedFloat(*dg, where);
+  } else {
+    fail(where, ": grid type is ", base->valueType(), ", expected a scalar grid (float, double or half)");
+  }
+  const Affine indexToWorld = desc.transform * affineFromVdb(density->transform(), where);
+  if (std::abs(indexToWorld.determinant()) < 1e-300) fail(where, ": index-to-world transform is singular");
+  const double s = desc.densityScale;
+  return std::make_unique<VdbMedium>(density, indexToWorld, desc.sigmaA * s, desc.sigmaS * s,
+                                     makePhase(desc.phase), strCat(desc.file, ":", desc.grid));
+}
+
+std::vector<VdbGridInfo> inspectVdbFile(const std::string& path) {
+  initVdb();
+  openvdb::io::File file(path);
+  try {
+    file.open(false);
+  } catch (const std::exception& e) {
+    fail(path, ": cannot open VDB file: ", e.what());
+  }
+  std::vector<VdbGridInfo> out;
+  openvdb::GridPtrVecPtr grids = file.getGrids();
+  file.close();
+  for (const auto& g : *grids) {
+    VdbGridInfo info;
+    info.name = g->getName();
+    info.type = g->valueType();
+    if (g->saveFloatAsHalf() && info.type == "float") info.type = "float (half on disk)";
+    info.gridClass = openvdb::GridBase::gridClassToString(g->getGridClass());
+    info.activeVoxels = g->activeVoxelCount();
+    const openvdb::CoordBBox b = g->evalActiveVoxelBoundingBox();
+    for (int a = 0; a < 3; ++a) { info.indexMin[a] = b.min()[a]; info.indexMax[a] = b.max()[a]; }
+    const openvdb::Vec3d vs = g->voxelSize();
+    info.voxelSize = Vec3(vs.x(), vs.y(), vs.z());
+    if (!b.empty()) {
+      const openvdb::BBoxd wb = g->transform().indexToWorld(b);
+      info.worldMin = Vec3(wb.min().x(), wb.min().y(), wb.min().z());
+      info.worldMax = Vec3(wb.max().x(), wb.max().y(), wb.max().z());
+    }
+    info.memoryBytes = g->memUsage();
+    if (auto fg = openvdb::gridPtrCast<openvdb::FloatGrid>(g)) {
+      info.background = fg->background();
+      if (info.activeVoxels) {
+        auto mm = openvdb::tools::minMax(fg->tree());
+        info.hasRange = true; info.minValue = mm.min(); info.maxValue = mm.max();
+      }
+    } else if (auto dg = openvdb::gridPtrCast<openvdb::DoubleGrid>(g)) {
+      info.background = dg->background();
+      if (info.activeVoxels) {
+        auto mm = openvdb::tools::minMax(dg->tree());
+        info.hasRange = true; info.minValue = mm.min(); info.maxValue = mm.max();
+      }
+    }
+    out.push_back(info);
+  }
+  return out;
+}
+
+void writeDenseAsVdb(const std::string& path, const std::string& gridName, const float* data,
+                     int nx, int ny, int nz, double voxelSize, const Vec3& origin, bool saveAsHalf) {
+  initVdb();
+  auto grid = openvdb::FloatGrid::create(0.0f);
+  auto acc = grid->getAccessor();
+  for (int z = 0; z < nz; ++z)
+    for (int y = 0; y < ny; ++y)
+      for (int x = 0; x < nx; ++x) {
+        const float v = data[(size_t(z) * ny + y) * nx + x];
+        if (v != 0.0f) acc.setValue(openvdb::Coord(x, y, z), v);
+      }
+  grid->setName(gridName);
+  grid->setGridClass(openvdb::GRID_FOG_VOLUME);
+  auto xf = openvdb::math::Transform::createLinearTransform(voxelSize);
+  xf->postTranslate(openvdb::Vec3d(origin.x, origin.y, origin.z));
+  grid->setTransform(xf);
+  grid->setSaveFloatAsHalf(saveAsHalf);
+  const std::string tmp = path + ".tmp";
+  {
+    openvdb::io::File f(tmp);
+    f.write({grid});
+    f.close();
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) fail(path, ": cannot rename temporary file");
+}
+
+}  // namespace murk

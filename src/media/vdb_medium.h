@@ -1,0 +1,45 @@
+// Heterogeneous medium from an OpenVDB scalar grid. OpenVDB headers stay in
+// the .cpp; this header is safe to include anywhere.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "media/medium.h"
+#include "scene/scene_desc.h"
+
+namespace murk {
+
+PhaseFunction makePhase(const PhaseDesc& d);
+
+// Loads desc.file / desc.grid (float, double or half-on-disk), validates it
+// (background 0, densities finite and >= 0; errors name file, grid, voxel),
+// and builds the sparse majorant. `displayName` is how the file is named in
+// messages (the path as written in the scene).
+std::unique_ptr<Medium> loadVdbMedium(const MediumDesc& desc, const std::string& context);
+
+struct VdbGridInfo {
+  std::string name, type, gridClass;
+  uint64_t activeVoxels = 0;
+  int64_t indexMin[3] = {0, 0, 0}, indexMax[3] = {0, 0, 0};  // active voxel bbox
+  Vec3 worldMin, worldMax;
+  Vec3 voxelSize;
+  bool hasRange = false;
+  double minValue = 0, maxValue = 0;
+  double background = 0;
+  size_t memoryBytes = 0;
+};
+std::vector<VdbGridInfo> inspectVdbFile(const std::string& path);
+
+// Writes a float grid built from a dense array (x fastest) with the given
+// voxel size and world origin of voxel (0,0,0). Zeros stay inactive, so a
+// sparse array stays sparse. Used by the cloud generator and tests.
+void writeDenseAsVdb(const std::string& path, const std::string& gridName, const float* data,
+                     int nx, int ny, int nz, double voxelSize, const Vec3& origin,
+                     bool saveAsHalf = false);
+
+void initVdb();  // openvdb::initialize(), once
+
+}  // namespace murk

@@ -1,0 +1,96 @@
+#include "render/renderer.h"
+
+#include <atomic>
+#include <chrono>
+
+#include <sys/resource.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include "core/progress.h"
+#include "integrators/integrator.h"
+#include "render/scene.h"
+
+namespace murk {
+
+size_t peakRssBytes() {
+  struct rusage ru;
+  getrusage(RUSAGE_SELF, &ru);
+  return size_t(ru.ru_maxrss) * 1024;
+}
+
+RenderResult render(const Scene& scene, Integrator& integrator, const RenderOptions& opt) {
+  RenderResult res;
+  const int threads = opt.threads > 0 ? opt.threads : int(tbb::info::default_concurrency());
+  res.stats.threads = threads;
+  res.stats.loadSeconds = scene.loadSeconds;
+  tbb::task_arena arena(threads);
+
+  const auto t0 = std::chrono::steady_clock::now();
+  arena.execute([&] { integrator.preprocess(threads, opt.progress); });
+  const auto t1 = std::chrono::steady_clock::now();
+  res.stats.preprocessSeconds = std::chrono::duration<double>(t1 - t0).count();
+
+  const Camera& cam = *scene.camera;
+  const int W = cam.width(), H = cam.height();
+  const int spp = scene.desc.render.spp;
+  const uint64_t seed = scene.desc.render.seed;
+  Image& img = res.image;
+  img.width = W;
+  img.height = H;
+  img.rgb.assign(size_t(W) * H * 3, 0.0f);
+  img.alpha.assign(size_t(W) * H, 0.0f);
+
+  constexpr int kTile = 16;
+  const int tilesX = (W + kTile - 1) / kTile, tilesY = (H + kTile - 1) / kTile;
+  Progress progress(uint64_t(tilesX) * tilesY, opt.progress, "render");
+  tbb::enumerable_thread_specific<ThreadState> states([&] {
+    ThreadState ts;
+    ts.media = scene.media.makeContext();
+    return ts;
+  });
+
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<int>(0, tilesX * tilesY, 1), [&](const tbb::blocked_range<int>& range) {
+      ThreadState& ts = states.local();
+      for (int tile = range.begin(); tile != range.end(); ++tile) {
+        const int x0 = (tile % tilesX) * kTile, y0 = (tile / tilesX) * kTile;
+        for (int y = y0; y < std::min(H, y0 + kTile); ++y)
+          for (int x = x0; x < std::min(W, x0 + kTile); ++x) {
+            double sum[3] = {0, 0, 0}, alpha = 0;
+            for (int s = 0; s < spp; ++s) {
+              RNG rng(hashValues(seed, uint64_t(y) * W + x, uint64_t(s)));
+              const double jx = rng.uniform(), jy = rng.uniform();
+              const RadianceSample r = integrator.Li(cam.generate(x + jx, y + jy), rng, ts);
+              if (!r.L.isFinite()) { ++ts.nanSamples; continue; }
+              for (int c = 0; c < 3; ++c) sum[c] += r.L[c];
+              alpha += r.alpha;
+            }
+            float* px = img.pixel(x, y);
+            for (int c = 0; c < 3; ++c) px[c] = float(sum[c] / spp);
+            img.alpha[size_t(y) * W + x] = float(alpha / spp);
+          }
+        progress.add(1);
+      }
+    });
+  });
+  progress.finish();
+  const auto t2 = std::chrono::steady_clock::now();
+  res.stats.renderSeconds = std::chrono::duration<double>(t2 - t1).count();
+  res.stats.samples = uint64_t(W) * H * spp;
+  for (const ThreadState& ts : states) {
+    res.stats.rays += ts.rays;
+    res.stats.cameraPaths += ts.cameraPaths;
+    res.stats.scatterEvents += ts.scatterEvents;
+    res.stats.nanSamples += ts.nanSamples;
+    res.stats.trackingSteps += ts.media->trackingSteps;
+    res.stats.flights += ts.media->flights;
+  }
+  res.stats.peakRssBytes = peakRssBytes();
+  res.settings = integrator.effectiveSettings();
+  res.integratorStats = integrator.statistics();
+  return res;
+}
+
+}  // namespace murk

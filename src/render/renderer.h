@@ -1,0 +1,41 @@
+// The camera pass: tiles over TBB, one RNG stream per (pixel, sample), box
+// filter. The image depends on the scene and seed only, not on threads.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "image/image.h"
+
+namespace murk {
+
+struct Scene;
+class Integrator;
+
+struct RenderOptions {
+  int threads = 0;        // 0 = all cores
+  bool progress = false;  // progress bar on stderr
+};
+
+struct RenderStats {
+  double renderSeconds = 0, preprocessSeconds = 0, loadSeconds = 0;
+  uint64_t samples = 0, rays = 0, cameraPaths = 0, scatterEvents = 0;
+  uint64_t trackingSteps = 0, flights = 0, nanSamples = 0;
+  size_t peakRssBytes = 0;
+  int threads = 1;
+};
+
+struct RenderResult {
+  Image image;
+  RenderStats stats;
+  std::map<std::string, std::string> settings;    // effective settings
+  std::map<std::string, std::string> integratorStats;
+};
+
+RenderResult render(const Scene& scene, Integrator& integrator, const RenderOptions& opt);
+
+size_t peakRssBytes();
+
+}  // namespace murk

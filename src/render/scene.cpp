@@ -1,0 +1,49 @@
+#include "render/scene.h"
+
+#include <chrono>
+
+#include "core/error.h"
+#include "media/homogeneous.h"
+#include "media/vdb_medium.h"
+
+namespace murk {
+
+bool Scene::hasSpecularSurfaces() const {
+  for (const ShapeDesc& s : desc.shapes)
+    if (s.material >= 0 && desc.materials[s.material].type != MaterialDesc::Type::Diffuse) return true;
+  return false;
+}
+
+std::unique_ptr<Scene> buildScene(const SceneDesc& desc) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto scene = std::make_unique<Scene>();
+  scene->desc = desc;
+  for (const MediumDesc& m : desc.media) {
+    if (m.type == MediumDesc::Type::Vdb) {
+      scene->media.add(loadVdbMedium(m, desc.sourceName));
+    } else {
+      BBox box;
+      if (m.bounded) { box.lo = m.min; box.hi = m.max; }
+      else { box.lo = Vec3(-kInfinity); box.hi = Vec3(kInfinity); }
+      scene->media.add(std::make_unique<HomogeneousMedium>(m.sigmaA, m.sigmaS, makePhase(m.phase), box));
+    }
+  }
+  scene->geometry = std::make_unique<Geometry>(desc);
+  scene->camera = std::make_unique<Camera>(desc.camera);
+  BBox b = scene->geometry->bounds();
+  for (size_t i = 0; i < scene->media.size(); ++i) {
+    const BBox mb = scene->media.medium(i).bounds();
+    if (!mb.empty() && isFinite(mb.lo) && isFinite(mb.hi)) b.expand(mb);
+  }
+  b.expand(desc.camera.position);
+  for (const LightDesc& l : desc.lights) {
+    if (l.type == LightDesc::Type::Point) b.expand(l.position);
+    if (l.type == LightDesc::Type::Quad) { b.expand(l.corner); b.expand(l.corner + l.u + l.v); }
+  }
+  scene->bounds = b;
+  scene->lights = std::make_unique<Lights>(desc.lights, b);
+  scene->loadSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return scene;
+}
+
+}  // namespace murk

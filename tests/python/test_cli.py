@@ -1,0 +1,104 @@
+"""The murk command as scripts use it: exit codes, messages, atomic output."""
+import json
+import os
+import subprocess
+
+SMALL_SCENE = {
+    "camera": {"position": [0, 0, 3], "look_at": [0, 0, 0], "resolution": [16, 12]},
+    "lights": [{"type": "environment", "radiance": 0.5}],
+    "shapes": [{"type": "sphere", "center": [0, 0, 0], "radius": 0.5}],
+    "render": {"integrator": "path", "spp": 2},
+}
+
+
+def run(murk_bin, *args):
+    return subprocess.run([murk_bin, *args], capture_output=True, text=True, timeout=120)
+
+
+def write_scene(tmp_path, scene, name="scene.json"):
+    p = tmp_path / name
+    p.write_text(json.dumps(scene))
+    return p
+
+
+def test_version_and_help(murk_bin):
+    r = run(murk_bin, "--version")
+    assert r.returncode == 0 and r.stdout.startswith("murk ")
+    for cmd in (["--help"], ["render", "--help"], ["info", "--help"], ["gen-cloud", "--help"]):
+        r = run(murk_bin, *cmd)
+        assert r.returncode == 0, cmd
+        assert "usage" in r.stdout
+
+
+def test_render_writes_exr_and_png_atomically(murk_bin, tmp_path):
+    scene = write_scene(tmp_path, SMALL_SCENE)
+    out, png = tmp_path / "a.exr", tmp_path / "a.png"
+    r = run(murk_bin, "render", str(scene), "-o", str(out), "--preview", str(png), "-q")
+    assert r.returncode == 0, r.stderr
+    assert out.stat().st_size > 0 and png.stat().st_size > 0
+    assert r.stderr == ""  # -q is quiet
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.exr", "a.png", "scene.json"]  # no temp files
+
+
+def test_summary_reports_statistics(murk_bin, tmp_path):
+    scene = write_scene(tmp_path, SMALL_SCENE)
+    r = run(murk_bin, "render", str(scene), "-o", str(tmp_path / "a.exr"), "--threads", "1")
+    assert r.returncode == 0, r.stderr
+    for word in ("samples/s", "rays traced", "tracking steps", "peak memory"):
+        assert word in r.stderr
+
+
+def test_bad_scene_fails_cleanly_and_keeps_old_output(murk_bin, tmp_path):
+    good = write_scene(tmp_path, SMALL_SCENE)
+    out = tmp_path / "keep.exr"
+    assert run(murk_bin, "render", str(good), "-o", str(out), "-q").returncode == 0
+    before = out.read_bytes()
+    bad = dict(SMALL_SCENE, media=[{"type": "homogeneous", "sigma_s": 1, "phase": {"type": "hg", "g": 1.5}}])
+    bad_path = write_scene(tmp_path, bad, "bad.json")
+    r = run(murk_bin, "render", str(bad_path), "-o", str(out), "-q")
+    assert r.returncode == 1
+    assert "bad.json" in r.stderr and "media[0].phase.g" in r.stderr
+    assert out.read_bytes() == before
+
+
+def test_set_overrides_are_validated(murk_bin, tmp_path):
+    scene = write_scene(tmp_path, SMALL_SCENE)
+    r = run(murk_bin, "render", str(scene), "-o", str(tmp_path / "x.exr"), "-q", "--set", "render.spp=0")
+    assert r.returncode == 1 and "render.spp" in r.stderr
+    assert not (tmp_path / "x.exr").exists()
+    r = run(murk_bin, "render", str(scene), "-o", str(tmp_path / "y.exr"), "-q", "--set", "render.integrator=path",
+            "--spp", "1")
+    assert r.returncode == 0, r.stderr
+
+
+def test_usage_errors_exit_2(murk_bin, tmp_path):
+    assert run(murk_bin).returncode == 2
+    assert run(murk_bin, "render").returncode == 2
+    assert run(murk_bin, "render", "x.json", "-o", "y.exr", "--bogus").returncode == 2
+    assert run(murk_bin, "render", "x.json", "-o", "y.exr", "--spp", "many").returncode == 2
+    assert run(murk_bin, "frobnicate").returncode == 2
+
+
+def test_missing_vdb_names_file_and_path(murk_bin, tmp_path):
+    scene = dict(SMALL_SCENE, media=[{"type": "vdb", "file": "nowhere.vdb"}])
+    p = write_scene(tmp_path, scene)
+    r = run(murk_bin, "render", str(p), "-o", str(tmp_path / "o.exr"), "-q")
+    assert r.returncode == 1
+    assert "nowhere.vdb" in r.stderr and "media[0]" in r.stderr
+
+
+def test_info_and_gen_cloud(murk_bin, tmp_path):
+    vdb = tmp_path / "c.vdb"
+    r = run(murk_bin, "gen-cloud", str(vdb), "--resolution", "32")
+    assert r.returncode == 0, r.stderr
+    r = run(murk_bin, "info", str(vdb))
+    assert r.returncode == 0
+    assert "density" in r.stdout and "active voxels" in r.stdout and "float" in r.stdout
+    r = run(murk_bin, "info", str(tmp_path / "none.vdb"))
+    assert r.returncode == 1 and "none.vdb" in r.stderr
+
+
+def test_output_folder_missing_is_an_error(murk_bin, tmp_path):
+    scene = write_scene(tmp_path, SMALL_SCENE)
+    r = run(murk_bin, "render", str(scene), "-o", str(tmp_path / "no" / "such" / "dir.exr"), "-q")
+    assert r.returncode == 1 and "does not exist" in r.stderr

@@ -1,0 +1,85 @@
+// Helpers shared by the C++ tests: unique temp folders (safe under ctest -j),
+// VDB grids built in code, and one-call renders of JSON scenes.
+#pragma once
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <string>
+
+#include <openvdb/openvdb.h>
+
+#include "integrators/integrator.h"
+#include "media/vdb_medium.h"
+#include "render/renderer.h"
+#include "render/scene.h"
+#include "scene/scene_desc.h"
+
+namespace murk::test {
+
+// A fresh folder per test (name includes the test and the process id).
+inline std::string tempDir() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  std::string name = std::string(info->test_suite_name()) + "_" + info->name();
+  for (char& c : name)
+    if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("murk_test_" + name + "_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  return dir.string();
+}
+
+// An n^3 grid of constant value v (voxels 0..n-1) with the given voxel size
+// and origin of voxel (0,0,0). GridT is FloatGrid or DoubleGrid.
+template <typename GridT = openvdb::FloatGrid>
+typename GridT::Ptr makeBoxGrid(int nx, int ny, int nz, double v, double voxel, const openvdb::Vec3d& origin) {
+  initVdb();
+  auto g = GridT::create(0);
+  g->tree().denseFill(openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(nx - 1, ny - 1, nz - 1)),
+                      typename GridT::ValueType(v), true);
+  auto xf = openvdb::math::Transform::createLinearTransform(voxel);
+  xf->postTranslate(origin);
+  g->setTransform(xf);
+  g->setName("density");
+  g->setGridClass(openvdb::GRID_FOG_VOLUME);
+  return g;
+}
+
+inline void writeGrids(const std::string& path, const openvdb::GridPtrVec& grids) {
+  openvdb::io::File f(path);
+  f.write(grids);
+  f.close();
+}
+
+inline RenderResult renderJson(const std::string& json, const std::string& baseDir, int threads = 2) {
+  const SceneDesc desc = parseSceneText(json, "test.json", baseDir);
+  auto scene = buildScene(desc);
+  auto integrator = makeIntegrator(*scene);
+  RenderOptions opt;
+  opt.threads = threads;
+  return render(*scene, *integrator, opt);
+}
+
+// Mean and standard error of one channel over all pixels.
+struct ImageStats {
+  double mean[3] = {0, 0, 0};
+  double stderr_[3] = {0, 0, 0};
+  double alphaMean = 0;
+};
+inline ImageStats imageStats(const Image& img) {
+  ImageStats s;
+  const size_t n = size_t(img.width) * img.height;
+  for (int c = 0; c < 3; ++c) {
+    double sum = 0, sum2 = 0;
+    for (size_t i = 0; i < n; ++i) { const double v = img.rgb[i * 3 + c]; sum += v; sum2 += v * v; }
+    s.mean[c] = sum / n;
+    const double var = std::max(0.0, sum2 / n - s.mean[c] * s.mean[c]);
+    s.stderr_[c] = std::sqrt(var / n);
+  }
+  for (float a : img.alpha) s.alphaMean += a;
+  s.alphaMean /= double(std::max<size_t>(1, img.alpha.size()));
+  return s;
+}
+
+}  // namespace murk::test

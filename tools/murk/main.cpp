@@ -1,0 +1,283 @@
+// The murk command: a thin shell over the library.
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "core/error.h"
+#include "integrators/integrator.h"
+#include "media/procedural.h"
+#include "media/vdb_medium.h"
+#include "render/renderer.h"
+#include "render/scene.h"
+#include "scene/scene_desc.h"
+
+using namespace murk;
+
+namespace {
+
+// Exit codes: 0 success, 1 bad input or failed work, 2 bad command line.
+constexpr int kExitError = 1, kExitUsage = 2;
+
+int verbosity = 1;  // 0 = -q, 1 = normal, 2 = -v
+
+void logLine(const std::string& msg) {
+  if (verbosity == 0) return;
+  if (!isatty(STDERR_FILENO)) {
+    char buf[32];
+    const std::time_t t = std::time(nullptr);
+    std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", std::localtime(&t));
+    std::fprintf(stderr, "%s murk: %s\n", buf, msg.c_str());
+  } else {
+    std::fprintf(stderr, "%s\n", msg.c_str());
+  }
+}
+
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+const char* kMainHelp =
+    "murk: volumetric renderer for OpenVDB media\n"
+    "\n"
+    "usage: murk <command> [options]\n"
+    "\n"
+    "commands:\n"
+    "  render SCENE.json -o OUT.exr   render a scene\n"
+    "  info FILE.vdb                  list the grids of a VDB file\n"
+    "  gen-cloud OUT.vdb              write the procedural test cloud\n"
+    "\n"
+    "options: --help (also after a command), --version\n"
+    "exit codes: 0 success, 1 bad input or failed render, 2 bad command line\n";
+
+const char* kRenderHelp =
+    "usage: murk render SCENE.json -o OUT.exr [options]\n"
+    "\n"
+    "  -o, --output PATH     output image (.exr linear float RGBA, or .png sRGB)\n"
+    "  --preview PATH.png    also write an sRGB PNG preview\n"
+    "  --spp N               samples per pixel (same as --set render.spp=N)\n"
+    "  --seed S              random seed (same as --set render.seed=S)\n"
+    "  --threads N           worker threads (default: all cores); the image does not depend on it\n"
+    "  --set KEY=VALUE       override any scene setting by dotted path, e.g.\n"
+    "                        --set render.integrator=path --set media.0.sigma_s=[1,2,3];\n"
+    "                        VALUE is JSON, or a string where it is not valid JSON\n"
+    "  -q, --quiet           no progress bar, no summary\n"
+    "  -v, --verbose         more detail in the summary\n"
+    "\n"
+    "The output is written to a temporary file and renamed, so a failed render\n"
+    "never leaves a partial image or replaces a good one.\n";
+
+const char* kInfoHelp =
+    "usage: murk info FILE.vdb\n"
+    "\n"
+    "Lists each grid: name, value type, class, active voxels, index and world\n"
+    "bounding boxes, voxel size, value range and memory.\n";
+
+const char* kGenHelp =
+    "usage: murk gen-cloud OUT.vdb [--resolution N] [--seed S]\n"
+    "\n"
+    "Writes a deterministic fBm cloud (float grid \"density\", values in [0,1],\n"
+    "about 2 world units wide, centred on the origin). Default resolution 160\n"
+    "gives about a million active voxels.\n";
+
+std::string needValue(const std::vector<std::string>& a, size_t& i) {
+  if (i + 1 >= a.size()) throw UsageError("option " + a[i] + " needs a value");
+  return a[++i];
+}
+
+long long parseInt(const std::string& opt, const std::string& v) {
+  try {
+    size_t pos = 0;
+    const long long x = std::stoll(v, &pos);
+    if (pos != v.size()) throw std::invalid_argument(v);
+    return x;
+  } catch (const std::exception&) {
+    throw UsageError("option " + opt + " expects an integer, got \"" + v + "\"");
+  }
+}
+
+std::string humanBytes(double b) {
+  const char* units[] = {"B", "KiB", "MiB", "GiB", "TiB"};
+  int u = 0;
+  while (b >= 1024 && u < 4) { b /= 1024; ++u; }
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f %s", b, units[u]);
+  return buf;
+}
+
+std::string jsonEscape(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    if (c == '"' || c == '\\') { o += '\\'; o += c; }
+    else if (c == '\n') o += "\\n";
+    else o += c;
+  }
+  return o;
+}
+
+int cmdRender(const std::vector<std::string>& args) {
+  std::string scenePath, output, preview;
+  std::vector<std::string> overrides;
+  int threads = 0;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "-h" || a == "--help") { std::fputs(kRenderHelp, stdout); return 0; }
+    else if (a == "-o" || a == "--output") output = needValue(args, i);
+    else if (a == "--preview") preview = needValue(args, i);
+    else if (a == "--spp") { const auto v = needValue(args, i); parseInt(a, v); overrides.push_back("render.spp=" + v); }
+    else if (a == "--seed") { const auto v = needValue(args, i); parseInt(a, v); overrides.push_back("render.seed=" + v); }
+    else if (a == "--threads") { threads = int(parseInt(a, needValue(args, i))); if (threads < 0) throw UsageError("--threads must be >= 0"); }
+    else if (a == "--set") overrides.push_back(needValue(args, i));
+    else if (a == "-q" || a == "--quiet") verbosity = 0;
+    else if (a == "-v" || a == "--verbose") verbosity = 2;
+    else if (!a.empty() && a[0] == '-') throw UsageError("unknown option " + a + " (see murk render --help)");
+    else if (scenePath.empty()) scenePath = a;
+    else throw UsageError("unexpected argument \"" + a + "\"");
+  }
+  if (scenePath.empty()) throw UsageError("murk render: no scene file given (see murk render --help)");
+  if (output.empty()) throw UsageError("murk render: no output given; use -o OUT.exr");
+
+  const auto wall0 = std::chrono::steady_clock::now();
+  const SceneDesc desc = loadSceneFile(scenePath, overrides);
+  const auto scene = buildScene(desc);
+  auto integrator = makeIntegrator(*scene);
+  if (verbosity > 0)
+    logLine(strCat("rendering ", scenePath, " with ", integrator->name(), ", ", desc.camera.width, "x",
+                   desc.camera.height, " at ", desc.render.spp, " spp"));
+  RenderOptions opt;
+  opt.threads = threads;
+  opt.progress = verbosity > 0 && isatty(STDERR_FILENO);
+  const RenderResult res = render(*scene, *integrator, opt);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+
+  // Every setting that shaped the image, so the file explains itself.
+  std::ostringstream settings;
+  settings << "{\"integrator\":\"" << desc.render.integrator << "\",\"spp\":" << desc.render.spp
+           << ",\"max_depth\":" << desc.render.maxDepth << ",\"seed\":" << desc.render.seed
+           << ",\"resolution\":[" << desc.camera.width << "," << desc.camera.height << "]";
+  for (const auto& [k, v] : res.settings) settings << ",\"" << jsonEscape(k) << "\":\"" << jsonEscape(v) << "\"";
+  settings << "}";
+  std::map<std::string, std::string> meta = {
+      {"murk:version", MURK_VERSION},
+      {"murk:scene_file", scenePath},
+      {"murk:scene", desc.effectiveJson},
+      {"murk:settings", settings.str()},
+      {"murk:seed", std::to_string(desc.render.seed)},
+      {"murk:spp", std::to_string(desc.render.spp)},
+      {"murk:integrator", desc.render.integrator},
+      {"murk:render_time", strCat(res.stats.renderSeconds)},
+      {"murk:threads", std::to_string(res.stats.threads)},
+  };
+  for (const auto& [k, v] : res.integratorStats) meta["murk:stats:" + k] = v;
+  writeImage(output, res.image, meta);
+  if (!preview.empty()) writeImage(preview, res.image);
+
+  if (verbosity > 0) {
+    const RenderStats& s = res.stats;
+    std::ostringstream o;
+    o << "done: " << output << (preview.empty() ? "" : " and " + preview) << "\n";
+    char line[256];
+    std::snprintf(line, sizeof line, "  time           %.2f s total (load %.2f s, preprocess %.2f s, render %.2f s)\n",
+                  wall, s.loadSeconds, s.preprocessSeconds, s.renderSeconds);
+    o << line;
+    std::snprintf(line, sizeof line, "  samples        %llu (%.3g samples/s on %d threads)\n",
+                  (unsigned long long)s.samples, s.samples / std::max(1e-9, s.renderSeconds), s.threads);
+    o << line;
+    std::snprintf(line, sizeof line, "  rays traced    %llu (%.3g per sample)\n", (unsigned long long)s.rays,
+                  double(s.rays) / std::max<uint64_t>(1, s.samples));
+    o << line;
+    std::snprintf(line, sizeof line, "  free flights   %llu, mean %.2f tracking steps each; %llu scattering events\n",
+                  (unsigned long long)s.flights, double(s.trackingSteps) / std::max<uint64_t>(1, s.flights),
+                  (unsigned long long)s.scatterEvents);
+    o << line;
+    o << "  peak memory    " << humanBytes(double(s.peakRssBytes)) << " (media " << humanBytes(double(scene->media.memoryBytes())) << ")\n";
+    if (s.nanSamples) o << "  WARNING        " << s.nanSamples << " samples were NaN/Inf and were dropped\n";
+    if (verbosity > 1) {
+      for (const auto& [k, v] : res.settings) o << "  setting        " << k << " = " << v << "\n";
+      for (size_t i = 0; i < scene->media.size(); ++i) o << "  medium " << i << "       " << scene->media.medium(i).describe() << "\n";
+    }
+    std::fputs(o.str().c_str(), stderr);
+  }
+  return 0;
+}
+
+int cmdInfo(const std::vector<std::string>& args) {
+  std::string path;
+  for (const auto& a : args) {
+    if (a == "-h" || a == "--help") { std::fputs(kInfoHelp, stdout); return 0; }
+    if (!a.empty() && a[0] == '-') throw UsageError("unknown option " + a);
+    if (!path.empty()) throw UsageError("murk info takes one file");
+    path = a;
+  }
+  if (path.empty()) throw UsageError("murk info: no file given");
+  const auto grids = inspectVdbFile(path);
+  std::printf("%s: %zu grid%s\n", path.c_str(), grids.size(), grids.size() == 1 ? "" : "s");
+  for (const auto& g : grids) {
+    std::printf("  %s\n", g.name.c_str());
+    std::printf("    type          %s (%s)\n", g.type.c_str(), g.gridClass.c_str());
+    std::printf("    active voxels %llu\n", (unsigned long long)g.activeVoxels);
+    if (g.activeVoxels) {
+      std::printf("    index bbox    [%lld, %lld, %lld] .. [%lld, %lld, %lld]\n", (long long)g.indexMin[0],
+                  (long long)g.indexMin[1], (long long)g.indexMin[2], (long long)g.indexMax[0],
+                  (long long)g.indexMax[1], (long long)g.indexMax[2]);
+      std::printf("    world bbox    [%g, %g, %g] .. [%g, %g, %g]\n", g.worldMin.x, g.worldMin.y, g.worldMin.z,
+                  g.worldMax.x, g.worldMax.y, g.worldMax.z);
+    }
+    std::printf("    voxel size    %g %g %g\n", g.voxelSize.x, g.voxelSize.y, g.voxelSize.z);
+    if (g.hasRange) std::printf("    values        [%g, %g], background %g\n", g.minValue, g.maxValue, g.background);
+    std::printf("    memory        %s\n", humanBytes(double(g.memoryBytes)).c_str());
+  }
+  return 0;
+}
+
+int cmdGenCloud(const std::vector<std::string>& args) {
+  std::string path;
+  CloudParams p;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "-h" || a == "--help") { std::fputs(kGenHelp, stdout); return 0; }
+    else if (a == "--resolution") {
+      p.resolution = int(parseInt(a, needValue(args, i)));
+      if (p.resolution < 4 || p.resolution > 2048) throw UsageError("--resolution must be in [4, 2048]");
+      p.voxelSize = 2.0 / p.resolution;
+    } else if (a == "--seed") p.seed = uint64_t(parseInt(a, needValue(args, i)));
+    else if (!a.empty() && a[0] == '-') throw UsageError("unknown option " + a);
+    else path = a;
+  }
+  if (path.empty()) throw UsageError("murk gen-cloud: no output file given");
+  const uint64_t active = writeCloudVdb(path, p);
+  logLine(strCat("wrote ", path, ": ", active, " active voxels"));
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> args(argv + 1, argv + argc);
+  try {
+    if (args.empty() || args[0] == "-h" || args[0] == "--help" || args[0] == "help") {
+      std::fputs(kMainHelp, args.empty() ? stderr : stdout);
+      return args.empty() ? kExitUsage : 0;
+    }
+    if (args[0] == "--version") { std::printf("murk %s\n", MURK_VERSION); return 0; }
+    const std::string cmd = args[0];
+    const std::vector<std::string> rest(args.begin() + 1, args.end());
+    if (cmd == "render") return cmdRender(rest);
+    if (cmd == "info") return cmdInfo(rest);
+    if (cmd == "gen-cloud") return cmdGenCloud(rest);
+    throw UsageError("unknown command \"" + cmd + "\" (see murk --help)");
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "murk: %s\n", e.what());
+    return kExitUsage;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "murk: error: %s\n", e.what());
+    return kExitError;
+  }
+}

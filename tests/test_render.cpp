@@ -2,6 +2,9 @@
 // surface shading, and thread-count determinism. Grids are built in code.
 #include <gtest/gtest.h>
 
+#include <fstream>
+
+#include "core/error.h"
 #include "test_util.h"
 
 using namespace murk;
@@ -43,11 +46,12 @@ TEST(Furnace, WhiteFurnaceGreyAndChromatic) {
         ", \"lights\": [{\"type\": \"environment\", \"radiance\": 1}]"
         ", \"media\": [{\"type\": \"vdb\", \"file\": \"ball.vdb\", \"sigma_s\": " + sigmaS +
         ", \"phase\": {\"type\": \"hg\", \"g\": 0.5}}]"
-        ", \"render\": {\"integrator\": \"path\", \"spp\": 64, \"max_depth\": 100000}}";
+        ", \"render\": {\"integrator\": \"path\", \"spp\": 192, \"max_depth\": 100000}}";
     const RenderResult r = renderJson(json, dir);
     const ImageStats s = imageStats(r.image);
     for (int c = 0; c < 3; ++c) {
       EXPECT_NEAR(s.mean[c], 1.0, 4 * s.stderr_[c] + 1e-3) << "sigma_s " << sigmaS << " channel " << c;
+      EXPECT_LT(s.stderr_[c], 0.01) << "no resolving power, sigma_s " << sigmaS << " channel " << c;
     }
     EXPECT_EQ(r.stats.nanSamples, 0u);
     EXPECT_GT(r.stats.scatterEvents, 1000u);  // the cloud really scattered
@@ -222,4 +226,36 @@ TEST(Determinism, OneAndTwoThreadsGiveIdenticalImages) {
   // And the seed matters.
   const RenderResult c = renderJson(json.substr(0, json.size() - 3) + "8}}", dir, 2);
   EXPECT_FALSE(a.image.rgb == c.image.rgb);
+}
+
+// An OBJ mesh (one square as a quad face, fanned into two triangles) with a
+// transform shades like the analytic plane; face winding sets the outside.
+TEST(Surfaces, ObjMeshWithTransformShadesLikeAPlane) {
+  const std::string dir = tempDir();
+  {
+    std::ofstream obj(dir + "/square.obj");
+    obj << "# unit square in the xz plane, counter-clockwise seen from +y\n"
+           "v -1 0 1\nv 1 0 1\nv 1 0 -1\nv -1 0 -1\nvn 0 1 0\n"
+           "f 1//1 2//1 3//1 4//1\n";
+  }
+  for (const char* smooth : {"false", "true"}) {
+    const std::string json = std::string("{") + camera("[0, 3, 0.001]", "[0, 1, 0]", 4, 4, 1) +
+        ", \"materials\": {\"m\": {\"type\": \"diffuse\", \"albedo\": 0.6}}"
+        ", \"shapes\": [{\"type\": \"mesh\", \"file\": \"square.obj\", \"smooth\": " + smooth +
+        ", \"material\": \"m\", \"transform\": {\"scale\": 5, \"translate\": [0, 1, 0]}}]"
+        ", \"lights\": [{\"type\": \"directional\", \"direction\": [0, -1, 0], \"irradiance\": 2}]"
+        ", \"render\": {\"integrator\": \"path\", \"spp\": 4}}";
+    const ImageStats s = imageStats(renderJson(json, dir).image);
+    EXPECT_NEAR(s.mean[0], 0.6 / kPi * 2, 1e-5) << "smooth " << smooth;
+  }
+  // A mesh missing its file names the file and the shape.
+  const std::string bad = std::string("{") + camera("[0, 3, 0.001]", "[0, 1, 0]", 4, 4, 1) +
+      ", \"shapes\": [{\"type\": \"mesh\", \"file\": \"nope.obj\", \"transform\": {}}]}";
+  try {
+    renderJson(bad, dir);
+    ADD_FAILURE() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("nope.obj"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("shapes[0]"), std::string::npos) << e.what();
+  }
 }

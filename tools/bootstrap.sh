@@ -9,6 +9,8 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 BUILD="${MURK_BUILD_DIR:-$ROOT/build}"
 VENV="$ROOT/.venv"
 JOBS="${MURK_JOBS:-$(nproc)}"
+# Lets ccache share objects between checkouts in different folders.
+export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$ROOT}"
 MODE="${1:-demo}"
 
 say() { echo "[bootstrap $(date +%H:%M:%S)] $*"; }

@@ -36,3 +36,8 @@ if(MURK_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+option(MURK_BUILD_BENCH "Build the C++ micro-benchmarks in bench/" ON)
+if(MURK_BUILD_BENCH AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
+  add_subdirectory(bench)
+endif()

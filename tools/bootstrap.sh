@@ -18,7 +18,7 @@ say() { echo "[bootstrap $(date +%H:%M:%S)] $*"; }
 APT_PACKAGES=(
   build-essential cmake ninja-build pkg-config ccache
   libopenvdb-dev libboost-iostreams-dev libembree-dev libopenimageio-dev
-  libopenexr-dev libtbb-dev libgtest-dev nlohmann-json3-dev libopenvdb-tools
+  libopenexr-dev libtbb-dev libgtest-dev nlohmann-json3-dev libopenvdb-tools libnanoflann-dev
   python3 python3-venv python3-dev
 )
 

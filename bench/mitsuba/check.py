@@ -27,7 +27,7 @@ sys.path.insert(0, HERE)
 import murk2mitsuba  # noqa: E402
 
 MURK = os.environ.get("MURK", os.path.join(HERE, "..", "..", "build", "tools", "murk"))
-DEFAULT_SCENES = ["fog", "glass", "inside", "cloud", "cloud_xf"]
+DEFAULT_SCENES = ["fog", "glass", "inside", "cloud", "cloud_xf", "blocks", "furnace"]
 
 
 def ensure_inputs():
@@ -35,6 +35,9 @@ def ensure_inputs():
     vdb = os.path.join(HERE, "out", "cloud48.vdb")
     if not os.path.exists(vdb):
         subprocess.run([MURK, "gen-cloud", vdb, "--resolution", "48"], check=True)
+    blocks = os.path.join(HERE, "out", "blocks.vdb")
+    if not os.path.exists(blocks):
+        subprocess.run([sys.executable, os.path.join(HERE, "make_blocks_vdb.py"), blocks], check=True)
 
 
 def render_murk(scene, out, spp, seed):
@@ -61,8 +64,12 @@ def main():
     ap.add_argument("--json", default=os.path.join(HERE, "out", "results.json"))
     a = ap.parse_args()
 
+    if not os.access(MURK, os.X_OK):
+        sys.exit(f"check.py: murk binary not found at {MURK} (build it, or set MURK=/path/to/murk)")
     import mitsuba as mi
     mi.set_variant("scalar_rgb")
+    print("murk:", subprocess.run([MURK, "--version"], capture_output=True, text=True).stdout.strip(),
+          "| mitsuba:", mi.__version__, "scalar_rgb")
     ensure_inputs()
     results = []
     failed = False
@@ -83,8 +90,13 @@ def main():
             failed = True
             continue
         t1 = time.time()
-        mk1 = render_murk(path, os.path.join(HERE, "out", f"{tag}.murk1.exr"), spp, 1)
-        mk2 = render_murk(path, os.path.join(HERE, "out", f"{tag}.murk2.exr"), spp, 2)
+        try:
+            mk1 = render_murk(path, os.path.join(HERE, "out", f"{tag}.murk1.exr"), spp, 1)
+            mk2 = render_murk(path, os.path.join(HERE, "out", f"{tag}.murk2.exr"), spp, 2)
+        except (OSError, subprocess.CalledProcessError) as e:
+            print(f"{tag:10s} murk render failed: {e}")
+            failed = True
+            continue
         t2 = time.time()
         mi.Bitmap(((mi1 + mi2) / 2).astype(np.float32)).write(os.path.join(HERE, "out", f"{tag}.mitsuba.exr"))
         img_k, mean_k, se_k, vk = stats(mk1, mk2)

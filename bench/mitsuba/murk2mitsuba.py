@@ -29,6 +29,12 @@ import sys
 import numpy as np
 
 
+# Half-width of the texel margin around the voxel centres; 0.5 is right (texel
+# centres on voxel centres).  Only for experiments: 0.0 reproduces the
+# half-voxel-off mapping [i_min, i_max].
+GRID_MARGIN = 0.5
+
+
 class Unsupported(Exception):
     pass
 
@@ -258,8 +264,8 @@ def to_mitsuba(scene_path, spp=None, seed=0, channel=None, rr_depth=None):
             dens, lo, hi, I2W = _load_vdb(path, m.get("grid", "density"))
             Mscene = murk_transform(m.get("transform"), name + ".transform")
             world_from_index = Mscene @ I2W
-            box_lo = lo - 0.5
-            box_hi = hi + 0.5
+            box_lo = lo - GRID_MARGIN
+            box_hi = hi + GRID_MARGIN
             ds = float(m.get("density_scale", 1.0))
             # Mitsuba VolumeGrid wants [z, y, x, channels]
             data = np.ascontiguousarray(dens.transpose(2, 1, 0)[..., None] * ds, dtype=np.float32)

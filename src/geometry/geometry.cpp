@@ -158,7 +158,9 @@ Geometry::Geometry(const SceneDesc& sd) : impl_(std::make_unique<Impl>()) {
     I.tris.push_back(std::move(t));
   }
 
-  I.device = rtcNewDevice("threads=1");  // we call Embree from our own threads
+  // No "threads=N": Embree would install a TBB global_control that caps the
+  // whole process (our render threads included) at N threads.
+  I.device = rtcNewDevice(nullptr);
   if (!I.device) fail("cannot create an Embree device (error ", int(rtcGetDeviceError(nullptr)), ")");
   I.scene = rtcNewScene(I.device);
   rtcSetSceneBuildQuality(I.scene, RTC_BUILD_QUALITY_HIGH);

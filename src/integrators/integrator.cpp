@@ -2,6 +2,7 @@
 
 #include "core/error.h"
 #include "integrators/path.h"
+#include "integrators/photon.h"
 #include "render/scene.h"
 
 namespace murk {
@@ -9,9 +10,7 @@ namespace murk {
 std::unique_ptr<Integrator> makeIntegrator(const Scene& scene) {
   const std::string& name = scene.desc.render.integrator;
   if (name == "path") return std::make_unique<PathIntegrator>(scene);
-  if (name == "photon")
-    fail(scene.desc.sourceName, ": render.integrator: \"photon\" is not implemented yet in this build; "
-         "use \"path\" (e.g. --set render.integrator=path)");
+  if (name == "photon") return std::make_unique<PhotonIntegrator>(scene);
   fail(scene.desc.sourceName, ": render.integrator: unknown integrator \"", name, "\"");
 }
 

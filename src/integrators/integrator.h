@@ -21,6 +21,9 @@ struct ThreadState {
   uint64_t cameraPaths = 0;
   uint64_t scatterEvents = 0;  // real collisions in media
   uint64_t nanSamples = 0;
+  // Photon integrator: ray-marcher steps and photon lookups.
+  uint64_t marchRays = 0, marchSteps = 0, marchMaxSteps = 0, marchRejected = 0;
+  uint64_t lookups = 0, lookupPhotons = 0;
 };
 
 struct RadianceSample {

@@ -93,6 +93,61 @@ bool Lights::sample(const Vec3& p, double uSelect, double u1, double u2, LightSa
   return false;
 }
 
+namespace {
+RGB lightPower(const LightDesc& l, double radius) {
+  const double disk = kPi * radius * radius;
+  switch (l.type) {
+    case LightDesc::Type::Point: return l.intensity * (4 * kPi);
+    case LightDesc::Type::Quad: return l.radiance * (kPi * length(cross(l.u, l.v)));
+    case LightDesc::Type::Directional: return l.irradiance * disk;
+    case LightDesc::Type::Environment: return l.radiance * (4 * kPi * disk);
+  }
+  return RGB(0.0);
+}
+}  // namespace
+
+RGB Lights::totalPower() const {
+  RGB p(0.0);
+  for (const LightDesc& l : lights_) p += lightPower(l, radius_);
+  return p;
+}
+
+bool Lights::emitPhoton(double uSel, double u1, double u2, double u3, double u4, PhotonRay* out) const {
+  if (lights_.empty()) return false;
+  int li = 0;
+  while (li + 1 < int(cdf_.size()) && uSel >= cdf_[li]) ++li;
+  const LightDesc& l = lights_[li];
+  const double sel = prob_[li];
+  if (sel <= 0) return false;
+  out->light = li;
+  out->flux = lightPower(l, radius_) / sel;
+  switch (l.type) {
+    case LightDesc::Type::Point:
+      out->ray = Ray{l.position, sampleUniformSphere(u1, u2)};
+      return true;
+    case LightDesc::Type::Quad: {
+      const Vec3 n = normalize(cross(l.u, l.v));
+      const Vec3 local = sampleCosineHemisphere(u3, u4);
+      const Vec3 p = l.corner + l.u * u1 + l.v * u2;
+      const Vec3 d = Frame(n).toWorld(local);
+      out->ray = Ray{p + n * (1e-6 * (1 + length(p))), d};
+      return true;
+    }
+    case LightDesc::Type::Directional:
+    case LightDesc::Type::Environment: {
+      // Environment photons travel along uniform directions; both start on a
+      // disk of the bounding sphere's radius, just outside it.
+      const Vec3 d = l.type == LightDesc::Type::Directional ? l.direction : sampleUniformSphere(u3, u4);
+      const Frame f(d);
+      const double r = radius_ * std::sqrt(u1), phi = 2 * kPi * u2;
+      const Vec3 o = center_ - d * (radius_ * 1.001) + f.s * (r * std::cos(phi)) + f.t * (r * std::sin(phi));
+      out->ray = Ray{o, d};
+      return true;
+    }
+  }
+  return false;
+}
+
 RGB Lights::quadEmission(int li, const Vec3& d) const {
   const LightDesc& l = lights_[li];
   return dot(cross(l.u, l.v), d) < 0 ? l.radiance : RGB(0.0);

@@ -19,6 +19,14 @@ struct LightSample {
   int light = -1;
 };
 
+// A photon leaving a light: flux is the light's power divided by its
+// selection probability (divide by the number emitted to get per-photon flux).
+struct PhotonRay {
+  Ray ray;
+  RGB flux;
+  int light = -1;
+};
+
 class Lights {
  public:
   // bounds: the finite region that matters (surfaces, media, camera), used
@@ -44,6 +52,13 @@ class Lights {
   // Scene bounding sphere used for directional and environment power.
   Vec3 sceneCenter() const { return center_; }
   double sceneRadius() const { return radius_; }
+  // Samples a photon in proportion to the lights' power (point: uniform
+  // directions; quad: uniform area, cosine directions; directional and
+  // environment: a disk covering the scene's bounding sphere).
+  bool emitPhoton(double uSel, double u1, double u2, double u3, double u4, PhotonRay* out) const;
+  // Total emitted power, per channel (W), as emitPhoton distributes it.
+  RGB totalPower() const;
+
   // Power estimate per light (average over channels), W.
   double power(int li) const { return power_[li]; }
 

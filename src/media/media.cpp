@@ -4,64 +4,46 @@
 
 namespace murk {
 
-namespace {
+MajorantIterator::MajorantIterator(const MediaSystem& media, const Ray& r, double tMax, MediaContext& ctx)
+    : media_(media), ctx_(ctx), n_(int(media.size())), tMax_(tMax) {
+  for (int i = 0; i < n_; ++i) {
+    media_.medium(i).beginSegments(r, 0.0, tMax, &cursors_[i]);
+    valid_[i] = media_.medium(i).nextSegment(&cursors_[i], ctx.states[i].get(), &cur_[i]);
+  }
+}
 
-// Merges the majorant pieces of several media into pieces of their sum.
-class CombinedSegments {
- public:
-  CombinedSegments(const std::vector<std::unique_ptr<Medium>>& media, const Ray& r, double tMax,
-                   MediaContext& ctx)
-      : media_(media), ctx_(ctx), n_(int(media.size())), tMax_(tMax) {
+bool MajorantIterator::next(MajorantSegment* out) {
+  for (;;) {
+    if (t_ >= tMax_) return false;
+    double end = tMax_, start = kInfinity;
+    bool any = false;
     for (int i = 0; i < n_; ++i) {
-      media_[i]->beginSegments(r, 0.0, tMax, &cursors_[i]);
-      valid_[i] = media_[i]->nextSegment(&cursors_[i], ctx.states[i].get(), &cur_[i]);
+      while (valid_[i] && cur_[i].t1 <= t_)
+        valid_[i] = media_.medium(i).nextSegment(&cursors_[i], ctx_.states[i].get(), &cur_[i]);
+      if (valid_[i]) { any = true; start = std::min(start, std::max(t_, cur_[i].t0)); }
     }
-  }
-  // Next piece [t0, t1) with non-zero majorant; false when none is left.
-  bool next(MajorantSegment* out) {
-    for (;;) {
-      if (t_ >= tMax_) return false;
-      double end = tMax_, start = kInfinity;
-      bool any = false;
-      for (int i = 0; i < n_; ++i) {
-        while (valid_[i] && cur_[i].t1 <= t_)
-          valid_[i] = media_[i]->nextSegment(&cursors_[i], ctx_.states[i].get(), &cur_[i]);
-        if (valid_[i]) { any = true; start = std::min(start, std::max(t_, cur_[i].t0)); }
-      }
-      if (!any) return false;
-      t_ = start;  // skip the gap where no medium has a piece
-      double maj = 0;
-      RGB sigmaT(0.0);
-      bool exact = true;
-      for (int i = 0; i < n_; ++i) {
-        if (!valid_[i]) continue;
-        if (cur_[i].t0 > t_) { end = std::min(end, cur_[i].t0); continue; }
-        end = std::min(end, cur_[i].t1);
-        maj += cur_[i].sigmaMaj;
-        exact = exact && cur_[i].exact;
-        sigmaT += cur_[i].sigmaT;
-      }
-      out->t0 = t_;
-      out->t1 = end;
-      out->sigmaMaj = maj;
-      out->exact = exact;
-      out->sigmaT = sigmaT;
-      t_ = end;
-      if (maj > 0 && out->t1 > out->t0) return true;
+    if (!any) return false;
+    t_ = start;  // skip the gap where no medium has a piece
+    double maj = 0;
+    RGB sigmaT(0.0);
+    bool exact = true;
+    for (int i = 0; i < n_; ++i) {
+      if (!valid_[i]) continue;
+      if (cur_[i].t0 > t_) { end = std::min(end, cur_[i].t0); continue; }
+      end = std::min(end, cur_[i].t1);
+      maj += cur_[i].sigmaMaj;
+      exact = exact && cur_[i].exact;
+      sigmaT += cur_[i].sigmaT;
     }
+    out->t0 = t_;
+    out->t1 = end;
+    out->sigmaMaj = maj;
+    out->exact = exact;
+    out->sigmaT = sigmaT;
+    t_ = end;
+    if (maj > 0 && out->t1 > out->t0) return true;
   }
-
- private:
-  const std::vector<std::unique_ptr<Medium>>& media_;
-  MediaContext& ctx_;
-  int n_;
-  double tMax_, t_ = 0;
-  SegmentCursor cursors_[MediaSystem::kMaxMedia];
-  MajorantSegment cur_[MediaSystem::kMaxMedia];
-  bool valid_[MediaSystem::kMaxMedia] = {};
-};
-
-}  // namespace
+}
 
 void MediaSystem::add(std::unique_ptr<Medium> m) {
   if (media_.size() >= size_t(kMaxMedia)) fail("at most ", kMaxMedia, " media are supported");
@@ -108,7 +90,7 @@ FreeFlight MediaSystem::sampleFreeFlight(const Ray& r, double tMax, RNG& rng, Me
   FreeFlight f;
   if (media_.empty()) return f;
   ++ctx.flights;
-  CombinedSegments segs(media_, r, tMax, ctx);
+  MajorantIterator segs(*this, r, tMax, ctx);
   MajorantSegment seg;
   while (segs.next(&seg)) {
     const double sigmaMaj = seg.sigmaMaj;
@@ -150,7 +132,7 @@ RGB MediaSystem::transmittance(const Ray& r, double tMax, RNG& rng, MediaContext
   RGB T(1.0);
   if (media_.empty()) return T;
   ++ctx.flights;
-  CombinedSegments segs(media_, r, tMax, ctx);
+  MajorantIterator segs(*this, r, tMax, ctx);
   MajorantSegment seg;
   while (segs.next(&seg)) {
     if (seg.exact) {
@@ -180,6 +162,12 @@ RGB MediaSystem::transmittance(const Ray& r, double tMax, RNG& rng, MediaContext
     if (T.maxComponent() <= 0) return RGB(0.0);
   }
   return T;
+}
+
+double MediaSystem::featureSize() const {
+  double h = kInfinity;
+  for (const auto& m : media_) h = std::min(h, m->featureSize());
+  return h;
 }
 
 size_t MediaSystem::memoryBytes() const {

@@ -27,9 +27,29 @@ struct FreeFlight {
   const PhaseFunction* phase = nullptr;
 };
 
-class MediaSystem {
+class MediaSystem;
+
+// Walks the sum of all media's majorants along a ray: pieces [t0, t1) with
+// non-zero majorant, in order; the gaps between them are empty space.
+class MajorantIterator {
  public:
   static constexpr int kMaxMedia = 16;
+  MajorantIterator(const MediaSystem& media, const Ray& r, double tMax, MediaContext& ctx);
+  bool next(MajorantSegment* out);
+
+ private:
+  const MediaSystem& media_;
+  MediaContext& ctx_;
+  int n_;
+  double tMax_, t_ = 0;
+  SegmentCursor cursors_[kMaxMedia];
+  MajorantSegment cur_[kMaxMedia];
+  bool valid_[kMaxMedia] = {};
+};
+
+class MediaSystem {
+ public:
+  static constexpr int kMaxMedia = MajorantIterator::kMaxMedia;
   void add(std::unique_ptr<Medium> m);
   bool empty() const { return media_.empty(); }
   size_t size() const { return media_.size(); }
@@ -55,6 +75,7 @@ class MediaSystem {
   RGB transmittance(const Ray& r, double tMax, RNG& rng, MediaContext& ctx) const;
 
   size_t memoryBytes() const;
+  double featureSize() const;  // smallest voxel edge of any medium
 
  private:
   std::vector<std::unique_ptr<Medium>> media_;

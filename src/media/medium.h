@@ -56,6 +56,9 @@ class Medium {
   virtual bool nextSegment(SegmentCursor* c, MediumThreadState* ts,
                            MajorantSegment* out) const = 0;
   virtual std::string describe() const = 0;
+  // Smallest length over which the coefficients vary (a voxel edge), or
+  // infinity for constant media; march defaults derive from it.
+  virtual double featureSize() const { return kInfinity; }
   virtual size_t memoryBytes() const { return 0; }
 
  private:

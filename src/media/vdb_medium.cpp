@@ -137,6 +137,15 @@ class VdbMedium final : public Medium {
                   majorant_->activeVoxelCount(), " majorant cells)");
   }
   size_t memoryBytes() const override { return density_->memUsage() + majorant_->memUsage(); }
+  double featureSize() const override {
+    double h = kInfinity;
+    for (int a = 0; a < 3; ++a) {
+      Vec3 e(0.0);
+      e[a] = 1;
+      h = std::min(h, length(indexToWorld_.vector(e)));
+    }
+    return h;
+  }
 
  private:
   void buildMajorant() {

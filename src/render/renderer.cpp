@@ -86,6 +86,12 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
     res.stats.nanSamples += ts.nanSamples;
     res.stats.trackingSteps += ts.media->trackingSteps;
     res.stats.flights += ts.media->flights;
+    res.stats.marchRays += ts.marchRays;
+    res.stats.marchSteps += ts.marchSteps;
+    res.stats.marchMaxSteps = std::max(res.stats.marchMaxSteps, ts.marchMaxSteps);
+    res.stats.marchRejected += ts.marchRejected;
+    res.stats.lookups += ts.lookups;
+    res.stats.lookupPhotons += ts.lookupPhotons;
   }
   res.stats.peakRssBytes = peakRssBytes();
   res.settings = integrator.effectiveSettings();

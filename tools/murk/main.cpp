@@ -176,6 +176,12 @@ int cmdRender(const std::vector<std::string>& args) {
       {"murk:threads", std::to_string(res.stats.threads)},
   };
   for (const auto& [k, v] : res.integratorStats) meta["murk:stats:" + k] = v;
+  meta["murk:stats:march_rays"] = std::to_string(res.stats.marchRays);
+  meta["murk:stats:march_steps_mean"] = strCat(double(res.stats.marchSteps) / std::max<uint64_t>(1, res.stats.marchRays));
+  meta["murk:stats:march_steps_max"] = std::to_string(res.stats.marchMaxSteps);
+  meta["murk:stats:photon_lookups"] = std::to_string(res.stats.lookups);
+  meta["murk:stats:photons_per_lookup"] = strCat(double(res.stats.lookupPhotons) / std::max<uint64_t>(1, res.stats.lookups));
+  meta["murk:stats:samples_per_second"] = strCat(double(res.stats.samples) / std::max(1e-9, res.stats.renderSeconds));
   writeImage(output, res.image, meta);
   if (!preview.empty()) writeImage(preview, res.image);
 
@@ -197,6 +203,18 @@ int cmdRender(const std::vector<std::string>& args) {
                   (unsigned long long)s.flights, double(s.trackingSteps) / std::max<uint64_t>(1, s.flights),
                   (unsigned long long)s.scatterEvents);
     o << line;
+    if (s.marchRays) {
+      std::snprintf(line, sizeof line, "  ray marcher    %llu rays, mean %.1f steps (max %llu), %llu halvings\n",
+                    (unsigned long long)s.marchRays, double(s.marchSteps) / double(s.marchRays),
+                    (unsigned long long)s.marchMaxSteps, (unsigned long long)s.marchRejected);
+      o << line;
+    }
+    if (s.lookups) {
+      std::snprintf(line, sizeof line, "  photon lookups %llu, mean %.1f photons each\n", (unsigned long long)s.lookups,
+                    double(s.lookupPhotons) / double(s.lookups));
+      o << line;
+    }
+    for (const auto& [k, v] : res.integratorStats) o << "  " << k << " = " << v << "\n";
     o << "  peak memory    " << humanBytes(double(s.peakRssBytes)) << " (media " << humanBytes(double(scene->media.memoryBytes())) << ")\n";
     if (s.nanSamples) o << "  WARNING        " << s.nanSamples << " samples were NaN/Inf and were dropped\n";
     if (verbosity > 1) {

@@ -1,0 +1,391 @@
+#include "integrators/photon.h"
+
+#include <chrono>
+#include <sstream>
+
+#include "core/error.h"
+#include "core/progress.h"
+#include "materials/bsdf.h"
+#include "render/scene.h"
+
+namespace murk {
+
+PhotonSettings resolvePhotonSettings(const Scene& scene) {
+  const SceneDesc& d = scene.desc;
+  const RenderDesc& r = d.render;
+  PhotonSettings s;
+  bool mediaScatter = false;
+  for (const MediumDesc& m : d.media) mediaScatter |= m.sigmaS.maxComponent() > 0 && m.densityScale > 0;
+  bool diffuse = false, specular = false;
+  for (const ShapeDesc& sh : d.shapes) {
+    if (isSpecular(scene.material(sh.material))) specular = true;
+    else diffuse = true;
+  }
+  s.finalGatherRays = r.finalGatherRays;
+  s.volumeDirectExplicit = r.volumeDirect == "explicit";
+  const bool fg = s.finalGatherRays > 0;
+  // Defaults, then explicit budgets; a map the scene cannot use is never built.
+  auto pick = [](const std::optional<int64_t>& v, int64_t def) { return v ? *v : def; };
+  s.budget[kDirect] = diffuse && fg ? pick(r.photonsDirect, 100000) : 0;
+  s.budget[kIndirect] = diffuse ? pick(r.photonsIndirect, 200000) : 0;
+  s.budget[kCaustic] = diffuse && specular ? pick(r.photonsCaustic, 100000) : 0;
+  s.budget[kVolume] = mediaScatter ? pick(r.photonsVolume, 400000) : 0;
+  s.budget[kVolumeCaustic] = mediaScatter && specular ? pick(r.photonsVolumeCaustic, 100000) : 0;
+  // Final-gather rays need single-scattered light too, which explicit mode
+  // otherwise leaves to shadow rays: keep those photons in their own map.
+  s.budget[kVolumeDirect] = mediaScatter && fg && s.volumeDirectExplicit ? std::max<int64_t>(1, s.budget[kVolume] / 2) : 0;
+  if (!s.volumeDirectExplicit) s.budget[kVolumeDirect] = 0;
+  s.k = r.gatherK;
+  const double R = scene.lights->sceneRadius();
+  const double h = scene.media.featureSize();
+  s.maxRadius = r.gatherMaxRadius ? *r.gatherMaxRadius : std::max(0.03 * R, std::isfinite(h) ? 3 * h : 0.0);
+  s.resample = r.resample;
+  s.adaptive = r.marchMode == "adaptive";
+  // Steps start at 4 voxels and may shrink to half a voxel or grow to 32
+  // (homogeneous media: 1/25 of the scene radius). Kernel-estimate noise at
+  // k = 64 is ~1/sqrt(k) = 12%, so the step control needs a tolerance above
+  // that or it halves on noise alone: 0.25 by default.
+  const double base = std::isfinite(h) ? h : R / 100;
+  s.step = r.marchStep ? *r.marchStep : 4 * base;
+  s.minStep = r.marchMinStep ? *r.marchMinStep : std::min(s.step, 0.5 * base);
+  s.maxStep = r.marchMaxStep ? *r.marchMaxStep : std::max(s.step, 32 * base);
+  if (s.minStep > s.step) s.minStep = s.step;
+  if (s.maxStep < s.step) s.maxStep = s.step;
+  s.tolerance = r.marchTolerance ? *r.marchTolerance : 0.25;
+  s.maxDepth = r.maxDepth;
+  return s;
+}
+
+size_t resamplePhotons(std::vector<Photon>& photons, uint64_t seed) {
+  if (photons.empty()) return 0;
+  double mean = 0;
+  for (const Photon& p : photons) mean += p.flux().luminance();
+  mean /= double(photons.size());
+  if (!(mean > 0)) return 0;
+  std::vector<Photon> kept;
+  kept.reserve(photons.size());
+  for (size_t i = 0; i < photons.size(); ++i) {
+    Photon p = photons[i];
+    const double lum = p.flux().luminance();
+    if (lum < mean) {
+      const double q = std::max(0.0, lum) / mean;
+      RNG rng(hashValues(seed, 0x7265736dULL, i));
+      if (!(rng.uniform() < q)) continue;
+      for (float& c : p.power) c = float(c / q);
+    }
+    kept.push_back(p);
+  }
+  const size_t removed = photons.size() - kept.size();
+  photons.swap(kept);
+  return removed;
+}
+
+PhotonIntegrator::PhotonIntegrator(const Scene& scene) : scene_(scene), s_(resolvePhotonSettings(scene)) {}
+
+void PhotonIntegrator::preprocess(int threads, bool progress) {
+  PhotonTraceSettings ts;
+  ts.budget = s_.budget;
+  ts.volumeDirectInGlobal = !s_.volumeDirectExplicit;
+  ts.maxDepth = s_.maxDepth;
+  ts.seed = scene_.desc.render.seed;
+  PhotonTraceResult tr = tracePhotons(scene_, ts, threads);
+  traceSeconds_ = tr.seconds;
+  totalEmitted_ = tr.totalEmitted;
+  emitted_ = tr.emitted;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int k = 0; k < kNumMaps; ++k) {
+    if (s_.resample) resampledAway_[k] = resamplePhotons(tr.photons[k], ts.seed + uint64_t(k));
+    if (!tr.photons[k].empty()) maps_[k].build(std::move(tr.photons[k]), s_.maxRadius);
+  }
+  buildSeconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+std::map<std::string, std::string> PhotonIntegrator::effectiveSettings() const {
+  std::map<std::string, std::string> m;
+  m["integrator"] = "photon";
+  for (int k = 0; k < kNumMaps; ++k) m[std::string("photons.") + mapName(k)] = std::to_string(s_.budget[k]);
+  m["gather.k"] = std::to_string(s_.k);
+  m["gather.max_radius"] = strCat(s_.maxRadius);
+  m["final_gather.rays"] = std::to_string(s_.finalGatherRays);
+  m["resample"] = s_.resample ? "true" : "false";
+  m["march.mode"] = s_.adaptive ? "adaptive" : "fixed";
+  m["march.step"] = strCat(s_.step);
+  m["march.min_step"] = strCat(s_.minStep);
+  m["march.max_step"] = strCat(s_.maxStep);
+  m["march.tolerance"] = strCat(s_.tolerance);
+  m["volume_direct"] = s_.volumeDirectExplicit ? "explicit" : "photons";
+  m["max_depth"] = std::to_string(s_.maxDepth);
+  return m;
+}
+
+std::map<std::string, std::string> PhotonIntegrator::statistics() const {
+  std::map<std::string, std::string> m;
+  m["photons.emitted"] = std::to_string(totalEmitted_);
+  size_t mem = 0;
+  for (int k = 0; k < kNumMaps; ++k) {
+    if (s_.budget[k] == 0) continue;
+    const std::string n = mapName(k);
+    m["photons." + n + ".stored"] = std::to_string(maps_[k].size());
+    m["photons." + n + ".emitted"] = std::to_string(emitted_[k]);
+    if (s_.resample) m["photons." + n + ".resampled_away"] = std::to_string(resampledAway_[k]);
+    mem += maps_[k].memoryBytes();
+  }
+  m["photons.memory_bytes"] = std::to_string(mem);
+  m["photons.trace_seconds"] = strCat(traceSeconds_);
+  m["photons.build_seconds"] = strCat(buildSeconds_);
+  return m;
+}
+
+RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, const PhaseFunction& ph,
+                                     ThreadState& ts) const {
+  const PhotonMap& map = maps_[kind];
+  if (map.empty()) return RGB(0.0);
+  thread_local Neighbors nb;
+  map.knn(x, s_.k, s_.maxRadius, &nb);
+  ++ts.lookups;
+  ts.lookupPhotons += nb.size();
+  if (nb.size() == 0) return RGB(0.0);
+  // With fewer than k photons inside max_radius the volume is the whole ball.
+  const double r2 = int(nb.size()) >= s_.k ? double(nb.dist2.back()) : s_.maxRadius * s_.maxRadius;
+  if (!(r2 > 0)) return RGB(0.0);
+  RGB sum(0.0);
+  for (size_t i = 0; i < nb.size(); ++i) {
+    const Photon& p = map[nb.index[i]];
+    sum += p.flux() * ph.eval(dot(p.direction(), -d));
+  }
+  return sum / (4.0 / 3.0 * kPi * r2 * std::sqrt(r2));
+}
+
+RGB PhotonIntegrator::surfaceEstimate(int kind, const Vec3& x, const Vec3& ng, const Vec3& wo,
+                                      const RGB& albedo, ThreadState& ts) const {
+  const PhotonMap& map = maps_[kind];
+  if (map.empty()) return RGB(0.0);
+  thread_local Neighbors nb;
+  map.knn(x, s_.k, s_.maxRadius, &nb);
+  ++ts.lookups;
+  ts.lookupPhotons += nb.size();
+  if (nb.size() == 0) return RGB(0.0);
+  const double r2 = int(nb.size()) >= s_.k ? double(nb.dist2.back()) : s_.maxRadius * s_.maxRadius;
+  if (!(r2 > 0)) return RGB(0.0);
+  const double side = dot(wo, ng);
+  RGB sum(0.0);
+  for (size_t i = 0; i < nb.size(); ++i) {
+    const Photon& p = map[nb.index[i]];
+    if (dot(p.direction(), ng) * side < 0) sum += p.flux();  // arrived on the viewer's side
+  }
+  return albedo * sum * (kInvPi / (kPi * r2));
+}
+
+RGB PhotonIntegrator::shadow(const Vec3& origin, const Vec3& p, const LightSample& ls, RNG& rng,
+                             ThreadState& ts) const {
+  Ray r{origin, ls.wi};
+  double tMax = kInfinity;
+  if (!std::isinf(ls.dist)) {
+    const Vec3 d = p + ls.wi * ls.dist - origin;
+    const double len = length(d);
+    r.d = d / len;
+    tMax = len * (1 - 1e-5);
+  }
+  ++ts.rays;
+  if (scene_.geometry->occluded(r, tMax)) return RGB(0.0);
+  return scene_.media.transmittance(r, tMax, rng, *ts.media);
+}
+
+RGB PhotonIntegrator::directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng,
+                                    const MaterialDesc& m, RNG& rng, ThreadState& ts) const {
+  LightSample ls;
+  const double uSel = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
+  if (!scene_.lights->sample(p, uSel, u1, u2, &ls)) return RGB(0.0);
+  const RGB f = evalDiffuse(m, wo, ls.wi, ns, ng);
+  if (f.isBlack()) return RGB(0.0);
+  const RGB Tr = shadow(offsetRayOrigin(p, ng, ls.wi), p, ls, rng, ts);
+  return f * ls.Li * Tr / ls.pdf;
+}
+
+RGB PhotonIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, const RGB& sigmaS,
+                                   RNG& rng, ThreadState& ts) const {
+  LightSample ls;
+  const double uSel = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
+  if (!scene_.lights->sample(p, uSel, u1, u2, &ls)) return RGB(0.0);
+  const double f = ph.eval(dot(ls.wi, d));
+  if (f <= 0) return RGB(0.0);
+  const RGB Tr = shadow(p, p, ls, rng, ts);
+  return sigmaS * ls.Li * Tr * (f / ls.pdf);
+}
+
+RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool gatherRay, RNG& rng,
+                            ThreadState& ts, RGB* Tout) const {
+  const MediaSystem& media = scene_.media;
+  RGB T(1.0), L(0.0);
+  *Tout = T;
+  if (media.empty()) return L;
+  ++ts.marchRays;
+  uint64_t steps = 0;
+  MajorantIterator it(media, r, tMax, *ts.media);
+  MajorantSegment seg;
+  // Photon-based in-scattering at x: what the step control looks at, as it
+  // is smooth (shadow-ray estimates are noisy and would force tiny steps).
+  auto photonSource = [&](const Vec3& x, const PhaseFunction& ph) {
+    RGB S = volumeEstimate(kVolume, x, r.d, ph, ts) + volumeEstimate(kVolumeCaustic, x, r.d, ph, ts);
+    if (gatherRay) S += volumeEstimate(kVolumeDirect, x, r.d, ph, ts);  // empty unless explicit + FG
+    return S;
+  };
+  const double h0 = gatherRay ? s_.maxStep : s_.step;
+  bool first = true;
+  double h = h0;
+  double prevKey = -1;
+  int agree = 0;
+  while (it.next(&seg)) {
+    double t = seg.t0;
+    if (first) {  // jittered first step
+      t += rng.uniform() * std::min(h, seg.t1 - seg.t0);
+      first = false;
+    }
+    while (t < seg.t1) {
+      // h is the nominal step; the segment end may truncate this one step
+      // without shrinking the next.
+      double hs = std::min(h, seg.t1 - t);
+      if (!(hs > 1e-12 * (1 + std::abs(t)))) break;
+      RGB sigmaA, sigmaS, S;
+      Vec3 x;
+      double key = 0;
+      const PhaseFunction* ph = nullptr;
+      bool halved = false;
+      for (;;) {
+        x = r.at(t + 0.5 * hs);
+        media.coefficients(x, *ts.media, &sigmaA, &sigmaS);
+        ph = &media.phaseAt(x, *ts.media);
+        S = sigmaS.maxComponent() > 0 ? photonSource(x, *ph) : RGB(0.0);
+        key = S.luminance() + (sigmaA + sigmaS).average();
+        if (!s_.adaptive || prevKey < 0 || hs <= s_.minStep * 1.0000001) break;
+        const double diff = std::abs(key - prevKey) / std::max({key, prevKey, 1e-12});
+        if (diff <= s_.tolerance) break;
+        // Halve until the change from the previous point is within tolerance.
+        ++ts.marchRejected;
+        hs = std::max(s_.minStep, 0.5 * hs);
+        halved = true;
+      }
+      if (s_.adaptive) {
+        if (halved) h = hs;
+        const double diff = prevKey < 0 ? 0 : std::abs(key - prevKey) / std::max({key, prevKey, 1e-12});
+        agree = diff <= s_.tolerance ? agree + 1 : 0;
+        if (agree >= 3) {  // the last three points agree: double
+          h = std::min(s_.maxStep, 2 * h);
+          agree = 0;
+        }
+      }
+      prevKey = key;
+      if (explicitDirect && sigmaS.maxComponent() > 0) S += directMedium(x, r.d, *ph, sigmaS, rng, ts);
+      // Exact integral of a constant source over the step: S (1 - e^{-sigma_t h}) / sigma_t.
+      const RGB sigmaT = sigmaA + sigmaS;
+      RGB stepT, w;
+      for (int c = 0; c < 3; ++c) {
+        const double tau = sigmaT[c] * hs;
+        stepT[c] = std::exp(-tau);
+        w[c] = tau > 1e-8 ? (1 - stepT[c]) / sigmaT[c] : hs;
+      }
+      L += T * S * w;
+      T *= stepT;
+      t += hs;
+      ++steps;
+      if (T.maxComponent() < 1e-4) {  // opaque: Russian roulette on the rest
+        if (rng.uniform() < 0.5) {
+          T = RGB(0.0);
+          break;
+        }
+        T *= 2.0;
+      }
+    }
+    if (T.isBlack()) break;
+  }
+  ts.marchSteps += steps;
+  ts.marchMaxSteps = std::max(ts.marchMaxSteps, steps);
+  *Tout = T;
+  return L;
+}
+
+RGB PhotonIntegrator::finalGather(const Vec3& p, const Vec3& ns, const Vec3& ng, const Vec3& wo,
+                                  const MaterialDesc& m, RNG& rng, ThreadState& ts) const {
+  RGB sum(0.0);
+  const int n = s_.finalGatherRays;
+  for (int i = 0; i < n; ++i) {
+    BSDFSample bs;
+    const double uc = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
+    if (!sampleBSDF(m, wo, ns, ng, uc, u1, u2, TransportMode::Radiance, &bs)) continue;
+    RGB beta = bs.weight;  // albedo (cosine sampling)
+    Ray ray{offsetRayOrigin(p, ng, bs.wi), bs.wi};
+    for (int bounce = 0; bounce < 4; ++bounce) {
+      SurfaceHit hit;
+      ++ts.rays;
+      const bool hitSurface = scene_.geometry->intersect(ray, kInfinity, &hit);
+      RGB T;
+      sum += beta * march(ray, hitSurface ? hit.t : kInfinity, false, true, rng, ts, &T);
+      beta *= T;
+      // Lights and the sky seen by gather rays are direct light, done explicitly.
+      if (!hitSurface || hit.light >= 0 || beta.isBlack()) break;
+      const MaterialDesc& m2 = scene_.material(hit.material);
+      if (m2.type == MaterialDesc::Type::Diffuse) {
+        const Vec3 wo2 = -ray.d;
+        RGB Ls = surfaceEstimate(kIndirect, hit.p, hit.ng, wo2, m2.albedo, ts) +
+                 surfaceEstimate(kCaustic, hit.p, hit.ng, wo2, m2.albedo, ts);
+        Ls += s_.budget[kDirect] > 0 ? surfaceEstimate(kDirect, hit.p, hit.ng, wo2, m2.albedo, ts)
+                                     : directSurface(hit.p, wo2, hit.ns, hit.ng, m2, rng, ts);
+        sum += beta * Ls;
+        break;
+      }
+      BSDFSample b2;
+      const double a = rng.uniform(), b = rng.uniform(), c = rng.uniform();
+      if (!sampleBSDF(m2, -ray.d, hit.ns, hit.ng, a, b, c, TransportMode::Radiance, &b2)) break;
+      beta *= b2.weight;
+      ray = Ray{offsetRayOrigin(hit.p, hit.ng, b2.wi), b2.wi};
+    }
+  }
+  return n > 0 ? sum / double(n) : sum;
+}
+
+RadianceSample PhotonIntegrator::Li(const Ray& cameraRay, RNG& rng, ThreadState& ts) const {
+  const Lights& lights = *scene_.lights;
+  RadianceSample out;
+  RGB L(0.0), beta(1.0);
+  Ray ray = cameraRay;
+  ++ts.cameraPaths;
+  for (int depth = 0;; ++depth) {
+    SurfaceHit hit;
+    ++ts.rays;
+    const bool hitSurface = scene_.geometry->intersect(ray, kInfinity, &hit);
+    RGB T;
+    L += beta * march(ray, hitSurface ? hit.t : kInfinity, s_.volumeDirectExplicit, false, rng, ts, &T);
+    if (depth == 0) out.alpha = hitSurface ? 1.0 : 1.0 - T.average();
+    beta *= T;
+    if (beta.isBlack()) break;
+    if (!hitSurface) {
+      if (lights.hasEnvironment()) L += beta * lights.environmentRadiance();
+      break;
+    }
+    if (hit.light >= 0) {
+      L += beta * lights.quadEmission(hit.light, ray.d);
+      break;
+    }
+    if (depth >= s_.maxDepth) break;
+    const MaterialDesc& m = scene_.material(hit.material);
+    const Vec3 wo = -ray.d;
+    if (m.type == MaterialDesc::Type::Diffuse) {
+      RGB Ls = directSurface(hit.p, wo, hit.ns, hit.ng, m, rng, ts);
+      Ls += surfaceEstimate(kCaustic, hit.p, hit.ng, wo, m.albedo, ts);
+      if (s_.finalGatherRays > 0) Ls += finalGather(hit.p, hit.ns, hit.ng, wo, m, rng, ts);
+      else Ls += surfaceEstimate(kIndirect, hit.p, hit.ng, wo, m.albedo, ts);
+      L += beta * Ls;
+      break;
+    }
+    // Specular surfaces are followed (one Fresnel-chosen branch per sample).
+    BSDFSample bs;
+    const double uc = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
+    if (!sampleBSDF(m, wo, hit.ns, hit.ng, uc, u1, u2, TransportMode::Radiance, &bs)) break;
+    beta *= bs.weight;
+    ray = Ray{offsetRayOrigin(hit.p, hit.ng, bs.wi), bs.wi};
+  }
+  out.L = L;
+  return out;
+}
+
+}  // namespace murk

@@ -1,0 +1,86 @@
+// Volumetric photon mapping (Jensen & Christensen 1998) with lrt's surface
+// maps, as the seed report describes it: photon tracing into five maps, then
+// a camera pass with an adaptive ray marcher (Blasi, Le Saec & Schlick 1993
+// style step control) that gathers volume photons, explicit direct light,
+// caustics from the caustic map, and indirect light from the global maps or
+// by final gathering. Optional lrt-style resampling of the maps.
+#pragma once
+
+#include <array>
+#include <memory>
+
+#include "integrators/integrator.h"
+#include "lights/lights.h"
+#include "photons/photon_map.h"
+#include "photons/photon_tracer.h"
+
+namespace murk {
+
+struct PhotonSettings {
+  std::array<int64_t, kNumMaps> budget{};
+  int k = 64;
+  double maxRadius = 0;
+  int finalGatherRays = 0;
+  bool resample = false;
+  bool adaptive = true;
+  double step = 0, minStep = 0, maxStep = 0, tolerance = 0.05;
+  bool volumeDirectExplicit = true;
+  int maxDepth = 64;
+};
+
+// Effective settings from the scene: explicit keys where given, otherwise
+// derived from what the scene contains (no map the scene cannot use).
+PhotonSettings resolvePhotonSettings(const Scene& scene);
+
+// lrt's resamplePhotons: photons dimmer than the map's mean luminance survive
+// with probability lum / mean and are brightened by its inverse, so expected
+// power is kept; returns the number removed.
+size_t resamplePhotons(std::vector<Photon>& photons, uint64_t seed);
+
+class PhotonIntegrator final : public Integrator {
+ public:
+  explicit PhotonIntegrator(const Scene& scene);
+  std::string name() const override { return "photon"; }
+  void preprocess(int threads, bool progress) override;
+  RadianceSample Li(const Ray& cameraRay, RNG& rng, ThreadState& ts) const override;
+  std::map<std::string, std::string> effectiveSettings() const override;
+  std::map<std::string, std::string> statistics() const override;
+
+  const PhotonSettings& settings() const { return s_; }
+  const PhotonMap& map(int kind) const { return maps_[kind]; }
+
+  // In-scattered radiance gathered along r over (0, tMax) by the ray
+  // marcher, already attenuated; *T receives the transmittance to tMax.
+  // explicitDirect: single scattering by shadow rays at each step; gatherRay:
+  // a final-gather ray (coarser steps, photons only, including the
+  // single-scattering photons kept for it).
+  RGB march(const Ray& r, double tMax, bool explicitDirect, bool gatherRay, RNG& rng, ThreadState& ts,
+            RGB* T) const;
+  // Volume radiance estimate: sum_p p(cos) dPhi_p / (4/3 pi r^3), i.e. the
+  // in-scattered radiance sigma_s * integral(p L_i) at x towards -d
+  // (photons are stored at scattering events; Jensen & Christensen 1998, eq. 10
+  // times sigma_s).
+  RGB volumeEstimate(int kind, const Vec3& x, const Vec3& d, const PhaseFunction& ph, ThreadState& ts) const;
+  // Surface radiance estimate: f_r sum_p dPhi_p / (pi r^2) (Jensen 1996).
+  RGB surfaceEstimate(int kind, const Vec3& p, const Vec3& ng, const Vec3& wo, const RGB& albedo,
+                      ThreadState& ts) const;
+
+ private:
+  RGB directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng, const MaterialDesc& m,
+                    RNG& rng, ThreadState& ts) const;
+  RGB directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, const RGB& sigmaS, RNG& rng,
+                   ThreadState& ts) const;
+  RGB shadow(const Vec3& origin, const Vec3& p, const LightSample& ls, RNG& rng, ThreadState& ts) const;
+  RGB finalGather(const Vec3& p, const Vec3& ns, const Vec3& ng, const Vec3& wo, const MaterialDesc& m,
+                  RNG& rng, ThreadState& ts) const;
+
+  const Scene& scene_;
+  PhotonSettings s_;
+  std::array<PhotonMap, kNumMaps> maps_;
+  std::array<int64_t, kNumMaps> emitted_{};
+  std::array<size_t, kNumMaps> resampledAway_{};
+  int64_t totalEmitted_ = 0;
+  double traceSeconds_ = 0, buildSeconds_ = 0;
+};
+
+}  // namespace murk

@@ -1,0 +1,219 @@
+// Photon mapping: emitted power, resampling, the volume radiance estimate
+// against a closed form, the adaptive marcher, and convergence of the photon
+// integrator to the path-traced reference.
+#include <gtest/gtest.h>
+
+#include "integrators/photon.h"
+#include "lights/lights.h"
+#include "test_util.h"
+
+using namespace murk;
+using namespace murk::test;
+
+namespace {
+
+std::unique_ptr<Scene> sceneFromJson(const std::string& json, const std::string& dir) {
+  return buildScene(parseSceneText(json, "test.json", dir));
+}
+
+double rmse(const Image& a, const Image& b) {
+  double s = 0;
+  for (size_t i = 0; i < a.rgb.size(); ++i) s += sqr(double(a.rgb[i]) - b.rgb[i]);
+  return std::sqrt(s / a.rgb.size());
+}
+
+}  // namespace
+
+// The mean flux of emitted photons equals the total power of the lights.
+TEST(PhotonEmission, EmittedPowerEqualsLightPower) {
+  std::vector<LightDesc> lights(4);
+  lights[0].type = LightDesc::Type::Point;
+  lights[0].position = Vec3(0, 1, 0);
+  lights[0].intensity = RGB(2, 3, 4);
+  lights[1].type = LightDesc::Type::Quad;
+  lights[1].corner = Vec3(-1, 2, -1);
+  lights[1].u = Vec3(2, 0, 0);
+  lights[1].v = Vec3(0, 0, 1);
+  lights[1].radiance = RGB(5);
+  lights[2].type = LightDesc::Type::Directional;
+  lights[2].direction = normalize(Vec3(1, -1, 0));
+  lights[2].irradiance = RGB(1.5);
+  lights[3].type = LightDesc::Type::Environment;
+  lights[3].radiance = RGB(0.2, 0.1, 0.05);
+  BBox b;
+  b.expand(Vec3(-2, -2, -2));
+  b.expand(Vec3(2, 2, 2));
+  const Lights L(lights, b);
+  const double R = L.sceneRadius();
+  const RGB expect = RGB(2, 3, 4) * (4 * kPi) + RGB(5) * (kPi * 2) + RGB(1.5) * (kPi * R * R) +
+                     RGB(0.2, 0.1, 0.05) * (4 * kPi * kPi * R * R);
+  RNG rng(1);
+  const int n = 400000;
+  RGB sum(0.0);
+  int quadFront = 0, quadTotal = 0;
+  for (int i = 0; i < n; ++i) {
+    PhotonRay pr;
+    ASSERT_TRUE(L.emitPhoton(rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), &pr));
+    sum += pr.flux;
+    if (L.desc(pr.light).type == LightDesc::Type::Quad) {
+      ++quadTotal;
+      quadFront += dot(pr.ray.d, cross(lights[1].u, lights[1].v)) > 0;
+    }
+  }
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(sum[c] / n / expect[c], 1.0, 0.01) << "channel " << c;
+  EXPECT_NEAR(L.totalPower().r / expect.r, 1.0, 1e-12);
+  EXPECT_GT(quadTotal, 1000);
+  EXPECT_EQ(quadFront, quadTotal);  // quad lights emit from their front only
+}
+
+// Resampling removes dim photons but keeps the total power in expectation.
+TEST(PhotonResample, KeepsPowerInExpectation) {
+  RNG rng(2);
+  std::vector<Photon> ph(200000);
+  double before = 0;
+  for (auto& p : ph) {
+    const float v = float(rng.uniform() * rng.uniform() * 2);
+    for (int c = 0; c < 3; ++c) { p.p[c] = 0; p.power[c] = v * (1 + 0.1f * c); p.dir[c] = 0; }
+    before += p.flux().luminance();
+  }
+  std::vector<Photon> copy = ph;
+  const size_t removed = resamplePhotons(copy, 9);
+  double after = 0;
+  for (const auto& p : copy) after += p.flux().luminance();
+  EXPECT_GT(removed, ph.size() / 5);
+  EXPECT_NEAR(after / before, 1.0, 0.01);
+}
+
+// Infinite homogeneous medium, isotropic point light of power Phi, single
+// scattering only (max_depth 1): photons stored at first collisions have
+// density sigma_s * phi_0(r), phi_0 = Phi e^{-sigma_t r} / (4 pi r^2), so the
+// volume estimate must approach sigma_s Phi e^{-sigma_t r} / (16 pi^2 r^2).
+TEST(PhotonVolumeEstimate, ConvergesToClosedFormInInfiniteMedium) {
+  const std::string dir = tempDir();
+  const double I = 10, sigmaS = 0.4, sigmaT = 0.5;  // sigma_a = 0.1
+  auto json = [&](int64_t n) {
+    return std::string("{\"camera\": {\"position\": [0, 0, 5], \"look_at\": [0, 0, 0], \"resolution\": [4, 4]},"
+                       "\"lights\": [{\"type\": \"point\", \"position\": [0, 0, 0], \"intensity\": 10}],"
+                       "\"media\": [{\"type\": \"homogeneous\", \"sigma_a\": 0.1, \"sigma_s\": 0.4}],"
+                       "\"render\": {\"integrator\": \"photon\", \"max_depth\": 1, \"volume_direct\": \"photons\","
+                       "\"photons\": {\"volume\": ") + std::to_string(n) +
+           "}, \"gather\": {\"k\": 200, \"max_radius\": 0.5}}}";
+  };
+  const double Phi = 4 * kPi * I;
+  const double radii[] = {0.5, 1.0, 2.0};
+  double err[2] = {0, 0};
+  for (int run = 0; run < 2; ++run) {
+    auto scene = sceneFromJson(json(run == 0 ? 20000 : 80000), dir);
+    PhotonIntegrator pi(*scene);
+    pi.preprocess(2, false);
+    ThreadState ts;
+    ts.media = scene->media.makeContext();
+    RNG rng(3);
+    double e2 = 0;
+    int n = 0;
+    for (double r : radii) {
+      for (int q = 0; q < 40; ++q) {  // average over directions on the sphere of radius r
+        const Vec3 x = sampleUniformSphere(rng.uniform(), rng.uniform()) * r;
+        const RGB est = pi.volumeEstimate(kVolume, x, Vec3(0, 0, 1), PhaseFunction::isotropic(), ts);
+        const double expect = sigmaS * Phi * std::exp(-sigmaT * r) / (16 * kPi * kPi * r * r);
+        e2 += sqr(est.r / expect - 1);
+        ++n;
+      }
+    }
+    err[run] = std::sqrt(e2 / n);
+  }
+  EXPECT_LT(err[1], 0.25) << "relative RMS error at 80k photons";
+  EXPECT_LT(err[1], err[0] * 0.8) << "error must fall with 4x photons: " << err[0] << " -> " << err[1];
+}
+
+// The photon integrator approaches the path-traced reference as photons grow,
+// on a small cloud-and-floor scene; all options give finite images.
+TEST(PhotonIntegrator, ApproachesPathReferenceAndOptionsRun) {
+  const std::string dir = tempDir();
+  writeGrids(dir + "/ball.vdb", {[] {
+    initVdb();
+    auto g = openvdb::FloatGrid::create(0.0f);
+    auto acc = g->getAccessor();
+    for (int x = -10; x <= 10; ++x)
+      for (int y = -10; y <= 10; ++y)
+        for (int z = -10; z <= 10; ++z) {
+          const double r = std::sqrt(double(x * x + y * y + z * z)) / 10;
+          if (r < 1) acc.setValue(openvdb::Coord(x, y, z), float(1 - r * r));
+        }
+    g->setTransform(openvdb::math::Transform::createLinearTransform(0.05));
+    g->setName("density");
+    return g;
+  }()});
+  auto json = [&](const std::string& render) {
+    return std::string("{\"camera\": {\"position\": [0, 0.3, 2.2], \"look_at\": [0, 0, 0], \"fov\": 40, \"resolution\": [24, 18]},"
+                       "\"lights\": [{\"type\": \"point\", \"position\": [1, 1.5, 1], \"intensity\": 3}],"
+                       "\"shapes\": [{\"type\": \"quad\", \"corner\": [-3, -0.6, 3], \"u\": [6, 0, 0], \"v\": [0, 0, -6]}],"
+                       "\"media\": [{\"type\": \"vdb\", \"file\": \"ball.vdb\", \"sigma_s\": 8, \"sigma_a\": 1}],"
+                       "\"render\": {") + render + "}}";
+  };
+  const RenderResult ref = renderJson(json("\"integrator\": \"path\", \"spp\": 256"), dir);
+  const RenderResult lo = renderJson(json("\"integrator\": \"photon\", \"spp\": 16, \"photons\": {\"volume\": 5000, \"indirect\": 5000}"), dir);
+  const RenderResult hi = renderJson(json("\"integrator\": \"photon\", \"spp\": 16, \"photons\": {\"volume\": 80000, \"indirect\": 80000}"), dir);
+  const double eLo = rmse(lo.image, ref.image), eHi = rmse(hi.image, ref.image);
+  EXPECT_LT(eHi, eLo * 0.85) << "photon error must fall with 16x photons: " << eLo << " -> " << eHi;
+  const ImageStats sr = imageStats(ref.image), sh = imageStats(hi.image);
+  EXPECT_NEAR(sh.mean[0] / sr.mean[0], 1.0, 0.1) << "photon image mean vs path reference";
+
+  for (const char* opt : {"\"final_gather\": {\"rays\": 4}", "\"resample\": true", "\"march\": {\"mode\": \"fixed\", \"step\": 0.05}",
+                          "\"volume_direct\": \"photons\"", "\"photons\": {\"volume\": 10, \"indirect\": 10}",
+                          "\"gather\": {\"k\": 1, \"max_radius\": 0.01}"}) {
+    std::string render = std::string("\"integrator\": \"photon\", \"spp\": 2, ") + opt;
+    if (std::string(opt).find("photons") == std::string::npos)
+      render += ", \"photons\": {\"volume\": 4000, \"indirect\": 4000, \"direct\": 2000}";
+    const RenderResult r = renderJson(json(render), dir);
+    for (float v : r.image.rgb) ASSERT_TRUE(std::isfinite(v)) << opt;
+    EXPECT_EQ(r.stats.nanSamples, 0u) << opt;
+  }
+}
+
+// The adaptive marcher spends fewer steps than a fixed step of the same
+// smallest size, at a comparable error; on a pathological grid it never
+// exceeds the bound length / min_step (+ one per segment).
+TEST(RayMarcher, AdaptiveSavesStepsAndStaysBounded) {
+  const std::string dir = tempDir();
+  initVdb();
+  // A smooth slab with one sharp feature, and a noise grid.
+  auto smooth = openvdb::FloatGrid::create(0.0f);
+  auto noisy = openvdb::FloatGrid::create(0.0f);
+  RNG rng(4);
+  {
+    auto a = smooth->getAccessor();
+    auto b = noisy->getAccessor();
+    for (int x = 0; x < 64; ++x)
+      for (int y = -8; y < 8; ++y)
+        for (int z = -8; z < 8; ++z) {
+          a.setValue(openvdb::Coord(x, y, z), float(x > 40 && x < 44 ? 4.0 : 0.5 + 0.3 * std::sin(x * 0.1)));
+          b.setValue(openvdb::Coord(x, y, z), float(rng.uniform() * 2));
+        }
+  }
+  for (auto g : {smooth, noisy}) g->setTransform(openvdb::math::Transform::createLinearTransform(0.05));
+  smooth->setName("density");
+  noisy->setName("density");
+  writeGrids(dir + "/smooth.vdb", {smooth});
+  writeGrids(dir + "/noisy.vdb", {noisy});
+  auto json = [&](const char* file, const std::string& march) {
+    return std::string("{\"camera\": {\"position\": [-1, 0, 0], \"look_at\": [1, 0, 0], \"fov\": 2, \"resolution\": [4, 4]},"
+                       "\"lights\": [{\"type\": \"directional\", \"direction\": [0, -1, 0], \"irradiance\": 2}],"
+                       "\"media\": [{\"type\": \"vdb\", \"file\": \"") + file + "\", \"sigma_s\": 2, \"sigma_a\": 0.2}],"
+           "\"render\": {\"integrator\": \"photon\", \"spp\": 16, \"max_depth\": 4, \"photons\": {\"volume\": 20000},"
+           "\"march\": " + march + "}}";
+  };
+  const RenderResult fine = renderJson(json("smooth.vdb", "{\"mode\": \"fixed\", \"step\": 0.005}"), dir);
+  const RenderResult fixed = renderJson(json("smooth.vdb", "{\"mode\": \"fixed\", \"step\": 0.0125}"), dir);
+  const RenderResult adapt = renderJson(json("smooth.vdb", "{\"mode\": \"adaptive\", \"step\": 0.05, \"min_step\": 0.0125, \"max_step\": 0.2, \"tolerance\": 0.1}"), dir);
+  EXPECT_LT(adapt.stats.marchSteps, fixed.stats.marchSteps * 0.8);
+  const double eFixed = rmse(fixed.image, fine.image), eAdapt = rmse(adapt.image, fine.image);
+  const double scale = imageStats(fine.image).mean[0];
+  EXPECT_LT(eAdapt, std::max(2.0 * eFixed, 0.05 * scale)) << eFixed << " vs " << eAdapt;
+
+  const RenderResult patho = renderJson(json("noisy.vdb", "{\"mode\": \"adaptive\", \"step\": 0.05, \"min_step\": 0.01, \"max_step\": 0.4, \"tolerance\": 0.0001}"), dir);
+  // The grid spans 3.2 + 2 voxels of ramp along the ray: at most 330 steps at min_step, plus segment ends.
+  const uint64_t bound = uint64_t((64 + 2) * 0.05 / 0.01) + 20;
+  EXPECT_LE(patho.stats.marchMaxSteps, bound);
+  for (float v : patho.image.rgb) ASSERT_TRUE(std::isfinite(v));
+}

@@ -95,7 +95,22 @@ void PhotonIntegrator::preprocess(int threads, bool progress) {
   const auto t0 = std::chrono::steady_clock::now();
   for (int k = 0; k < kNumMaps; ++k) {
     if (s_.resample) resampledAway_[k] = resamplePhotons(tr.photons[k], ts.seed + uint64_t(k));
-    if (!tr.photons[k].empty()) maps_[k].build(std::move(tr.photons[k]), s_.maxRadius);
+    if (tr.photons[k].empty()) continue;
+    // Cells near the k-NN radius keep queries cheap: start at the gather
+    // radius, then rescale until a cell holds about k/2 photons (volume maps
+    // fill cells as h^3, surface maps as h^2).
+    const double dim = (k == kVolume || k == kVolumeCaustic || k == kVolumeDirect) ? 3.0 : 2.0;
+    const double target = std::max(4.0, 0.5 * s_.k);
+    double h = s_.maxRadius;
+    std::vector<Photon> photons = std::move(tr.photons[k]);
+    for (int iter = 0;; ++iter) {
+      maps_[k].build(photons, h);
+      const double occupancy = double(maps_[k].size()) / double(std::max<size_t>(1, maps_[k].cellCount()));
+      if (iter == 3 || (occupancy < 4 * target && occupancy > target / 8)) break;
+      h = std::min(s_.maxRadius, h * std::pow(target / occupancy, 1.0 / dim));
+      if (h == maps_[k].cellSize()) break;
+    }
+    cellSize_[k] = maps_[k].cellSize();
   }
   buildSeconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -127,6 +142,7 @@ std::map<std::string, std::string> PhotonIntegrator::statistics() const {
     const std::string n = mapName(k);
     m["photons." + n + ".stored"] = std::to_string(maps_[k].size());
     m["photons." + n + ".emitted"] = std::to_string(emitted_[k]);
+    m["photons." + n + ".cell_size"] = strCat(cellSize_[k]);
     if (s_.resample) m["photons." + n + ".resampled_away"] = std::to_string(resampledAway_[k]);
     mem += maps_[k].memoryBytes();
   }

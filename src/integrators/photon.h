@@ -79,6 +79,7 @@ class PhotonIntegrator final : public Integrator {
   std::array<PhotonMap, kNumMaps> maps_;
   std::array<int64_t, kNumMaps> emitted_{};
   std::array<size_t, kNumMaps> resampledAway_{};
+  std::array<double, kNumMaps> cellSize_{};
   int64_t totalEmitted_ = 0;
   double traceSeconds_ = 0, buildSeconds_ = 0;
 };

@@ -524,6 +524,10 @@ void PhotonMap::radius(const Vec3& x, double r, Neighbors* out) const {
   emit(search.sorted(), out);
 }
 
+size_t PhotonMap::cellCount() const {
+  return index_ && !index_->cellStart.empty() ? index_->cellStart.size() - 1 : 0;
+}
+
 size_t PhotonMap::memoryBytes() const {
   size_t bytes = photons_.capacity() * sizeof(Photon);
   if (index_)

@@ -57,6 +57,7 @@ class PhotonMap {
   void radius(const Vec3& x, double r, Neighbors* out) const;
 
   size_t memoryBytes() const;
+  size_t cellCount() const;  // occupied cells
 
  private:
   struct Index;

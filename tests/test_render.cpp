@@ -259,3 +259,31 @@ TEST(Surfaces, ObjMeshWithTransformShadesLikeAPlane) {
     EXPECT_NE(std::string(e.what()).find("shapes[0]"), std::string::npos) << e.what();
   }
 }
+
+// Albedo-a furnace: with sigma_t fixed and sigma_s = a sigma_t, a render of
+// depth m is the polynomial sum_{n<=m} a^n X_n, where X_n is the n-th
+// scattering order at albedo 1 and sum_n X_n = 1 (the white furnace). At
+// max_depth 1 this gives L(a) = X_0 + a (L(1) - X_0), with X_0 = L(0).
+TEST(Furnace, AlbedoScalesEachScatteringOrder) {
+  const std::string dir = tempDir();
+  writeBall(dir, 12, 0.05);
+  auto render = [&](double a, int depth) {
+    const double sigmaT = 5;
+    const std::string json = std::string("{") + camera("[0, 0, 3]", "[0, 0, 0]", 16, 16, 20) +
+        ", \"lights\": [{\"type\": \"environment\", \"radiance\": 1}]"
+        ", \"media\": [{\"type\": \"vdb\", \"file\": \"ball.vdb\", \"sigma_s\": " + std::to_string(a * sigmaT) +
+        ", \"sigma_a\": " + std::to_string((1 - a) * sigmaT) + "}]"
+        ", \"render\": {\"integrator\": \"path\", \"spp\": 256, \"max_depth\": " + std::to_string(depth) + "}}";
+    return imageStats(renderJson(json, dir).image);
+  };
+  const ImageStats x0 = render(0.0, 1), one = render(1.0, 1), half = render(0.5, 1);
+  // Spatial variation cancels in the identity; per-pixel noise is what is left.
+  // Seeds are shared, so use a conservative bound from each image's noise.
+  const double expect = x0.mean[0] + 0.5 * (one.mean[0] - x0.mean[0]);
+  EXPECT_NEAR(half.mean[0], expect, 0.01 * expect);
+  EXPECT_GT(one.mean[0] - x0.mean[0], 0.1);  // single scattering is really there
+  // Full depth at albedo 0.5 lies between single scattering and the white furnace.
+  const ImageStats full = render(0.5, 1000);
+  EXPECT_GT(full.mean[0], half.mean[0]);
+  EXPECT_LT(full.mean[0], 1.0);
+}

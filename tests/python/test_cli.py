@@ -102,3 +102,30 @@ def test_output_folder_missing_is_an_error(murk_bin, tmp_path):
     scene = write_scene(tmp_path, SMALL_SCENE)
     r = run(murk_bin, "render", str(scene), "-o", str(tmp_path / "no" / "such" / "dir.exr"), "-q")
     assert r.returncode == 1 and "does not exist" in r.stderr
+
+
+def test_compare_reports_metrics_and_rejects_mismatched_sizes(murk_bin, tmp_path):
+    scene = write_scene(tmp_path, SMALL_SCENE)
+    a, b = tmp_path / "a.exr", tmp_path / "b.exr"
+    assert run(murk_bin, "render", str(scene), "-o", str(a), "-q", "--seed", "1").returncode == 0
+    assert run(murk_bin, "render", str(scene), "-o", str(b), "-q", "--seed", "2").returncode == 0
+    r = run(murk_bin, "compare", str(a), str(a), "--json")
+    assert r.returncode == 0, r.stderr
+    same = json.loads(r.stdout)
+    assert same["rmse"] == 0 and same["ssim"] == 1
+    diff = json.loads(run(murk_bin, "compare", str(a), str(b), "--json").stdout)
+    assert diff["rmse"] > 0 and diff["relmse"] > 0 and diff["mae"] > 0 and diff["ssim"] < 1
+    big = dict(SMALL_SCENE, camera=dict(SMALL_SCENE["camera"], resolution=[20, 12]))
+    c = tmp_path / "c.exr"
+    assert run(murk_bin, "render", str(write_scene(tmp_path, big, "big.json")), "-o", str(c), "-q").returncode == 0
+    r = run(murk_bin, "compare", str(a), str(c))
+    assert r.returncode == 1 and "sizes differ" in r.stderr
+
+
+def test_photon_integrator_runs_from_cli(murk_bin, tmp_path):
+    scene = dict(SMALL_SCENE, media=[{"type": "homogeneous", "min": [-1, -1, -1], "max": [1, 1, 1], "sigma_s": 0.5}],
+                 render={"integrator": "photon", "spp": 1, "photons": {"volume": 2000, "indirect": 2000}})
+    p = write_scene(tmp_path, scene)
+    r = run(murk_bin, "render", str(p), "-o", str(tmp_path / "p.exr"))
+    assert r.returncode == 0, r.stderr
+    assert "photons.volume.stored" in r.stderr and "ray marcher" in r.stderr

@@ -12,6 +12,8 @@
 #include <vector>
 
 #include "core/error.h"
+#include "image/image.h"
+#include "image/metrics.h"
 #include "integrators/integrator.h"
 #include "media/procedural.h"
 #include "media/vdb_medium.h"
@@ -53,6 +55,7 @@ const char* kMainHelp =
     "  render SCENE.json -o OUT.exr   render a scene\n"
     "  info FILE.vdb                  list the grids of a VDB file\n"
     "  gen-cloud OUT.vdb              write the procedural test cloud\n"
+    "  compare A.exr B.exr            error metrics of A against reference B\n"
     "\n"
     "options: --help (also after a command), --version\n"
     "exit codes: 0 success, 1 bad input or failed render, 2 bad command line\n";
@@ -255,6 +258,40 @@ int cmdInfo(const std::vector<std::string>& args) {
   return 0;
 }
 
+const char* kCompareHelp =
+    "usage: murk compare A.exr B.exr [--json]\n"
+    "\n"
+    "Error of image A against the reference B: RMSE, relative MSE (mean of\n"
+    "(a-b)^2 / (b^2 + 0.01) over pixels and channels), mean absolute error, and\n"
+    "SSIM of the luminance (clamped to [0,1]). --json prints one JSON object.\n";
+
+int cmdCompare(const std::vector<std::string>& args) {
+  std::vector<std::string> files;
+  bool json = false;
+  for (const auto& a : args) {
+    if (a == "-h" || a == "--help") { std::fputs(kCompareHelp, stdout); return 0; }
+    else if (a == "--json") json = true;
+    else if (!a.empty() && a[0] == '-') throw UsageError("unknown option " + a + " (see murk compare --help)");
+    else files.push_back(a);
+  }
+  if (files.size() != 2) throw UsageError("murk compare needs two images: A.exr B.exr");
+  const Image a = readImage(files[0]), b = readImage(files[1]);
+  const ImageMetrics m = compareImages(a, b, files[0], files[1]);
+  if (json) {
+    std::printf("{\"a\": \"%s\", \"b\": \"%s\", \"width\": %d, \"height\": %d, \"rmse\": %.9g, \"relmse\": %.9g, "
+                "\"mae\": %.9g, \"ssim\": %.9g, \"mean_a\": %.9g, \"mean_b\": %.9g, \"nonfinite_a\": %ld, "
+                "\"nonfinite_b\": %ld}\n",
+                jsonEscape(files[0]).c_str(), jsonEscape(files[1]).c_str(), a.width, a.height, m.rmse, m.relMSE, m.mae,
+                m.ssim, m.meanA, m.meanB, m.nonFiniteA, m.nonFiniteB);
+  } else {
+    std::printf("%s against %s (%dx%d)\n  rmse    %.6g\n  relmse  %.6g\n  mae     %.6g\n  ssim    %.6f\n"
+                "  means   %.6g vs %.6g\n",
+                files[0].c_str(), files[1].c_str(), a.width, a.height, m.rmse, m.relMSE, m.mae, m.ssim, m.meanA, m.meanB);
+    if (m.nonFiniteA || m.nonFiniteB) std::printf("  non-finite values: %ld in A, %ld in B\n", m.nonFiniteA, m.nonFiniteB);
+  }
+  return 0;
+}
+
 int cmdGenCloud(const std::vector<std::string>& args) {
   std::string path;
   CloudParams p;
@@ -290,6 +327,7 @@ int main(int argc, char** argv) {
     if (cmd == "render") return cmdRender(rest);
     if (cmd == "info") return cmdInfo(rest);
     if (cmd == "gen-cloud") return cmdGenCloud(rest);
+    if (cmd == "compare") return cmdCompare(rest);
     throw UsageError("unknown command \"" + cmd + "\" (see murk --help)");
   } catch (const UsageError& e) {
     std::fprintf(stderr, "murk: %s\n", e.what());

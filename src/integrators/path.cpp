@@ -1,5 +1,7 @@
 #include "integrators/path.h"
 
+#include "integrators/shadow.h"
+
 #include "core/error.h"
 #include "materials/bsdf.h"
 #include "render/scene.h"
@@ -12,23 +14,6 @@ std::map<std::string, std::string> PathIntegrator::effectiveSettings() const {
   return {{"integrator", "path"}, {"max_depth", std::to_string(maxDepth_)}};
 }
 
-RGB PathIntegrator::shadow(const Vec3& origin, const Vec3& p, const LightSample& ls, RNG& rng,
-                           ThreadState& ts) const {
-  Ray r{origin, ls.wi};
-  double tMax = kInfinity;
-  if (!std::isinf(ls.dist)) {
-    // Aim from the (offset) origin at the sampled light point and stop just
-    // short of it: quad lights are geometry too.
-    const Vec3 d = p + ls.wi * ls.dist - origin;
-    const double len = length(d);
-    r.d = d / len;
-    tMax = len * (1 - 1e-5);
-  }
-  ++ts.rays;
-  if (scene_.geometry->occluded(r, tMax)) return RGB(0.0);
-  return scene_.media.transmittance(r, tMax, rng, *ts.media);
-}
-
 RGB PathIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, RNG& rng,
                                  ThreadState& ts) const {
   LightSample ls;
@@ -36,7 +21,7 @@ RGB PathIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFuncti
   if (!scene_.lights->sample(p, uSel, u1, u2, &ls)) return RGB(0.0);
   const double f = ph.eval(dot(ls.wi, d));  // cos t between light's travel directions
   if (f <= 0 || ls.Li.isBlack()) return RGB(0.0);
-  const RGB Tr = shadow(p, p, ls, rng, ts);
+  const RGB Tr = shadowTransmittance(scene_, p, p, ls, rng, ts);
   if (Tr.isBlack()) return RGB(0.0);
   const double w = ls.isDelta ? 1.0 : powerHeuristic(ls.pdf, f);
   return ls.Li * Tr * (f * w / ls.pdf);
@@ -50,7 +35,7 @@ RGB PathIntegrator::directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns,
   const MaterialDesc& m = scene_.material(material);
   const RGB f = evalDiffuse(m, wo, ls.wi, ns, ng);
   if (f.isBlack() || ls.Li.isBlack()) return RGB(0.0);
-  const RGB Tr = shadow(offsetRayOrigin(p, ng, ls.wi), p, ls, rng, ts);
+  const RGB Tr = shadowTransmittance(scene_, offsetRayOrigin(p, ng, ls.wi), p, ls, rng, ts);
   if (Tr.isBlack()) return RGB(0.0);
   const double w = ls.isDelta ? 1.0 : powerHeuristic(ls.pdf, pdfDiffuse(wo, ls.wi, ns, ng));
   return f * ls.Li * Tr * (w / ls.pdf);
@@ -73,9 +58,7 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, RNG& rng, ThreadState& t
   const MediaSystem& media = scene_.media;
   RadianceSample out;
   RGB L(0.0), beta(1.0);
-  // Product of the media's channel-pdf ratios p_c / p_hero; contributions are
-  // divided by its average (spectral MIS). Identically 1 in grey media.
-  RGB rMedium(1.0);
+  SpectralMIS spectral;
   const int hero = int(rng.uniformInt(3));
   int depth = 0;
   bool specularBounce = true;  // emitters seen directly or via delta BSDFs take full weight
@@ -96,15 +79,7 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, RNG& rng, ThreadState& t
     if (!media.empty()) {
       const FreeFlight ff = media.sampleFreeFlight(ray, tMax, rng, *ts.media, hero);
       if (ff.event == FreeFlight::Event::Absorbed) break;
-      if (!(ff.weight.r == 1 && ff.weight.g == 1 && ff.weight.b == 1)) {
-        beta *= ff.weight;
-        rMedium *= ff.weight;
-        const double avg = rMedium.average();
-        if (!(avg > 0)) break;
-        // Keep beta as the MIS-weighted throughput: f / sum_c p_c / 3.
-        beta *= 1.0 / avg;
-        rMedium *= 1.0 / avg;
-      }
+      if (!spectral.apply(ff.weight, &beta)) break;
       if (ff.event == FreeFlight::Event::Scattered) {
         ++ts.scatterEvents;
         if (++depth > maxDepth_) break;

@@ -20,8 +20,6 @@ class PathIntegrator final : public Integrator {
   RGB directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, RNG& rng, ThreadState& ts) const;
   RGB directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng, int material, RNG& rng,
                     ThreadState& ts) const;
-  // Transmittance to the light, or 0 when a surface blocks it.
-  RGB shadow(const Vec3& origin, const Vec3& p, const LightSample& ls, RNG& rng, ThreadState& ts) const;
 
   const Scene& scene_;
   int maxDepth_;

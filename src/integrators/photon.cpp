@@ -1,5 +1,7 @@
 #include "integrators/photon.h"
 
+#include "integrators/shadow.h"
+
 #include <chrono>
 #include <sstream>
 
@@ -152,18 +154,26 @@ std::map<std::string, std::string> PhotonIntegrator::statistics() const {
   return m;
 }
 
-RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, const PhaseFunction& ph,
-                                     ThreadState& ts) const {
+const Neighbors* PhotonIntegrator::gather(int kind, const Vec3& x, ThreadState& ts, double* r2) const {
   const PhotonMap& map = maps_[kind];
-  if (map.empty()) return RGB(0.0);
+  if (map.empty()) return nullptr;
   thread_local Neighbors nb;
   map.knn(x, s_.k, s_.maxRadius, &nb);
   ++ts.lookups;
   ts.lookupPhotons += nb.size();
-  if (nb.size() == 0) return RGB(0.0);
-  // With fewer than k photons inside max_radius the volume is the whole ball.
-  const double r2 = int(nb.size()) >= s_.k ? double(nb.dist2.back()) : s_.maxRadius * s_.maxRadius;
-  if (!(r2 > 0)) return RGB(0.0);
+  if (nb.size() == 0) return nullptr;
+  // With fewer than k photons inside max_radius the kernel is the whole ball.
+  *r2 = int(nb.size()) >= s_.k ? double(nb.dist2.back()) : s_.maxRadius * s_.maxRadius;
+  return *r2 > 0 ? &nb : nullptr;
+}
+
+RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, const PhaseFunction& ph,
+                                     ThreadState& ts) const {
+  const PhotonMap& map = maps_[kind];
+  double r2 = 0;
+  const Neighbors* found = gather(kind, x, ts, &r2);
+  if (!found) return RGB(0.0);
+  const Neighbors& nb = *found;
   RGB sum(0.0);
   for (size_t i = 0; i < nb.size(); ++i) {
     const Photon& p = map[nb.index[i]];
@@ -175,14 +185,10 @@ RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, con
 RGB PhotonIntegrator::surfaceEstimate(int kind, const Vec3& x, const Vec3& ng, const Vec3& wo,
                                       const RGB& albedo, ThreadState& ts) const {
   const PhotonMap& map = maps_[kind];
-  if (map.empty()) return RGB(0.0);
-  thread_local Neighbors nb;
-  map.knn(x, s_.k, s_.maxRadius, &nb);
-  ++ts.lookups;
-  ts.lookupPhotons += nb.size();
-  if (nb.size() == 0) return RGB(0.0);
-  const double r2 = int(nb.size()) >= s_.k ? double(nb.dist2.back()) : s_.maxRadius * s_.maxRadius;
-  if (!(r2 > 0)) return RGB(0.0);
+  double r2 = 0;
+  const Neighbors* found = gather(kind, x, ts, &r2);
+  if (!found) return RGB(0.0);
+  const Neighbors& nb = *found;
   const double side = dot(wo, ng);
   RGB sum(0.0);
   for (size_t i = 0; i < nb.size(); ++i) {
@@ -192,21 +198,6 @@ RGB PhotonIntegrator::surfaceEstimate(int kind, const Vec3& x, const Vec3& ng, c
   return albedo * sum * (kInvPi / (kPi * r2));
 }
 
-RGB PhotonIntegrator::shadow(const Vec3& origin, const Vec3& p, const LightSample& ls, RNG& rng,
-                             ThreadState& ts) const {
-  Ray r{origin, ls.wi};
-  double tMax = kInfinity;
-  if (!std::isinf(ls.dist)) {
-    const Vec3 d = p + ls.wi * ls.dist - origin;
-    const double len = length(d);
-    r.d = d / len;
-    tMax = len * (1 - 1e-5);
-  }
-  ++ts.rays;
-  if (scene_.geometry->occluded(r, tMax)) return RGB(0.0);
-  return scene_.media.transmittance(r, tMax, rng, *ts.media);
-}
-
 RGB PhotonIntegrator::directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng,
                                     const MaterialDesc& m, RNG& rng, ThreadState& ts) const {
   LightSample ls;
@@ -214,7 +205,7 @@ RGB PhotonIntegrator::directSurface(const Vec3& p, const Vec3& wo, const Vec3& n
   if (!scene_.lights->sample(p, uSel, u1, u2, &ls)) return RGB(0.0);
   const RGB f = evalDiffuse(m, wo, ls.wi, ns, ng);
   if (f.isBlack()) return RGB(0.0);
-  const RGB Tr = shadow(offsetRayOrigin(p, ng, ls.wi), p, ls, rng, ts);
+  const RGB Tr = shadowTransmittance(scene_, offsetRayOrigin(p, ng, ls.wi), p, ls, rng, ts);
   return f * ls.Li * Tr / ls.pdf;
 }
 
@@ -225,7 +216,7 @@ RGB PhotonIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFunc
   if (!scene_.lights->sample(p, uSel, u1, u2, &ls)) return RGB(0.0);
   const double f = ph.eval(dot(ls.wi, d));
   if (f <= 0) return RGB(0.0);
-  const RGB Tr = shadow(p, p, ls, rng, ts);
+  const RGB Tr = shadowTransmittance(scene_, p, p, ls, rng, ts);
   return sigmaS * ls.Li * Tr * (f / ls.pdf);
 }
 

@@ -70,7 +70,9 @@ class PhotonIntegrator final : public Integrator {
                     RNG& rng, ThreadState& ts) const;
   RGB directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, const RGB& sigmaS, RNG& rng,
                    ThreadState& ts) const;
-  RGB shadow(const Vec3& origin, const Vec3& p, const LightSample& ls, RNG& rng, ThreadState& ts) const;
+  // k nearest photons of map `kind` around x and the kernel radius^2; null
+  // when none. The buffer is thread-local, valid until the next call.
+  const Neighbors* gather(int kind, const Vec3& x, ThreadState& ts, double* r2) const;
   RGB finalGather(const Vec3& p, const Vec3& ns, const Vec3& ng, const Vec3& wo, const MaterialDesc& m,
                   RNG& rng, ThreadState& ts) const;
 

@@ -40,10 +40,15 @@ Lights::Lights(const std::vector<LightDesc>& lights, const BBox& bounds) {
   if (!cdf_.empty()) cdf_.back() = 1.0;
 }
 
+int Lights::select(double u) const {
+  int li = 0;
+  while (li + 1 < int(cdf_.size()) && u >= cdf_[li]) ++li;
+  return li;
+}
+
 bool Lights::sample(const Vec3& p, double uSelect, double u1, double u2, LightSample* s) const {
   if (lights_.empty()) return false;
-  int li = 0;
-  while (li + 1 < int(cdf_.size()) && uSelect >= cdf_[li]) ++li;
+  const int li = select(uSelect);
   const LightDesc& l = lights_[li];
   const double sel = prob_[li];
   if (sel <= 0) return false;
@@ -114,8 +119,7 @@ RGB Lights::totalPower() const {
 
 bool Lights::emitPhoton(double uSel, double u1, double u2, double u3, double u4, PhotonRay* out) const {
   if (lights_.empty()) return false;
-  int li = 0;
-  while (li + 1 < int(cdf_.size()) && uSel >= cdf_[li]) ++li;
+  const int li = select(uSel);
   const LightDesc& l = lights_[li];
   const double sel = prob_[li];
   if (sel <= 0) return false;

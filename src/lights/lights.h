@@ -63,6 +63,7 @@ class Lights {
   double power(int li) const { return power_[li]; }
 
  private:
+  int select(double u) const;  // light index by power, from u in [0, 1)
   std::vector<LightDesc> lights_;
   std::vector<double> power_, prob_, cdf_;
   int envIndex_ = -1;  // all environment lights merge into this one

@@ -27,6 +27,25 @@ struct FreeFlight {
   const PhaseFunction* phase = nullptr;
 };
 
+// The spectral-MIS bookkeeping of a path: rMedium is the product of the
+// media's channel-pdf ratios p_c / p_hero, kept normalised to average 1;
+// applying a free flight's weight keeps the path throughput equal to
+// f / (sum_c p_c / 3), the one-sample balance heuristic over channels.
+struct SpectralMIS {
+  RGB rMedium{1.0};
+  // Returns false when no channel can carry the path any more.
+  bool apply(const RGB& weight, RGB* throughput) {
+    if (weight.r == 1 && weight.g == 1 && weight.b == 1) return true;  // grey media
+    *throughput *= weight;
+    rMedium *= weight;
+    const double avg = rMedium.average();
+    if (!(avg > 0)) return false;
+    *throughput *= 1.0 / avg;
+    rMedium *= 1.0 / avg;
+    return true;
+  }
+};
+
 class MediaSystem;
 
 // Walks the sum of all media's majorants along a ray: pieces [t0, t1) with

@@ -41,7 +41,8 @@ void tracePath(const Scene& scene, const PhotonTraceSettings& s, int64_t e, Medi
   const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform(), u4 = rng.uniform();
   if (!scene.lights->emitPhoton(u0, u1, u2, u3, u4, &pr)) return;
   const int hero = int(rng.uniformInt(3));
-  RGB flux = pr.flux, rMedium(1.0);
+  RGB flux = pr.flux;
+  SpectralMIS spectral;
   Ray ray = pr.ray;
   bool diffuseOrVolume = false, specular = false;
   int depth = 0;
@@ -53,14 +54,7 @@ void tracePath(const Scene& scene, const PhotonTraceSettings& s, int64_t e, Medi
     if (!scene.media.empty()) {
       const FreeFlight ff = scene.media.sampleFreeFlight(ray, hitSurface ? hit.t : kInfinity, rng, mctx, hero);
       if (ff.event == FreeFlight::Event::Absorbed) return;
-      if (!(ff.weight.r == 1 && ff.weight.g == 1 && ff.weight.b == 1)) {
-        flux *= ff.weight;
-        rMedium *= ff.weight;
-        const double avg = rMedium.average();
-        if (!(avg > 0)) return;
-        flux *= 1.0 / avg;
-        rMedium *= 1.0 / avg;
-      }
+      if (!spectral.apply(ff.weight, &flux)) return;
       if (ff.event == FreeFlight::Event::Scattered) {
         if (++depth > s.maxDepth) return;
         const Vec3 p = ray.at(ff.t);

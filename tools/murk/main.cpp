@@ -19,6 +19,7 @@
 #include "media/vdb_medium.h"
 #include "render/renderer.h"
 #include "render/scene.h"
+#include "scene/frames.h"
 #include "scene/scene_desc.h"
 
 using namespace murk;
@@ -71,6 +72,9 @@ const char* kRenderHelp =
     "  --set KEY=VALUE       override any scene setting by dotted path, e.g.\n"
     "                        --set render.integrator=path --set media.0.sigma_s=[1,2,3];\n"
     "                        VALUE is JSON, or a string where it is not valid JSON\n"
+    "  --frames LIST         render a sequence: 150-159, 1-99:2 or 1,5,9; #### or %04d in -o,\n"
+    "                        --preview and the scene's VDB/mesh paths become the frame number\n"
+    "  --skip-existing       leave frames whose output exists (resume a sequence)\n"
     "  -q, --quiet           no progress bar, no summary\n"
     "  -v, --verbose         more detail in the summary\n"
     "\n"
@@ -125,37 +129,21 @@ std::string jsonEscape(const std::string& s) {
   return o;
 }
 
-int cmdRender(const std::vector<std::string>& args) {
+struct RenderJob {
   std::string scenePath, output, preview;
-  std::vector<std::string> overrides;
   int threads = 0;
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a == "-h" || a == "--help") { std::fputs(kRenderHelp, stdout); return 0; }
-    else if (a == "-o" || a == "--output") output = needValue(args, i);
-    else if (a == "--preview") preview = needValue(args, i);
-    else if (a == "--spp") { const auto v = needValue(args, i); parseInt(a, v); overrides.push_back("render.spp=" + v); }
-    else if (a == "--seed") { const auto v = needValue(args, i); parseInt(a, v); overrides.push_back("render.seed=" + v); }
-    else if (a == "--threads") { threads = int(parseInt(a, needValue(args, i))); if (threads < 0) throw UsageError("--threads must be >= 0"); }
-    else if (a == "--set") overrides.push_back(needValue(args, i));
-    else if (a == "-q" || a == "--quiet") verbosity = 0;
-    else if (a == "-v" || a == "--verbose") verbosity = 2;
-    else if (!a.empty() && a[0] == '-') throw UsageError("unknown option " + a + " (see murk render --help)");
-    else if (scenePath.empty()) scenePath = a;
-    else throw UsageError("unexpected argument \"" + a + "\"");
-  }
-  if (scenePath.empty()) throw UsageError("murk render: no scene file given (see murk render --help)");
-  if (output.empty()) throw UsageError("murk render: no output given; use -o OUT.exr");
+};
 
+// Renders one frame of an already validated description and writes it.
+void renderFrame(const SceneDesc& desc, const RenderJob& job, const std::string& output, const std::string& preview) {
   const auto wall0 = std::chrono::steady_clock::now();
-  const SceneDesc desc = loadSceneFile(scenePath, overrides);
   const auto scene = buildScene(desc);
   auto integrator = makeIntegrator(*scene);
   if (verbosity > 0)
-    logLine(strCat("rendering ", scenePath, " with ", integrator->name(), ", ", desc.camera.width, "x",
-                   desc.camera.height, " at ", desc.render.spp, " spp"));
+    logLine(strCat("rendering ", job.scenePath, " with ", integrator->name(), ", ", desc.camera.width, "x",
+                   desc.camera.height, " at ", desc.render.spp, " spp -> ", output));
   RenderOptions opt;
-  opt.threads = threads;
+  opt.threads = job.threads;
   opt.progress = verbosity > 0 && isatty(STDERR_FILENO);
   const RenderResult res = render(*scene, *integrator, opt);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
@@ -169,7 +157,7 @@ int cmdRender(const std::vector<std::string>& args) {
   settings << "}";
   std::map<std::string, std::string> meta = {
       {"murk:version", MURK_VERSION},
-      {"murk:scene_file", scenePath},
+      {"murk:scene_file", job.scenePath},
       {"murk:scene", desc.effectiveJson},
       {"murk:settings", settings.str()},
       {"murk:seed", std::to_string(desc.render.seed)},
@@ -226,7 +214,78 @@ int cmdRender(const std::vector<std::string>& args) {
     }
     std::fputs(o.str().c_str(), stderr);
   }
-  return 0;
+}
+
+int cmdRender(const std::vector<std::string>& args) {
+  RenderJob job;
+  std::vector<std::string> overrides;
+  std::string frameSpec;
+  bool skipExisting = false;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "-h" || a == "--help") { std::fputs(kRenderHelp, stdout); return 0; }
+    else if (a == "-o" || a == "--output") job.output = needValue(args, i);
+    else if (a == "--preview") job.preview = needValue(args, i);
+    else if (a == "--spp") { const auto v = needValue(args, i); parseInt(a, v); overrides.push_back("render.spp=" + v); }
+    else if (a == "--seed") { const auto v = needValue(args, i); parseInt(a, v); overrides.push_back("render.seed=" + v); }
+    else if (a == "--threads") { job.threads = int(parseInt(a, needValue(args, i))); if (job.threads < 0) throw UsageError("--threads must be >= 0"); }
+    else if (a == "--set") overrides.push_back(needValue(args, i));
+    else if (a == "--frames") frameSpec = needValue(args, i);
+    else if (a == "--skip-existing") skipExisting = true;
+    else if (a == "-q" || a == "--quiet") verbosity = 0;
+    else if (a == "-v" || a == "--verbose") verbosity = 2;
+    else if (!a.empty() && a[0] == '-') throw UsageError("unknown option " + a + " (see murk render --help)");
+    else if (job.scenePath.empty()) job.scenePath = a;
+    else throw UsageError("unexpected argument \"" + a + "\"");
+  }
+  if (job.scenePath.empty()) throw UsageError("murk render: no scene file given (see murk render --help)");
+  if (job.output.empty()) throw UsageError("murk render: no output given; use -o OUT.exr");
+
+  const SceneDesc desc = loadSceneFile(job.scenePath, overrides);
+  if (frameSpec.empty()) {
+    if (skipExisting && std::filesystem::exists(job.output)) {
+      logLine(strCat("skipping ", job.output, ": it exists"));
+      return 0;
+    }
+    renderFrame(desc, job, job.output, job.preview);
+    return 0;
+  }
+  std::vector<int> frames;
+  try {
+    frames = parseFrameList(frameSpec);
+  } catch (const Error& e) {
+    throw UsageError(e.what());
+  }
+  if (frames.size() > 1 && !hasFramePattern(job.output))
+    throw UsageError("--frames with more than one frame needs a frame pattern (#### or %04d) in -o, got \"" +
+                     job.output + "\"");
+  // Render every frame; a bad frame is reported and the others still render.
+  std::vector<std::string> failed;
+  int rendered = 0, skipped = 0;
+  for (int f : frames) {
+    const std::string out = substituteFrame(job.output, f);
+    if (skipExisting && std::filesystem::exists(out)) {
+      ++skipped;
+      if (verbosity > 1) logLine(strCat("frame ", f, ": skipping ", out, ": it exists"));
+      continue;
+    }
+    SceneDesc fd = desc;
+    for (MediumDesc& m : fd.media) m.file = substituteFrame(m.file, f);
+    for (ShapeDesc& sh : fd.shapes) sh.file = substituteFrame(sh.file, f);
+    try {
+      renderFrame(fd, job, out, job.preview.empty() ? "" : substituteFrame(job.preview, f));
+      ++rendered;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "murk: error: frame %d: %s\n", f, e.what());
+      failed.push_back(std::to_string(f));
+    }
+  }
+  std::string list;
+  for (const auto& f : failed) list += (list.empty() ? "" : ", ") + f;
+  if (verbosity > 0 || !failed.empty())
+    std::fprintf(stderr, "murk: %d frame%s rendered, %d skipped, %zu failed%s%s\n", rendered, rendered == 1 ? "" : "s",
+                 skipped, failed.size(), failed.empty() ? "" : ": ", list.c_str());
+  return failed.empty() ? 0 : kExitError;
 }
 
 int cmdInfo(const std::vector<std::string>& args) {

@@ -55,6 +55,7 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
     tbb::parallel_for(tbb::blocked_range<int>(0, tilesX * tilesY, 1), [&](const tbb::blocked_range<int>& range) {
       ThreadState& ts = states.local();
       for (int tile = range.begin(); tile != range.end(); ++tile) {
+        if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) return;
         const int x0 = (tile % tilesX) * kTile, y0 = (tile / tilesX) * kTile;
         for (int y = y0; y < std::min(H, y0 + kTile); ++y)
           for (int x = x0; x < std::min(W, x0 + kTile); ++x) {
@@ -76,6 +77,7 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
     });
   });
   progress.finish();
+  if (opt.cancel && opt.cancel->load()) throw Interrupted();
   const auto t2 = std::chrono::steady_clock::now();
   res.stats.renderSeconds = std::chrono::duration<double>(t2 - t1).count();
   res.stats.samples = uint64_t(W) * H * spp;

@@ -7,6 +7,9 @@
 #include <string>
 #include <vector>
 
+#include <atomic>
+
+#include "core/error.h"
 #include "image/image.h"
 
 namespace murk {
@@ -17,6 +20,13 @@ class Integrator;
 struct RenderOptions {
   int threads = 0;        // 0 = all cores
   bool progress = false;  // progress bar on stderr
+  // Polled between tiles; when it becomes true the render stops and throws
+  // murk::Interrupted (Ctrl-C from Python, a farm's kill request).
+  const std::atomic<bool>* cancel = nullptr;
+};
+
+struct Interrupted : Error {
+  Interrupted() : Error("render interrupted") {}
 };
 
 struct RenderStats {

@@ -41,3 +41,8 @@ option(MURK_BUILD_BENCH "Build the C++ micro-benchmarks in bench/" ON)
 if(MURK_BUILD_BENCH AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
   add_subdirectory(bench)
 endif()
+
+option(MURK_BUILD_PYTHON "Build the Python module" ON)
+if(MURK_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()

@@ -1,0 +1,126 @@
+// The fast part of the stability suite: scenes built to break methods. For
+// each, both integrators must give finite images (no NaN/Inf samples) with
+// bounded work, and the path tracer's error must fall as its budget grows.
+#include <gtest/gtest.h>
+
+#include <chrono>
+
+#include "test_util.h"
+
+using namespace murk;
+using namespace murk::test;
+
+namespace {
+
+std::string writeCloud(const std::string& dir, const char* name, bool empty = false) {
+  initVdb();
+  auto g = openvdb::FloatGrid::create(0.0f);
+  if (!empty) {
+    auto acc = g->getAccessor();
+    for (int x = -8; x <= 8; ++x)
+      for (int y = -8; y <= 8; ++y)
+        for (int z = -8; z <= 8; ++z) {
+          const double r = std::sqrt(double(x * x + y * y + z * z)) / 8;
+          if (r < 1) acc.setValue(openvdb::Coord(x, y, z), float(1 - r * r));
+        }
+  }
+  g->setTransform(openvdb::math::Transform::createLinearTransform(0.0625));
+  g->setName("density");
+  writeGrids(dir + "/" + name, {g});
+  return name;
+}
+
+struct Case {
+  const char* name;
+  std::string scene;  // JSON without the render block's closing
+};
+
+std::string sceneJson(const std::string& camera, const std::string& lights, const std::string& shapes,
+                      const std::string& media, const std::string& render) {
+  return "{\"camera\": " + camera + ", \"lights\": [" + lights + "], \"materials\": {\"glass\": {\"type\": \"glass\"}},"
+         " \"shapes\": [" + shapes + "], \"media\": [" + media + "], \"render\": {" + render + "}}";
+}
+
+const std::string kCam = "{\"position\": [0, 0.2, 2.2], \"look_at\": [0, 0, 0], \"fov\": 40, \"resolution\": [16, 12]}";
+const std::string kSun = "{\"type\": \"directional\", \"direction\": [-0.3, -1, -0.2], \"irradiance\": 3}";
+const std::string kSky = "{\"type\": \"environment\", \"radiance\": 0.3}";
+const std::string kFloor = "{\"type\": \"quad\", \"corner\": [-2, -0.6, 2], \"u\": [4, 0, 0], \"v\": [0, 0, -4]}";
+
+std::string cloud(const char* file, const std::string& extra) {
+  return std::string("{\"type\": \"vdb\", \"file\": \"") + file + "\", " + extra + "}";
+}
+
+std::vector<Case> cases() {
+  return {
+      {"dense albedo 0.99", sceneJson(kCam, kSun + "," + kSky, kFloor, cloud("c.vdb", "\"sigma_s\": 99, \"sigma_a\": 1"), "")},
+      {"thin wisp", sceneJson(kCam, kSun, kFloor, cloud("c.vdb", "\"sigma_s\": 0.05, \"sigma_a\": 0.001"), "")},
+      {"schlick 0.95", sceneJson(kCam, kSun + "," + kSky, kFloor, cloud("c.vdb", "\"sigma_s\": 10, \"phase\": {\"type\": \"schlick\", \"k\": 0.95}"), "")},
+      {"schlick -0.9", sceneJson(kCam, kSun, kFloor, cloud("c.vdb", "\"sigma_s\": 10, \"phase\": {\"type\": \"schlick\", \"k\": -0.9}"), "")},
+      {"volume caustic", sceneJson(kCam, "{\"type\": \"point\", \"position\": [0, 1.5, 0], \"intensity\": 20}",
+                                   kFloor + ", {\"type\": \"sphere\", \"center\": [0, 0.3, 0], \"radius\": 0.3, \"material\": \"glass\"}",
+                                   "{\"type\": \"homogeneous\", \"min\": [-2, -0.6, -2], \"max\": [2, 2, 2], \"sigma_s\": 0.3}", "")},
+      {"camera inside", sceneJson("{\"position\": [0, 0, 0], \"look_at\": [1, 0, 0], \"resolution\": [16, 12]}", kSun + "," + kSky, kFloor,
+                                  cloud("c.vdb", "\"sigma_s\": 5"), "")},
+      {"light inside", sceneJson(kCam, "{\"type\": \"point\", \"position\": [0, 0, 0], \"intensity\": 2}", kFloor,
+                                 cloud("c.vdb", "\"sigma_s\": 5, \"sigma_a\": 0.5"), "")},
+      {"optical depth 5000", sceneJson(kCam, kSun, kFloor, cloud("c.vdb", "\"sigma_s\": 4900, \"sigma_a\": 100"), "")},
+      {"empty grid", sceneJson(kCam, kSun + "," + kSky, kFloor, cloud("empty.vdb", "\"sigma_s\": 5"), "")},
+  };
+}
+
+std::string withRender(const std::string& scene, const std::string& render) {
+  // The scene ends with `"render": {}}`; put the render settings inside.
+  return scene.substr(0, scene.size() - 2) + render + "}}";
+}
+
+}  // namespace
+
+class Stability : public ::testing::TestWithParam<int> {};
+
+TEST_P(Stability, BothIntegratorsFiniteAndBounded) {
+  const std::string dir = tempDir();
+  writeCloud(dir, "c.vdb");
+  writeCloud(dir, "empty.vdb", true);
+  const Case c = cases()[size_t(GetParam())];
+  for (const char* render : {"\"integrator\": \"path\", \"spp\": 8, \"max_depth\": 64",
+                             "\"integrator\": \"photon\", \"spp\": 2, \"max_depth\": 64, "
+                             "\"photons\": {\"volume\": 5000, \"indirect\": 5000, \"caustic\": 2000, \"volume_caustic\": 2000}",
+                             "\"integrator\": \"photon\", \"spp\": 1, \"photons\": {\"volume\": 8, \"indirect\": 8, \"caustic\": 8, \"volume_caustic\": 8}"}) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const RenderResult r = renderJson(withRender(c.scene, render), dir);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    EXPECT_EQ(r.stats.nanSamples, 0u) << c.name << " / " << render;
+    for (float v : r.image.rgb) ASSERT_TRUE(std::isfinite(v) && v >= 0) << c.name << " / " << render;
+    // Work bounds: marcher steps per ray bounded by length / min_step (here
+    // well under 10^4), and no render of 192 pixels takes long.
+    EXPECT_LT(r.stats.marchMaxSteps, 10000u) << c.name << " / " << render;
+    EXPECT_LT(seconds, 20.0) << c.name << " / " << render;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Scenes, Stability, ::testing::Range(0, 9), [](const ::testing::TestParamInfo<int>& info) {
+  std::string n = cases()[size_t(info.param)].name;
+  for (char& ch : n)
+    if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+  return n;
+});
+
+// Error falls as the budget doubles twice, for the path tracer on the
+// anisotropic and the dense case (8 seeds' spread would be the full suite).
+TEST(StabilityTrend, PathErrorFallsWithBudget) {
+  const std::string dir = tempDir();
+  writeCloud(dir, "c.vdb");
+  for (int which : {0, 2}) {
+    const Case c = cases()[size_t(which)];
+    const RenderResult ref = renderJson(withRender(c.scene, "\"integrator\": \"path\", \"spp\": 1024, \"seed\": 77"), dir);
+    double prev = kInfinity;
+    for (int spp : {4, 16, 64}) {
+      const RenderResult r = renderJson(withRender(c.scene, "\"integrator\": \"path\", \"spp\": " + std::to_string(spp)), dir);
+      double se = 0;
+      for (size_t i = 0; i < r.image.rgb.size(); ++i) se += sqr(double(r.image.rgb[i]) - ref.image.rgb[i]);
+      const double rmse = std::sqrt(se / r.image.rgb.size());
+      EXPECT_LT(rmse, prev * 0.8) << c.name << " at " << spp << " spp";
+      prev = rmse;
+    }
+  }
+}

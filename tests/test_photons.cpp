@@ -217,3 +217,80 @@ TEST(RayMarcher, AdaptiveSavesStepsAndStaysBounded) {
   EXPECT_LE(patho.stats.marchMaxSteps, bound);
   for (float v : patho.image.rgb) ASSERT_TRUE(std::isfinite(v));
 }
+
+// Caustic photons are shot at specular shapes and their flux divided by that
+// pdf: a mirror throwing a quad light onto the floor must give the same
+// caustic as the path tracer (which finds it by BSDF sampling).
+TEST(PhotonCaustics, TargetedCausticMatchesPathTracer) {
+  const std::string dir = tempDir();
+  const std::string base =
+      "{\"camera\": {\"position\": [0, 3, 3], \"look_at\": [0, 0, 0], \"fov\": 50, \"resolution\": [24, 24]},"
+      "\"lights\": [{\"type\": \"quad\", \"corner\": [1.4, 1.2, -0.2], \"u\": [0, 0, 0.4], \"v\": [0, 0.4, 0], \"radiance\": 60}],"
+      "\"materials\": {\"m\": {\"type\": \"mirror\"}, \"floor\": {\"type\": \"diffuse\", \"albedo\": 0.8}},"
+      "\"shapes\": [{\"type\": \"quad\", \"corner\": [-3, 0, 3], \"u\": [6, 0, 0], \"v\": [0, 0, -6], \"material\": \"floor\"},"
+      "             {\"type\": \"quad\", \"corner\": [-0.6, 0.4, -0.5], \"u\": [0, 0, 1], \"v\": [0.5, 0.8, 0], \"material\": \"m\"}],"
+      "\"render\": {";
+  const RenderResult ref = renderJson(base + "\"integrator\": \"path\", \"spp\": 4096}}", dir);
+  const RenderResult ph = renderJson(base + "\"integrator\": \"photon\", \"spp\": 32,"
+                                            " \"photons\": {\"caustic\": 100000, \"indirect\": 50000}}}", dir);
+  const RenderResult none = renderJson(base + "\"integrator\": \"photon\", \"spp\": 32,"
+                                              " \"photons\": {\"caustic\": 0, \"indirect\": 50000}}}", dir);
+  // Mean over lit floor pixels only: the light itself (radiance 60) is in
+  // view, and its anti-aliased edge would dominate any image mean.
+  auto floorMean = [&](const Image& img) {
+    const Image& R = ref.image;
+    double sum = 0;
+    int n = 0;
+    for (int y = 0; y < R.height; ++y)
+      for (int x = 0; x < R.width; ++x) {
+        bool nearLight = false;  // any pixel in the 3x3 neighbourhood shows the light
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int xx = std::min(R.width - 1, std::max(0, x + dx)), yy = std::min(R.height - 1, std::max(0, y + dy));
+            nearLight |= R.pixel(xx, yy)[0] > 1;
+          }
+        if (!nearLight) { sum += img.pixel(x, y)[0]; ++n; }
+      }
+    return sum / n;
+  };
+  const double a = floorMean(ref.image), b = floorMean(ph.image), c = floorMean(none.image);
+  EXPECT_NEAR(b / a, 1.0, 0.03) << a << " vs " << b;
+  // Resolving power: without the caustic map the floor is clearly darker.
+  EXPECT_LT(c, a - 0.5 * (b - c)) << "path " << a << ", photon " << b << ", photon without caustics " << c;
+  EXPECT_GT(b - c, 0.02 * a);
+}
+
+// The caustic map's total flux is the same whether caustic photons are shot
+// at the specular shapes or found by chance (point, quad, directional and
+// environment lights; a glass sphere and a mirror box).
+TEST(PhotonCaustics, TargetingKeepsCausticPower) {
+  const std::string dir = tempDir();
+  const std::string json =
+      "{\"camera\": {\"position\": [0, 3, 3], \"look_at\": [0, 0, 0], \"resolution\": [8, 8]},"
+      "\"lights\": [{\"type\": \"point\", \"position\": [0.5, 2, 0], \"intensity\": 5},"
+      "  {\"type\": \"quad\", \"corner\": [-1, 2.5, -1], \"u\": [0.5, 0, 0], \"v\": [0, 0, 0.5], \"radiance\": 10},"
+      "  {\"type\": \"directional\", \"direction\": [0.2, -1, 0.1], \"irradiance\": 1},"
+      "  {\"type\": \"environment\", \"radiance\": 0.1}],"
+      "\"materials\": {\"g\": {\"type\": \"glass\"}, \"m\": {\"type\": \"mirror\"}},"
+      "\"shapes\": [{\"type\": \"quad\", \"corner\": [-3, 0, 3], \"u\": [6, 0, 0], \"v\": [0, 0, -6]},"
+      "  {\"type\": \"sphere\", \"center\": [0, 0.6, 0], \"radius\": 0.4, \"material\": \"g\"},"
+      "  {\"type\": \"box\", \"min\": [0.8, 0, -0.3], \"max\": [1.2, 0.5, 0.3], \"material\": \"m\"}],"
+      "\"render\": {\"integrator\": \"photon\"}}";
+  auto scene = buildScene(parseSceneText(json, "test.json", dir));
+  PhotonTraceSettings s;
+  s.budget[kCaustic] = 200000;
+  s.maxDepth = 8;
+  double total[2];
+  int64_t emitted[2];
+  for (int targeted = 0; targeted < 2; ++targeted) {
+    s.targetCaustics = targeted == 1;
+    s.maxEmitted = targeted ? 0 : 4000000;
+    const PhotonTraceResult r = tracePhotons(*scene, s, 2);
+    double sum = 0;
+    for (const Photon& p : r.photons[kCaustic]) sum += p.flux().average();
+    total[targeted] = sum;
+    emitted[targeted] = r.emitted[kCaustic];
+  }
+  EXPECT_NEAR(total[1] / total[0], 1.0, 0.03) << "untargeted " << total[0] << ", targeted " << total[1];
+  EXPECT_LT(emitted[1] * 4, emitted[0]) << "targeting must need far fewer emissions";
+}

@@ -93,6 +93,7 @@ struct Geometry::Impl {
   unsigned sphereGeomId = RTC_INVALID_GEOMETRY_ID;
   BBox bounds;
   size_t triangles = 0;
+  std::vector<BoundingSphere> shapeBounds;  // per shape, in SceneDesc order
 
   ~Impl() {
     if (scene) rtcReleaseScene(scene);
@@ -107,6 +108,7 @@ Geometry::Geometry(const SceneDesc& sd) : impl_(std::make_unique<Impl>()) {
     const std::string where = strCat(sd.sourceName, ": ", s.jsonPath);
     if (s.type == ShapeDesc::Type::Sphere) {
       I.spheres.push_back({s.center, s.radius, s.material});
+      I.shapeBounds.push_back({s.center, s.radius});
       continue;
     }
     TriShape t;
@@ -147,6 +149,9 @@ Geometry::Geometry(const SceneDesc& sd) : impl_(std::make_unique<Impl>()) {
           }
       }
     }
+    BBox b;
+    for (const Vec3& p : t.p) b.expand(p);
+    I.shapeBounds.push_back({b.center(), 0.5 * length(b.diagonal())});
     I.tris.push_back(std::move(t));
   }
   for (size_t li = 0; li < sd.lights.size(); ++li) {
@@ -206,6 +211,7 @@ Geometry::~Geometry() = default;
 bool Geometry::empty() const { return impl_->tris.empty() && impl_->spheres.empty(); }
 BBox Geometry::bounds() const { return impl_->bounds; }
 size_t Geometry::triangleCount() const { return impl_->triangles; }
+const BoundingSphere& Geometry::shapeBounds(size_t shape) const { return impl_->shapeBounds[shape]; }
 
 bool Geometry::intersect(const Ray& r, double tMax, SurfaceHit* hit) const {
   const Impl& I = *impl_;

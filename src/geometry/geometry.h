@@ -19,6 +19,11 @@ struct SurfaceHit {
   int light = -1;     // index into SceneDesc::lights for quad lights
 };
 
+struct BoundingSphere {
+  Vec3 center;
+  double radius = 0;
+};
+
 class Geometry {
  public:
   // quadLights: pairs of (light index, desc) to add as emitting surfaces.
@@ -34,6 +39,8 @@ class Geometry {
   bool occluded(const Ray& r, double tMax) const;
   BBox bounds() const;
   size_t triangleCount() const;
+  // World-space bounding sphere of shape i (SceneDesc::shapes order).
+  const BoundingSphere& shapeBounds(size_t shape) const;
 
  private:
   struct Impl;

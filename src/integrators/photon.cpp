@@ -154,6 +154,12 @@ std::map<std::string, std::string> PhotonIntegrator::statistics() const {
   return m;
 }
 
+// When the k-th photon sets the radius it sits on the kernel's boundary, and
+// k / (volume) overestimates the density by k / (k - 1): scale it out.
+double PhotonIntegrator::kernelScale(size_t found) const {
+  return int(found) >= s_.k && s_.k > 1 ? double(s_.k - 1) / double(s_.k) : 1.0;
+}
+
 const Neighbors* PhotonIntegrator::gather(int kind, const Vec3& x, ThreadState& ts, double* r2) const {
   const PhotonMap& map = maps_[kind];
   if (map.empty()) return nullptr;
@@ -179,7 +185,7 @@ RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, con
     const Photon& p = map[nb.index[i]];
     sum += p.flux() * ph.eval(dot(p.direction(), -d));
   }
-  return sum / (4.0 / 3.0 * kPi * r2 * std::sqrt(r2));
+  return sum * kernelScale(nb.size()) / (4.0 / 3.0 * kPi * r2 * std::sqrt(r2));
 }
 
 RGB PhotonIntegrator::surfaceEstimate(int kind, const Vec3& x, const Vec3& ng, const Vec3& wo,
@@ -195,7 +201,7 @@ RGB PhotonIntegrator::surfaceEstimate(int kind, const Vec3& x, const Vec3& ng, c
     const Photon& p = map[nb.index[i]];
     if (dot(p.direction(), ng) * side < 0) sum += p.flux();  // arrived on the viewer's side
   }
-  return albedo * sum * (kInvPi / (kPi * r2));
+  return albedo * sum * (kernelScale(nb.size()) * kInvPi / (kPi * r2));
 }
 
 RGB PhotonIntegrator::directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng,

@@ -73,6 +73,7 @@ class PhotonIntegrator final : public Integrator {
   // k nearest photons of map `kind` around x and the kernel radius^2; null
   // when none. The buffer is thread-local, valid until the next call.
   const Neighbors* gather(int kind, const Vec3& x, ThreadState& ts, double* r2) const;
+  double kernelScale(size_t found) const;
   RGB finalGather(const Vec3& p, const Vec3& ns, const Vec3& ng, const Vec3& wo, const MaterialDesc& m,
                   RNG& rng, ThreadState& ts) const;
 

@@ -33,13 +33,109 @@ Photon makePhoton(const Vec3& p, const RGB& flux, const Vec3& d) {
   return ph;
 }
 
-// Traces emission e; appends what it stores to `out`.
+// Direction pdf of the mixture "pick a target uniformly, then a direction in
+// the cone it subtends from x" (solid angle).
+double coneMixturePdf(const std::vector<BoundingSphere>& targets, const Vec3& x, const Vec3& w) {
+  double pdf = 0;
+  for (const BoundingSphere& t : targets) {
+    const Vec3 c = t.center - x;
+    const double d2 = length2(c);
+    if (d2 <= t.radius * t.radius) { pdf += kInv4Pi; continue; }
+    const double cosMax = std::sqrt(1 - t.radius * t.radius / d2);
+    if (dot(w, c) >= cosMax * std::sqrt(d2)) pdf += 1.0 / (2 * kPi * (1 - cosMax));
+  }
+  return pdf / double(targets.size());
+}
+
+Vec3 sampleCone(const std::vector<BoundingSphere>& targets, const Vec3& x, RNG& rng) {
+  const BoundingSphere& t = targets[rng.uniformInt(uint32_t(targets.size()))];
+  const Vec3 c = t.center - x;
+  const double d2 = length2(c);
+  const double u1 = rng.uniform(), u2 = rng.uniform();
+  if (d2 <= t.radius * t.radius) return sampleUniformSphere(u1, u2);
+  const double cosMax = std::sqrt(1 - t.radius * t.radius / d2);
+  return directionAround(c / std::sqrt(d2), 1 - u1 * (1 - cosMax), u2);
+}
+
+// Area pdf, in the plane perpendicular to d, of "pick a target uniformly,
+// then a point on the disk it projects to".
+double diskMixturePdf(const std::vector<BoundingSphere>& targets, const Vec3& o, const Vec3& d) {
+  double pdf = 0;
+  for (const BoundingSphere& t : targets) {
+    const Vec3 c = t.center - o;
+    const Vec3 perp = c - d * dot(c, d);
+    if (length2(perp) <= t.radius * t.radius) pdf += 1.0 / (kPi * t.radius * t.radius);
+  }
+  return pdf / double(targets.size());
+}
+
+// The seed report's caustic photons, "shot to specular objects
+// intentionally": directions (or, for lights at infinity, positions) are
+// drawn towards the bounding spheres of the specular shapes, and the flux
+// divides by that pdf, so the caustic maps fill without waste.
+bool emitCausticPhoton(const Scene& scene, const std::vector<BoundingSphere>& targets, RNG& rng, PhotonRay* out) {
+  const Lights& lights = *scene.lights;
+  double u = rng.uniform(), acc = 0;
+  int li = 0;
+  for (; li + 1 < int(lights.size()); ++li) {
+    acc += lights.selectionProbability(li);
+    if (u < acc) break;
+  }
+  const LightDesc& l = lights.desc(size_t(li));
+  const double sel = lights.selectionProbability(li);
+  if (sel <= 0) return false;
+  out->light = li;
+  switch (l.type) {
+    case LightDesc::Type::Point: {
+      const Vec3 w = sampleCone(targets, l.position, rng);
+      out->ray = Ray{l.position, w};
+      out->flux = l.intensity / (sel * coneMixturePdf(targets, l.position, w));
+      return true;
+    }
+    case LightDesc::Type::Quad: {
+      const Vec3 nc = cross(l.u, l.v);
+      const double area = length(nc);
+      const Vec3 n = nc / area;
+      const Vec3 x = l.corner + l.u * rng.uniform() + l.v * rng.uniform();
+      const Vec3 w = sampleCone(targets, x, rng);
+      const double cosL = dot(n, w);
+      if (cosL <= 0) return false;  // the back is black: this emission carries nothing
+      out->ray = Ray{x + n * (1e-6 * (1 + length(x))), w};
+      out->flux = l.radiance * (cosL * area / (sel * coneMixturePdf(targets, x, w)));
+      return true;
+    }
+    case LightDesc::Type::Directional:
+    case LightDesc::Type::Environment: {
+      const bool env = l.type == LightDesc::Type::Environment;
+      const Vec3 d = env ? sampleUniformSphere(rng.uniform(), rng.uniform()) : l.direction;
+      const BoundingSphere& t = targets[rng.uniformInt(uint32_t(targets.size()))];
+      const Frame f(d);
+      const double r = t.radius * std::sqrt(rng.uniform()), phi = 2 * kPi * rng.uniform();
+      const double back = lights.sceneRadius() * 2.002 + length(t.center - lights.sceneCenter());
+      const Vec3 o = t.center - d * back + f.s * (r * std::cos(phi)) + f.t * (r * std::sin(phi));
+      out->ray = Ray{o, d};
+      const double pdfArea = diskMixturePdf(targets, o, d);
+      out->flux = (env ? l.radiance * (4 * kPi) : l.irradiance) / (sel * pdfArea);
+      return true;
+    }
+  }
+  return false;
+}
+
+// Traces emission e; appends what it stores to `out`. The caustic pass
+// emits towards specular shapes and keeps only the first non-specular event
+// after at least one specular bounce.
 void tracePath(const Scene& scene, const PhotonTraceSettings& s, int64_t e, MediaContext& mctx,
-               std::vector<Stored>& out) {
-  RNG rng(hashValues(s.seed, 0x70686f746f6e73ULL, uint64_t(e)));
+               std::vector<Stored>& out, const std::vector<BoundingSphere>* causticTargets) {
+  const bool causticPass = causticTargets != nullptr;
+  RNG rng(hashValues(s.seed, causticPass ? 0x636175737469637ULL : 0x70686f746f6e73ULL, uint64_t(e)));
   PhotonRay pr;
-  const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform(), u4 = rng.uniform();
-  if (!scene.lights->emitPhoton(u0, u1, u2, u3, u4, &pr)) return;
+  if (causticPass) {
+    if (!emitCausticPhoton(scene, *causticTargets, rng, &pr)) return;
+  } else {
+    const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform(), u4 = rng.uniform();
+    if (!scene.lights->emitPhoton(u0, u1, u2, u3, u4, &pr)) return;
+  }
   const int hero = int(rng.uniformInt(3));
   RGB flux = pr.flux;
   SpectralMIS spectral;
@@ -58,6 +154,10 @@ void tracePath(const Scene& scene, const PhotonTraceSettings& s, int64_t e, Medi
       if (ff.event == FreeFlight::Event::Scattered) {
         if (++depth > s.maxDepth) return;
         const Vec3 p = ray.at(ff.t);
+        if (causticPass) {
+          if (specular && wantVolCaustic) out.push_back({kVolumeCaustic, makePhoton(p, flux, ray.d)});
+          return;
+        }
         if (!diffuseOrVolume && specular) {
           if (wantVolCaustic) out.push_back({kVolumeCaustic, makePhoton(p, flux, ray.d)});
         } else if (!diffuseOrVolume) {
@@ -78,6 +178,10 @@ void tracePath(const Scene& scene, const PhotonTraceSettings& s, int64_t e, Medi
     const Vec3 wo = -ray.d;
     if (m.type == MaterialDesc::Type::Diffuse) {
       const int map = !diffuseOrVolume ? (specular ? kCaustic : kDirect) : kIndirect;
+      if (causticPass) {
+        if (specular && s.budget[kCaustic] > 0) out.push_back({kCaustic, makePhoton(hit.p, flux, ray.d)});
+        return;
+      }
       if (s.budget[map] > 0) out.push_back({map, makePhoton(hit.p, flux, ray.d)});
       // Russian roulette on the albedo keeps photon powers even.
       const double pSurvive = std::min(1.0, m.albedo.maxComponent());
@@ -107,20 +211,20 @@ void tracePath(const Scene& scene, const PhotonTraceSettings& s, int64_t e, Medi
 
 }  // namespace
 
-PhotonTraceResult tracePhotons(const Scene& scene, const PhotonTraceSettings& s, int threads) {
-  const auto t0 = std::chrono::steady_clock::now();
-  PhotonTraceResult res;
+namespace {
+
+// Emits in fixed batches until every map of `s.budget` is full (or the
+// emission cap is reached); within a batch paths run in parallel but are
+// merged in emission order, so maps do not depend on thread count.
+void runPass(const Scene& scene, const PhotonTraceSettings& s, const std::vector<BoundingSphere>* targets,
+             PhotonTraceResult& res, int64_t* emittedTotal) {
   int64_t maxBudget = 0;
   for (int k = 0; k < kNumMaps; ++k) maxBudget = std::max(maxBudget, s.budget[k]);
-  if (maxBudget == 0 || scene.lights->empty()) return res;
+  if (maxBudget == 0) return;
   const int64_t maxEmitted = s.maxEmitted > 0 ? s.maxEmitted : std::max<int64_t>(1000000, 50 * maxBudget);
   std::array<bool, kNumMaps> full{};
   for (int k = 0; k < kNumMaps; ++k) full[k] = s.budget[k] == 0;
-
-  // Emit in fixed batches; within a batch, paths run in parallel but results
-  // are merged in emission order, so maps do not depend on thread count.
   const int64_t batch = std::max<int64_t>(4096, std::min<int64_t>(1 << 18, maxBudget / 2));
-  RGB flux(0.0);
   int64_t next = 0;
   while (next < maxEmitted && !std::all_of(full.begin(), full.end(), [](bool f) { return f; })) {
     const int64_t n = std::min(batch, maxEmitted - next);
@@ -134,7 +238,7 @@ PhotonTraceResult tracePhotons(const Scene& scene, const PhotonTraceSettings& s,
       auto& en = ends[size_t(c)];
       const int64_t b = next + c * chunk, e = std::min(next + n, b + chunk);
       for (int64_t i = b; i < e; ++i) {
-        tracePath(scene, s, i, *mctx, out);
+        tracePath(scene, s, i, *mctx, out, targets);
         en.push_back(int64_t(out.size()));
       }
     });
@@ -157,10 +261,35 @@ PhotonTraceResult tracePhotons(const Scene& scene, const PhotonTraceSettings& s,
     }
     next += n;
   }
-  res.totalEmitted = next;
+  for (int k = 0; k < kNumMaps; ++k)
+    if (s.budget[k] > 0 && res.emitted[k] == 0) res.emitted[k] = next;  // never filled: all emissions count
+  *emittedTotal = next;
+}
+
+}  // namespace
+
+PhotonTraceResult tracePhotons(const Scene& scene, const PhotonTraceSettings& s, int threads) {
+  const auto t0 = std::chrono::steady_clock::now();
+  PhotonTraceResult res;
+  if (scene.lights->empty()) return res;
+  // Specular shapes get their own pass for the caustic maps.
+  std::vector<BoundingSphere> targets;
+  for (size_t i = 0; i < scene.desc.shapes.size() && s.targetCaustics; ++i)
+    if (isSpecular(scene.material(scene.desc.shapes[i].material))) targets.push_back(scene.geometry->shapeBounds(i));
+  PhotonTraceSettings main = s, caustic = s;
+  caustic.budget.fill(0);
+  if (!targets.empty()) {
+    caustic.budget[kCaustic] = s.budget[kCaustic];
+    caustic.budget[kVolumeCaustic] = s.budget[kVolumeCaustic];
+    main.budget[kCaustic] = main.budget[kVolumeCaustic] = 0;
+  }
+  int64_t nMain = 0, nCaustic = 0;
+  runPass(scene, main, nullptr, res, &nMain);
+  if (!targets.empty()) runPass(scene, caustic, &targets, res, &nCaustic);
+  res.totalEmitted = nMain;
+  res.causticEmitted = nCaustic;
   for (int k = 0; k < kNumMaps; ++k) {
-    if (s.budget[k] == 0) continue;
-    if (res.emitted[k] == 0) res.emitted[k] = next;  // never filled: all emissions count
+    if (s.budget[k] == 0 || res.emitted[k] == 0) continue;
     const float inv = float(1.0 / double(res.emitted[k]));
     for (Photon& p : res.photons[k])
       for (float& c : p.power) c *= inv;

@@ -34,12 +34,14 @@ struct PhotonTraceSettings {
   int maxDepth = 64;
   uint64_t seed = 0;
   int64_t maxEmitted = 0;  // stop emitting here even if a map is not full
+  bool targetCaustics = true;  // shoot caustic photons at specular shapes (off: by chance, for tests)
 };
 
 struct PhotonTraceResult {
   std::array<std::vector<Photon>, kNumMaps> photons;
   std::array<int64_t, kNumMaps> emitted{};  // n_i: emissions the map's flux is divided by
-  int64_t totalEmitted = 0;
+  int64_t totalEmitted = 0;    // main pass
+  int64_t causticEmitted = 0;  // caustic pass (towards specular shapes)
   RGB emittedPower;  // sum of emitted flux / totalEmitted (should equal the lights' power)
   double seconds = 0;
 };

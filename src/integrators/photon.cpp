@@ -44,10 +44,10 @@ PhotonSettings resolvePhotonSettings(const Scene& scene) {
   s.resample = r.resample;
   s.adaptive = r.marchMode == "adaptive";
   // Steps start at 4 voxels and may shrink to half a voxel or grow to 32
-  // (homogeneous media: 1/25 of the scene radius). Kernel-estimate noise at
+  // (homogeneous media: the same with a "voxel" of 1/200 of the scene radius). Kernel-estimate noise at
   // k = 64 is ~1/sqrt(k) = 12%, so the step control needs a tolerance above
   // that or it halves on noise alone: 0.25 by default.
-  const double base = std::isfinite(h) ? h : R / 100;
+  const double base = std::isfinite(h) ? h : R / 200;
   s.step = r.marchStep ? *r.marchStep : 4 * base;
   s.minStep = r.marchMinStep ? *r.marchMinStep : std::min(s.step, 0.5 * base);
   s.maxStep = r.marchMaxStep ? *r.marchMaxStep : std::max(s.step, 32 * base);
@@ -270,6 +270,7 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
         ph = &media.phaseAt(x, *ts.media);
         S = sigmaS.maxComponent() > 0 ? photonSource(x, *ph) : RGB(0.0);
         key = S.luminance() + (sigmaA + sigmaS).average();
+        if (explicitDirect) key += sigmaS.luminance() * kInv4Pi * scene_.lights->unoccludedProxy(x);
         if (!s_.adaptive || prevKey < 0 || hs <= s_.minStep * 1.0000001) break;
         const double diff = std::abs(key - prevKey) / std::max({key, prevKey, 1e-12});
         if (diff <= s_.tolerance) break;

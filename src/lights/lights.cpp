@@ -111,6 +111,26 @@ RGB lightPower(const LightDesc& l, double radius) {
 }
 }  // namespace
 
+double Lights::unoccludedProxy(const Vec3& x) const {
+  double e = 0;
+  for (const LightDesc& l : lights_) {
+    switch (l.type) {
+      case LightDesc::Type::Point: e += l.intensity.luminance() / std::max(1e-12, length2(l.position - x)); break;
+      case LightDesc::Type::Quad: {
+        const Vec3 c = l.corner + (l.u + l.v) * 0.5;
+        const Vec3 nc = cross(l.u, l.v);
+        const double d2 = std::max(1e-12, length2(c - x));
+        const double cosL = std::max(0.0, dot(nc, x - c)) / (length(nc) * std::sqrt(d2));
+        e += l.radiance.luminance() * length(nc) * cosL / d2;
+        break;
+      }
+      case LightDesc::Type::Directional: e += l.irradiance.luminance(); break;
+      case LightDesc::Type::Environment: e += 4 * kPi * l.radiance.luminance(); break;
+    }
+  }
+  return e;
+}
+
 RGB Lights::totalPower() const {
   RGB p(0.0);
   for (const LightDesc& l : lights_) p += lightPower(l, radius_);

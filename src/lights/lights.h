@@ -56,6 +56,10 @@ class Lights {
   // directions; quad: uniform area, cosine directions; directional and
   // environment: a disk covering the scene's bounding sphere).
   bool emitPhoton(double uSel, double u1, double u2, double u3, double u4, PhotonRay* out) const;
+  // A smooth, deterministic stand-in for the light arriving at x, ignoring
+  // visibility (quad lights as points at their centre): lets step control
+  // see the 1/r^2 falloff near lights without the noise of shadow rays.
+  double unoccludedProxy(const Vec3& x) const;
   // Total emitted power, per channel (W), as emitPhoton distributes it.
   RGB totalPower() const;
 

@@ -7,8 +7,9 @@ namespace murk {
 MajorantIterator::MajorantIterator(const MediaSystem& media, const Ray& r, double tMax, MediaContext& ctx)
     : media_(media), ctx_(ctx), n_(int(media.size())), tMax_(tMax) {
   for (int i = 0; i < n_; ++i) {
-    media_.medium(i).beginSegments(r, 0.0, tMax, &cursors_[i]);
-    valid_[i] = media_.medium(i).nextSegment(&cursors_[i], ctx.states[i].get(), &cur_[i]);
+    new (&slots_[i].cursor) SegmentCursor();
+    media_.medium(i).beginSegments(r, 0.0, tMax, &slots_[i].cursor);
+    valid_[i] = media_.medium(i).nextSegment(&slots_[i].cursor, ctx.states[i].get(), &cur_[i]);
   }
 }
 
@@ -19,7 +20,7 @@ bool MajorantIterator::next(MajorantSegment* out) {
     bool any = false;
     for (int i = 0; i < n_; ++i) {
       while (valid_[i] && cur_[i].t1 <= t_)
-        valid_[i] = media_.medium(i).nextSegment(&cursors_[i], ctx_.states[i].get(), &cur_[i]);
+        valid_[i] = media_.medium(i).nextSegment(&slots_[i].cursor, ctx_.states[i].get(), &cur_[i]);
       if (valid_[i]) { any = true; start = std::min(start, std::max(t_, cur_[i].t0)); }
     }
     if (!any) return false;

@@ -61,9 +61,14 @@ class MajorantIterator {
   MediaContext& ctx_;
   int n_;
   double tMax_, t_ = 0;
-  SegmentCursor cursors_[kMaxMedia];
+  // Only the first n_ slots are used (and initialised) per ray.
+  union Slot {
+    Slot() {}
+    SegmentCursor cursor;
+  };
+  Slot slots_[kMaxMedia];
   MajorantSegment cur_[kMaxMedia];
-  bool valid_[kMaxMedia] = {};
+  bool valid_[kMaxMedia];
 };
 
 class MediaSystem {

@@ -15,9 +15,10 @@ endif()
 find_package(Python 3 COMPONENTS Interpreter Development.Module REQUIRED)
 find_package(pybind11 CONFIG REQUIRED)
 
-pybind11_add_module(_murk MODULE src/murk_module.cpp)
+# NO_EXTRAS: no -flto (murk_lib is not LTO-built, so it would only cost link
+# time in CI) and no stripping.
+pybind11_add_module(_murk MODULE NO_EXTRAS src/murk_module.cpp)
 target_link_libraries(_murk PRIVATE murk_lib)
-target_compile_definitions(_murk PRIVATE MURK_VERSION_STRING="${PROJECT_VERSION}")
 
 set(MURK_PY_PKG_DIR ${CMAKE_BINARY_DIR}/python/murk)
 set_target_properties(_murk PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${MURK_PY_PKG_DIR})

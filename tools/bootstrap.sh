@@ -19,7 +19,7 @@ APT_PACKAGES=(
   build-essential cmake ninja-build pkg-config ccache
   libopenvdb-dev libboost-iostreams-dev libembree-dev libopenimageio-dev
   libopenexr-dev libtbb-dev libgtest-dev nlohmann-json3-dev libopenvdb-tools libnanoflann-dev
-  python3 python3-venv python3-dev
+  python3 python3-venv python3-dev pybind11-dev
 )
 
 install_packages() {
@@ -51,8 +51,19 @@ setup_venv() {
 
 build() {
   say "configuring and building (Release, $JOBS jobs)"
-  cmake -S "$ROOT" -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+  # The Python module must be built for the venv's interpreter (Debian's),
+  # not whichever python3 comes first on PATH.
+  cmake -S "$ROOT" -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release -DPython_EXECUTABLE=/usr/bin/python3 >/dev/null
   cmake --build "$BUILD" -j "$JOBS"
+}
+
+# Makes `import murk` in the venv load the module just built: python/CMakeLists.txt
+# assembles the package in $BUILD/python/murk, and a .pth file puts $BUILD/python
+# on the venv's sys.path (no pip install needed).
+link_python_module() {
+  local site
+  site="$("$VENV/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')"
+  echo "$BUILD/python" > "$site/murk-build.pth"
 }
 
 scene_data() {
@@ -65,6 +76,7 @@ scene_data() {
 install_packages
 setup_venv
 build
+link_python_module
 scene_data
 
 case "$MODE" in

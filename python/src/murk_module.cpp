@@ -1,1 +1,587 @@
-int x;
+// murk._murk: the Python binding of murk_lib (pybind11). One export function
+// per subsystem: errors, scene, render, image, vdb. numpy in and out.
+//
+// The Python package python/murk/__init__.py re-exports everything here and
+// adds murk.Medium (pure Python, on top of write_vdb).
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstring>
+#include <exception>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "core/error.h"
+#include "image/image.h"
+#include "integrators/integrator.h"
+#include "media/vdb_medium.h"
+#include "render/renderer.h"
+#include "render/scene.h"
+#include "scene/scene_desc.h"
+
+namespace py = pybind11;
+using namespace murk;
+
+namespace {
+
+// ---------------------------------------------------------------------------
+// Errors
+
+// Thrown by the binding where a murk::Error comes from scene parsing or
+// validation; becomes murk.SceneError (a murk.Error and a ValueError).
+struct SceneErrorCpp : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+PyObject* gMurkError = nullptr;   // murk.Error(RuntimeError)
+PyObject* gSceneError = nullptr;  // murk.SceneError(murk.Error, ValueError)
+
+void exportErrors(py::module_& m) {
+  gMurkError = PyErr_NewExceptionWithDoc(
+      "murk.Error",
+      "Any error reported by murk's C++ library (bad input file, failed render, I/O). "
+      "The message is the library's, naming the file, JSON path, grid or voxel.",
+      PyExc_RuntimeError, nullptr);
+  py::tuple bases = py::make_tuple(py::handle(gMurkError), py::handle(PyExc_ValueError));
+  gSceneError = PyErr_NewExceptionWithDoc(
+      "murk.SceneError",
+      "An invalid scene: bad JSON, an unknown key, a wrong value. The message names the "
+      "source and the JSON path (e.g. 'render.spp'). Subclass of murk.Error and ValueError.",
+      bases.ptr(), nullptr);
+  m.attr("Error") = py::handle(gMurkError);
+  m.attr("SceneError") = py::handle(gSceneError);
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const SceneErrorCpp& e) {
+      PyErr_SetString(gSceneError, e.what());
+    } catch (const murk::Error& e) {
+      PyErr_SetString(gMurkError, e.what());
+    }
+  });
+}
+
+// Runs f, turning murk::Error into SceneErrorCpp (scene parsing/validation).
+template <typename F>
+auto sceneCall(F&& f) -> decltype(f()) {
+  try {
+    return f();
+  } catch (const murk::Error& e) {
+    throw SceneErrorCpp(e.what());
+  }
+}
+
+// json.dumps(value) with numpy scalars/arrays (.tolist()) and os.PathLike accepted.
+std::string toJson(const py::handle& value) {
+  py::module_ json = py::module_::import("json");
+  py::cpp_function fallback([](py::object o) -> py::object {
+    if (py::hasattr(o, "tolist")) return o.attr("tolist")();
+    if (py::hasattr(o, "__fspath__")) return o.attr("__fspath__")();
+    throw py::type_error("murk: value of type " + std::string(py::str(o.get_type().attr("__name__"))) +
+                         " is not JSON-serialisable");
+  });
+  return py::cast<std::string>(json.attr("dumps")(value, py::arg("default") = fallback,
+                                                  py::arg("allow_nan") = false));
+}
+
+py::object fromJson(const std::string& text) {
+  return py::module_::import("json").attr("loads")(text);
+}
+
+std::string fsPath(const py::handle& p) {
+  return py::cast<std::string>(py::module_::import("os").attr("fspath")(p));
+}
+
+// ---------------------------------------------------------------------------
+// Scene
+
+struct PyScene {
+  SceneDesc desc;
+
+  static PyScene load(const py::object& path, const py::object& overrides) {
+    std::vector<std::string> ov;
+    if (!overrides.is_none()) {
+      if (py::isinstance<py::dict>(overrides)) {
+        for (auto kv : py::cast<py::dict>(overrides))
+          ov.push_back(py::cast<std::string>(py::str(kv.first)) + "=" + toJson(kv.second));
+      } else if (py::isinstance<py::str>(overrides)) {
+        throw py::type_error("overrides must be a list of \"dotted.key=JSONVALUE\" strings or a dict");
+      } else {
+        for (auto o : overrides) ov.push_back(py::cast<std::string>(o));
+      }
+    }
+    const std::string p = fsPath(path);
+    return PyScene{sceneCall([&] { return loadSceneFile(p, ov); })};
+  }
+
+  static PyScene fromDict(const py::object& d, const py::object& baseDir, const std::string& name) {
+    if (!py::isinstance<py::dict>(d)) throw py::type_error("Scene.from_dict expects a dict");
+    const std::string text = toJson(d);
+    std::error_code ec;
+    std::string base = std::filesystem::absolute(fsPath(baseDir), ec).lexically_normal().string();
+    if (base.size() > 1 && base.back() == '/') base.pop_back();
+    return PyScene{sceneCall([&] { return parseSceneText(text, name, base); })};
+  }
+
+  void set(const std::string& key, const py::object& value) {
+    if (key.empty() || key.find('=') != std::string::npos)
+      throw SceneErrorCpp("Scene.set: expected a dotted key such as \"render.spp\", got \"" + key + "\"");
+    const std::string ov = key + "=" + toJson(value);
+    desc = sceneCall([&] { return parseSceneText(desc.effectiveJson, desc.sourceName, desc.baseDir, {ov}); });
+  }
+};
+
+void exportScene(py::module_& m) {
+  py::class_<PyScene>(m, "Scene", R"doc(
+A validated scene description (the JSON scene format of docs/scene-format.md).
+
+Create one with Scene.load(path) or Scene.from_dict(d); change it with
+scene.set("dotted.key", value). Every change is re-validated: an invalid
+scene raises murk.SceneError naming the JSON path, and leaves the scene
+unchanged. Files (VDB, OBJ) are opened only when rendering.
+)doc")
+      .def_static("load", &PyScene::load, py::arg("path"), py::arg("overrides") = py::none(),
+                  R"doc(
+Load and validate a scene file.
+
+overrides: like the CLI's --set; either a list of "dotted.key=VALUE" strings
+(VALUE parsed as JSON, else taken as a string) or a dict {dotted.key: value}
+whose values are any JSON-serialisable Python objects. Relative paths in the
+scene resolve against the file's folder. Raises murk.SceneError.
+)doc")
+      .def_static("from_dict", &PyScene::fromDict, py::arg("d"), py::arg("base_dir") = ".",
+                  py::arg("name") = "<dict>",
+                  R"doc(
+Build a scene from a dict with the scene file's structure (serialised with
+json, then validated exactly like a file). Relative paths resolve against
+base_dir; name is used in error messages. Raises murk.SceneError.
+)doc")
+      .def("set", &PyScene::set, py::arg("key"), py::arg("value"), R"doc(
+Set one setting by dotted path, e.g. scene.set("render.spp", 64) or
+scene.set("media.0.sigma_s", [1, 2, 3]) (array indices as numbers). value is
+any JSON-serialisable object (numpy scalars and arrays are accepted). The
+scene is re-validated; on error murk.SceneError (a ValueError) names the JSON
+path and the scene is left unchanged.
+)doc")
+      .def("to_dict", [](const PyScene& s) { return fromJson(s.desc.effectiveJson); },
+           "The effective scene (after overrides and set()) as a dict; Scene.from_dict(s.to_dict(), s.base_dir) "
+           "gives the same scene.")
+      .def("to_json", [](const PyScene& s) { return s.desc.effectiveJson; },
+           "The effective scene as compact JSON text (what the EXR header stores as murk:scene).")
+      .def("copy", [](const PyScene& s) { return PyScene(s); }, "An independent copy.")
+      .def("__copy__", [](const PyScene& s) { return PyScene(s); })
+      .def("__deepcopy__", [](const PyScene& s, py::object) { return PyScene(s); }, py::arg("memo"))
+      .def_property(
+          "resolution", [](const PyScene& s) { return py::make_tuple(s.desc.camera.width, s.desc.camera.height); },
+          [](PyScene& s, const py::object& wh) { s.set("camera.resolution", wh); },
+          "(width, height) in pixels; setting it sets camera.resolution.")
+      .def_property(
+          "spp", [](const PyScene& s) { return s.desc.render.spp; },
+          [](PyScene& s, const py::object& v) { s.set("render.spp", v); }, "Samples per pixel (render.spp).")
+      .def_property(
+          "integrator", [](const PyScene& s) { return s.desc.render.integrator; },
+          [](PyScene& s, const py::object& v) { s.set("render.integrator", v); },
+          "\"path\" or \"photon\" (render.integrator).")
+      .def_property(
+          "seed", [](const PyScene& s) { return s.desc.render.seed; },
+          [](PyScene& s, const py::object& v) { s.set("render.seed", v); }, "Random seed (render.seed).")
+      .def_property_readonly("source", [](const PyScene& s) { return s.desc.sourceName; },
+                             "The file name (or '<dict>') used in error messages.")
+      .def_property_readonly("base_dir", [](const PyScene& s) { return s.desc.baseDir; },
+                             "Folder that relative file paths resolve against.")
+      .def("__repr__", [](const PyScene& s) {
+        return strCat("<murk.Scene ", s.desc.sourceName, " ", s.desc.camera.width, "x", s.desc.camera.height, " ",
+                      s.desc.render.integrator, " ", s.desc.render.spp, " spp, seed ", s.desc.render.seed, ">");
+      });
+}
+
+// ---------------------------------------------------------------------------
+// Image helpers
+
+py::array_t<float> rgbArray(const Image& img) {
+  py::array_t<float> a({py::ssize_t(img.height), py::ssize_t(img.width), py::ssize_t(3)});
+  std::memcpy(a.mutable_data(), img.rgb.data(), img.rgb.size() * sizeof(float));
+  return a;
+}
+
+py::object alphaArray(const Image& img) {
+  if (img.alpha.empty()) return py::none();
+  py::array_t<float> a({py::ssize_t(img.height), py::ssize_t(img.width)});
+  std::memcpy(a.mutable_data(), img.alpha.data(), img.alpha.size() * sizeof(float));
+  return std::move(a);
+}
+
+// ---------------------------------------------------------------------------
+// Render
+
+std::string jsonEscape(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    if (c == '"' || c == '\\') { o += '\\'; o += c; }
+    else if (c == '\n') o += "\\n";
+    else o += c;
+  }
+  return o;
+}
+
+struct PyRenderResult {
+  py::object beauty, alpha, passes, stats, settings, metadata;
+};
+
+// The EXR header the CLI writes (tools/murk/main.cpp), so a Python render
+// saved with write_exr(path, r.beauty, r.alpha, r.metadata) explains itself.
+std::map<std::string, std::string> cliMetadata(const SceneDesc& desc, const RenderResult& res,
+                                               std::string& settingsJson) {
+  std::ostringstream settings;
+  settings << "{\"integrator\":\"" << desc.render.integrator << "\",\"spp\":" << desc.render.spp
+           << ",\"max_depth\":" << desc.render.maxDepth << ",\"seed\":" << desc.render.seed
+           << ",\"resolution\":[" << desc.camera.width << "," << desc.camera.height << "]";
+  for (const auto& [k, v] : res.settings) settings << ",\"" << jsonEscape(k) << "\":\"" << jsonEscape(v) << "\"";
+  settings << "}";
+  settingsJson = settings.str();
+  std::map<std::string, std::string> meta = {
+      {"murk:version", MURK_VERSION},
+      {"murk:scene_file", desc.sourceName},
+      {"murk:scene", desc.effectiveJson},
+      {"murk:settings", settingsJson},
+      {"murk:seed", std::to_string(desc.render.seed)},
+      {"murk:spp", std::to_string(desc.render.spp)},
+      {"murk:integrator", desc.render.integrator},
+      {"murk:render_time", strCat(res.stats.renderSeconds)},
+      {"murk:threads", std::to_string(res.stats.threads)},
+  };
+  for (const auto& [k, v] : res.integratorStats) meta["murk:stats:" + k] = v;
+  meta["murk:stats:march_rays"] = std::to_string(res.stats.marchRays);
+  meta["murk:stats:march_steps_mean"] =
+      strCat(double(res.stats.marchSteps) / std::max<uint64_t>(1, res.stats.marchRays));
+  meta["murk:stats:march_steps_max"] = std::to_string(res.stats.marchMaxSteps);
+  meta["murk:stats:photon_lookups"] = std::to_string(res.stats.lookups);
+  meta["murk:stats:photons_per_lookup"] =
+      strCat(double(res.stats.lookupPhotons) / std::max<uint64_t>(1, res.stats.lookups));
+  meta["murk:stats:samples_per_second"] =
+      strCat(double(res.stats.samples) / std::max(1e-9, res.stats.renderSeconds));
+  return meta;
+}
+
+PyRenderResult doRender(const PyScene& scene, int threads, bool progress) {
+  if (threads < 0) throw py::value_error("threads must be >= 0 (0 = all cores)");
+  const SceneDesc desc = scene.desc;
+  std::atomic<bool> cancel{false};
+  RenderResult res;
+  uint64_t memoryBytes = 0;
+  std::exception_ptr error;
+  std::mutex mu;
+  std::condition_variable cv;
+  bool done = false;
+  bool interrupted = false;  // a Python signal handler raised (Ctrl-C)
+
+  {
+    py::gil_scoped_release release;
+    // The whole job (opening files, photon maps, camera pass) runs on a
+    // worker so this thread can watch for Ctrl-C.
+    std::thread worker([&] {
+      try {
+        const auto scn = buildScene(desc);
+        auto integrator = makeIntegrator(*scn);
+        RenderOptions opt;
+        opt.threads = threads;
+        opt.progress = progress;
+        opt.cancel = &cancel;
+        res = render(*scn, *integrator, opt);
+        memoryBytes = uint64_t(scn->media.memoryBytes());
+      } catch (...) {
+        error = std::current_exception();
+      }
+      std::lock_guard<std::mutex> lock(mu);
+      done = true;
+      cv.notify_all();
+    });
+    for (;;) {
+      {
+        std::unique_lock<std::mutex> lock(mu);
+        if (cv.wait_for(lock, std::chrono::milliseconds(50), [&] { return done; })) break;
+      }
+      if (!interrupted) {
+        py::gil_scoped_acquire acquire;
+        if (PyErr_CheckSignals() != 0) {
+          // The error (KeyboardInterrupt) stays set on this thread state;
+          // it is raised after the worker stopped.
+          interrupted = true;
+          cancel = true;
+        }
+      }
+    }
+    worker.join();
+  }
+  if (interrupted) throw py::error_already_set();
+  if (error) {
+    try {
+      std::rethrow_exception(error);
+    } catch (const Interrupted&) {
+      PyErr_SetNone(PyExc_KeyboardInterrupt);
+      throw py::error_already_set();
+    }
+  }
+
+  PyRenderResult r;
+  py::array_t<float> beauty = rgbArray(res.image);
+  py::object alpha = alphaArray(res.image);
+  r.beauty = beauty;
+  r.alpha = alpha;
+  py::dict passes;
+  passes["beauty"] = beauty;
+  passes["alpha"] = alpha;
+  r.passes = passes;
+
+  const RenderStats& s = res.stats;
+  py::dict st;
+  st["render_seconds"] = s.renderSeconds;
+  st["preprocess_seconds"] = s.preprocessSeconds;
+  st["load_seconds"] = s.loadSeconds;
+  st["samples"] = s.samples;
+  st["samples_per_second"] = double(s.samples) / std::max(1e-9, s.renderSeconds);
+  st["rays"] = s.rays;
+  st["camera_paths"] = s.cameraPaths;
+  st["scatter_events"] = s.scatterEvents;
+  st["tracking_steps"] = s.trackingSteps;
+  st["flights"] = s.flights;
+  st["nan_samples"] = s.nanSamples;
+  st["march_rays"] = s.marchRays;
+  st["march_steps"] = s.marchSteps;
+  st["march_steps_max"] = s.marchMaxSteps;
+  st["march_rejected"] = s.marchRejected;
+  st["photon_lookups"] = s.lookups;
+  st["lookup_photons"] = s.lookupPhotons;
+  st["peak_rss_bytes"] = s.peakRssBytes;
+  st["media_memory_bytes"] = memoryBytes;
+  st["threads"] = s.threads;
+  py::dict integ;
+  for (const auto& [k, v] : res.integratorStats) integ[py::str(k)] = v;
+  st["integrator"] = integ;
+  r.stats = st;
+
+  std::string settingsJson;
+  const auto meta = cliMetadata(desc, res, settingsJson);
+  // The integrator reports its settings as text; numbers and booleans
+  // become Python numbers and bools (other values stay strings).
+  py::dict settingsDict = fromJson(settingsJson);
+  py::module_ json = py::module_::import("json");
+  for (auto kv : settingsDict) {
+    if (!py::isinstance<py::str>(kv.second)) continue;
+    const std::string v = py::cast<std::string>(kv.second);
+    if (v.empty()) continue;
+    try {
+      py::object parsed = json.attr("loads")(v);
+      if (py::isinstance<py::bool_>(parsed) || py::isinstance<py::int_>(parsed) || py::isinstance<py::float_>(parsed))
+        settingsDict[kv.first] = parsed;
+    } catch (const py::error_already_set&) {
+    }
+  }
+  r.settings = settingsDict;
+  py::dict md;
+  for (const auto& [k, v] : meta) md[py::str(k)] = v;
+  r.metadata = md;
+  return r;
+}
+
+void writeExr(const py::object& path, const py::object& rgb, const py::object& alpha, const py::object& metadata);
+
+void exportRender(py::module_& m) {
+  py::class_<PyRenderResult>(m, "RenderResult", R"doc(
+The outcome of murk.render().
+
+beauty:   float32 array (H, W, 3), linear RGB, row 0 at the top.
+alpha:    float32 array (H, W): 1 on surfaces, else 1 - transmittance.
+passes:   dict of named arrays; for now {"beauty": ..., "alpha": ...}.
+stats:    dict of counters and timings (samples, rays, render_seconds, ...;
+          "integrator" holds the integrator's own statistics as strings).
+settings: dict of every setting that shaped the image (integrator, spp,
+          max_depth, seed, resolution and the integrator's effective settings).
+metadata: dict of str, the EXR header the murk CLI writes for this render.
+)doc")
+      .def_readonly("beauty", &PyRenderResult::beauty, "float32 (H, W, 3) linear RGB, row 0 at the top.")
+      .def_readonly("alpha", &PyRenderResult::alpha, "float32 (H, W).")
+      .def_readonly("passes", &PyRenderResult::passes, "dict name -> array: {'beauty', 'alpha'}.")
+      .def_readonly("stats", &PyRenderResult::stats, "Render statistics (dict).")
+      .def_readonly("settings", &PyRenderResult::settings, "Effective settings (dict).")
+      .def_readonly("metadata", &PyRenderResult::metadata, "The murk:* EXR header attributes the CLI writes (dict of str).")
+      .def(
+          "write_exr",
+          [](const PyRenderResult& r, const py::object& path) { writeExr(path, r.beauty, r.alpha, r.metadata); },
+          py::arg("path"),
+          "Write beauty + alpha with the CLI's metadata as a linear float RGBA EXR (atomically); "
+          "same as murk.write_exr(path, r.beauty, r.alpha, r.metadata).")
+      .def("__repr__", [](const PyRenderResult& r) {
+        const auto shape = py::cast<py::array>(r.beauty).request().shape;
+        return strCat("<murk.RenderResult ", shape[1], "x", shape[0], ">");
+      });
+
+  m.def("render", &doRender, py::arg("scene"), py::arg("threads") = 0, py::arg("progress") = false,
+        R"doc(
+Render a scene; returns a murk.RenderResult.
+
+threads: worker threads (0 = all cores); the image does not depend on it.
+progress: draw a progress bar on stderr.
+
+The same scene and seed give exactly the pixels `murk render` writes. The GIL
+is released while rendering; Ctrl-C (SIGINT) stops the render within a tile
+and raises KeyboardInterrupt. Errors (missing VDB, ...) raise murk.Error.
+)doc");
+}
+
+// ---------------------------------------------------------------------------
+// Image files
+
+void writeExr(const py::object& path, const py::object& rgbObj, const py::object& alphaObj,
+              const py::object& metadata) {
+  using FArr = py::array_t<float, py::array::c_style | py::array::forcecast>;
+  const FArr rgb = FArr::ensure(rgbObj);
+  if (!rgb || rgb.ndim() != 3 || rgb.shape(2) != 3)
+    throw py::value_error("write_exr: rgb must be an array of shape (H, W, 3)");
+  Image img;
+  img.height = int(rgb.shape(0));
+  img.width = int(rgb.shape(1));
+  img.rgb.assign(rgb.data(), rgb.data() + rgb.size());
+  if (!alphaObj.is_none()) {
+    const FArr a = FArr::ensure(alphaObj);
+    if (!a || a.ndim() != 2 || a.shape(0) != img.height || a.shape(1) != img.width)
+      throw py::value_error("write_exr: alpha must be an array of shape (H, W) matching rgb");
+    img.alpha.assign(a.data(), a.data() + a.size());
+  }
+  std::map<std::string, std::string> meta;
+  if (!metadata.is_none()) {
+    for (auto kv : py::cast<py::dict>(metadata)) {
+      const std::string k = py::cast<std::string>(py::str(kv.first));
+      meta[k] = py::isinstance<py::str>(kv.second) ? py::cast<std::string>(kv.second) : toJson(kv.second);
+    }
+  }
+  const std::string p = fsPath(path);
+  py::gil_scoped_release release;
+  writeImage(p, img, meta);
+}
+
+py::tuple readExr(const py::object& path) {
+  const std::string p = fsPath(path);
+  std::map<std::string, std::string> meta;
+  Image img;
+  {
+    py::gil_scoped_release release;
+    img = readImage(p, &meta);
+  }
+  py::dict md;
+  for (const auto& [k, v] : meta) md[py::str(k)] = v;
+  return py::make_tuple(rgbArray(img), alphaArray(img), md);
+}
+
+void exportImage(py::module_& m) {
+  m.def("write_exr", &writeExr, py::arg("path"), py::arg("rgb"), py::arg("alpha") = py::none(),
+        py::arg("metadata") = py::none(), R"doc(
+Write an image atomically (temporary file, then rename).
+
+rgb: array-like (H, W, 3), converted to float32, row 0 at the top.
+alpha: optional (H, W); with it an .exr has 4 channels (RGBA).
+metadata: optional dict; keys become EXR string attributes; values that are
+not str are stored as JSON text.
+A .exr path writes linear float (zip); a .png path writes an sRGB preview
+(metadata ignored). Raises murk.Error on failure.
+)doc");
+  m.def("read_exr", &readExr, py::arg("path"), R"doc(
+Read an image (EXR or anything OpenImageIO reads) as linear float.
+
+Returns (rgb float32 (H, W, 3), alpha float32 (H, W) or None, metadata dict
+of str -> str with every header attribute, e.g. the murk:* ones the CLI and
+RenderResult.write_exr store, plus OpenEXR's own such as 'compression').
+)doc");
+}
+
+// ---------------------------------------------------------------------------
+// VDB
+
+py::tuple vec3(const Vec3& v) { return py::make_tuple(v.x, v.y, v.z); }
+
+py::list vdbInfo(const py::object& path) {
+  const std::string p = fsPath(path);
+  std::vector<VdbGridInfo> grids;
+  {
+    py::gil_scoped_release release;
+    grids = inspectVdbFile(p);
+  }
+  py::list out;
+  for (const auto& g : grids) {
+    py::dict d;
+    d["name"] = g.name;
+    d["type"] = g.type;
+    d["class"] = g.gridClass;
+    d["active_voxels"] = g.activeVoxels;
+    d["index_min"] = py::make_tuple(g.indexMin[0], g.indexMin[1], g.indexMin[2]);
+    d["index_max"] = py::make_tuple(g.indexMax[0], g.indexMax[1], g.indexMax[2]);
+    d["world_min"] = vec3(g.worldMin);
+    d["world_max"] = vec3(g.worldMax);
+    d["voxel_size"] = vec3(g.voxelSize);
+    d["value_range"] = g.hasRange ? py::object(py::make_tuple(g.minValue, g.maxValue)) : py::object(py::none());
+    d["background"] = g.background;
+    d["memory_bytes"] = g.memoryBytes;
+    out.append(d);
+  }
+  return out;
+}
+
+void writeVdb(const py::object& path, const py::object& density, double voxelSize, const py::object& origin,
+              const std::string& grid, bool half) {
+  // Fortran order makes x the fastest index of array[x, y, z], as
+  // writeDenseAsVdb expects.
+  using FArr = py::array_t<float, py::array::f_style | py::array::forcecast>;
+  const FArr a = FArr::ensure(density);
+  if (!a || a.ndim() != 3) throw py::value_error("write_vdb: density must be a 3-D array indexed [x, y, z]");
+  if (!(voxelSize > 0)) throw py::value_error("write_vdb: voxel_size must be > 0");
+  if (grid.empty()) throw py::value_error("write_vdb: grid name must not be empty");
+  const auto o = py::cast<std::vector<double>>(origin);
+  if (o.size() != 3) throw py::value_error("write_vdb: origin must have 3 components");
+  const std::string p = fsPath(path);
+  const int nx = int(a.shape(0)), ny = int(a.shape(1)), nz = int(a.shape(2));
+  py::gil_scoped_release release;
+  writeDenseAsVdb(p, grid, a.data(), nx, ny, nz, voxelSize, Vec3(o[0], o[1], o[2]), half);
+}
+
+void exportVdb(py::module_& m) {
+  m.def("vdb_info", &vdbInfo, py::arg("path"), R"doc(
+List the grids of a VDB file (like `murk info`): one dict per grid with
+name, type, class, active_voxels, index_min/index_max (active voxel bbox,
+inclusive), world_min/world_max, voxel_size, value_range ((min, max) or
+None), background and memory_bytes.
+)doc");
+  m.def("write_vdb", &writeVdb, py::arg("path"), py::arg("density"), py::arg("voxel_size"),
+        py::arg("origin") = py::make_tuple(0.0, 0.0, 0.0), py::arg("grid") = "density", py::arg("half") = false,
+        R"doc(
+Write a dense 3-D array as a sparse OpenVDB float fog-volume grid.
+
+density: array-like indexed density[x, y, z] (shape (nx, ny, nz)), converted
+to float32. Voxel (x, y, z) has its centre at origin + voxel_size * (x, y, z)
+in world space. Zeros stay inactive, so only non-zero voxels are stored.
+grid: the grid's name; half: store as 16-bit floats on disk. The file
+appears atomically. Raises murk.Error / RuntimeError on I/O failure.
+)doc");
+}
+
+}  // namespace
+
+PYBIND11_MODULE(_murk, m) {
+  m.doc() = "murk: volumetric renderer for OpenVDB media (compiled extension; use the murk package).";
+  m.attr("version") = MURK_VERSION;
+  m.attr("__version__") = MURK_VERSION;
+  exportErrors(m);
+  exportScene(m);
+  exportRender(m);
+  exportImage(m);
+  exportVdb(m);
+}

@@ -59,6 +59,7 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
         const int x0 = (tile % tilesX) * kTile, y0 = (tile / tilesX) * kTile;
         for (int y = y0; y < std::min(H, y0 + kTile); ++y)
           for (int x = x0; x < std::min(W, x0 + kTile); ++x) {
+            if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) return;
             double sum[3] = {0, 0, 0}, alpha = 0;
             for (int s = 0; s < spp; ++s) {
               RNG rng(hashValues(seed, uint64_t(y) * W + x, uint64_t(s)));

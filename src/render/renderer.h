@@ -20,7 +20,7 @@ class Integrator;
 struct RenderOptions {
   int threads = 0;        // 0 = all cores
   bool progress = false;  // progress bar on stderr
-  // Polled between tiles; when it becomes true the render stops and throws
+  // Polled per pixel; when it becomes true the render stops and throws
   // murk::Interrupted (Ctrl-C from Python, a farm's kill request).
   const std::atomic<bool>* cancel = nullptr;
 };

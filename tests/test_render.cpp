@@ -287,3 +287,54 @@ TEST(Furnace, AlbedoScalesEachScatteringOrder) {
   EXPECT_GT(full.mean[0], half.mean[0]);
   EXPECT_LT(full.mean[0], 1.0);
 }
+
+// The passes add up to the beauty, for both integrators, and each is where
+// it should be; the layers survive an EXR round trip.
+TEST(Passes, AddUpToBeautyAndRoundTrip) {
+  const std::string dir = tempDir();
+  writeBall(dir, 8, 0.06);
+  const std::string scene = std::string("{") + camera("[0, 0.4, 2.5]", "[0, 0, 0]", 24, 18) +
+      ", \"lights\": [{\"type\": \"point\", \"position\": [0.3, 1.5, 0.5], \"intensity\": 4},"
+      " {\"type\": \"environment\", \"radiance\": 0.2}]"
+      ", \"materials\": {\"g\": {\"type\": \"glass\"}}"
+      ", \"shapes\": [{\"type\": \"sphere\", \"center\": [0.55, 0.1, 0.2], \"radius\": 0.2, \"material\": \"g\"},"
+      " {\"type\": \"quad\", \"corner\": [-3, -0.5, 3], \"u\": [6, 0, 0], \"v\": [0, 0, -6]}]"
+      ", \"media\": [{\"type\": \"vdb\", \"file\": \"ball.vdb\", \"sigma_s\": 6, \"sigma_a\": 0.5}]"
+      ", \"render\": {";
+  for (const char* render : {"\"integrator\": \"path\", \"spp\": 16}}",
+                             "\"integrator\": \"photon\", \"spp\": 4, \"photons\": {\"volume\": 20000, \"indirect\": 20000, \"caustic\": 20000, \"volume_caustic\": 5000}}}"}) {
+    const SceneDesc desc = parseSceneText(scene + render, "test.json", dir);
+    auto sc = buildScene(desc);
+    auto integrator = makeIntegrator(*sc);
+    RenderOptions opt;
+    opt.threads = 2;
+    opt.passes = true;
+    const RenderResult r = murk::render(*sc, *integrator, opt);
+    ASSERT_EQ(r.image.layers.size(), size_t(kPassCount + 1));
+    double total[kPassCount] = {};
+    for (size_t i = 0; i < r.image.rgb.size(); ++i) {
+      double sum = 0;
+      for (int p = 0; p < kPassCount; ++p) {
+        sum += r.image.layers[p].data[i];
+        total[p] += r.image.layers[p].data[i];
+      }
+      ASSERT_NEAR(sum, r.image.rgb[i], 1e-5 * (1 + std::abs(r.image.rgb[i]))) << render << " at " << i;
+    }
+    // Every pass is used in this scene (the sky is seen directly, the cloud
+    // scatters the point light once and many times, the floor is lit
+    // directly and by the cloud, the sphere focuses light).
+    for (int p = 0; p < kPassCount; ++p) EXPECT_GT(total[p], 0.0) << passName(p) << " / " << render;
+    const std::vector<float>& depth = r.image.layers[kPassCount].data;
+    EXPECT_GT(*std::max_element(depth.begin(), depth.end()), 1.0f);
+    // Round trip through EXR.
+    writeImage(dir + "/passes.exr", r.image);
+    const Image back = readImage(dir + "/passes.exr");
+    ASSERT_EQ(back.layers.size(), r.image.layers.size());
+    EXPECT_TRUE(back.rgb == r.image.rgb);
+    for (const ImageLayer& l : r.image.layers) {  // EXR stores channels sorted by name
+      auto it = std::find_if(back.layers.begin(), back.layers.end(), [&](const ImageLayer& b) { return b.name == l.name; });
+      ASSERT_NE(it, back.layers.end()) << l.name;
+      EXPECT_TRUE(it->data == l.data) << l.name;
+    }
+  }
+}

@@ -273,7 +273,7 @@ std::map<std::string, std::string> cliMetadata(const SceneDesc& desc, const Rend
   return meta;
 }
 
-PyRenderResult doRender(const PyScene& scene, int threads, bool progress) {
+PyRenderResult doRender(const PyScene& scene, int threads, bool progress, bool passes) {
   if (threads < 0) throw py::value_error("threads must be >= 0 (0 = all cores)");
   const SceneDesc desc = scene.desc;
   std::atomic<bool> cancel{false};
@@ -297,6 +297,7 @@ PyRenderResult doRender(const PyScene& scene, int threads, bool progress) {
         opt.threads = threads;
         opt.progress = progress;
         opt.cancel = &cancel;
+        opt.passes = passes;
         res = render(*scn, *integrator, opt);
         memoryBytes = uint64_t(scn->media.memoryBytes());
       } catch (...) {
@@ -338,10 +339,17 @@ PyRenderResult doRender(const PyScene& scene, int threads, bool progress) {
   py::object alpha = alphaArray(res.image);
   r.beauty = beauty;
   r.alpha = alpha;
-  py::dict passes;
-  passes["beauty"] = beauty;
-  passes["alpha"] = alpha;
-  r.passes = passes;
+  py::dict passDict;
+  passDict["beauty"] = beauty;
+  passDict["alpha"] = alpha;
+  for (const ImageLayer& l : res.image.layers) {
+    std::vector<py::ssize_t> shape = {res.image.height, res.image.width};
+    if (l.channels > 1) shape.push_back(l.channels);
+    py::array_t<float> a(shape);
+    std::memcpy(a.mutable_data(), l.data.data(), l.data.size() * sizeof(float));
+    passDict[py::str(l.name)] = a;
+  }
+  r.passes = passDict;
 
   const RenderStats& s = res.stats;
   py::dict st;
@@ -402,7 +410,8 @@ The outcome of murk.render().
 
 beauty:   float32 array (H, W, 3), linear RGB, row 0 at the top.
 alpha:    float32 array (H, W): 1 on surfaces, else 1 - transmittance.
-passes:   dict of named arrays; for now {"beauty": ..., "alpha": ...}.
+passes:   dict of named arrays: "beauty", "alpha", and with render(passes=True)
+          the six radiance passes and "depth".
 stats:    dict of counters and timings (samples, rays, render_seconds, ...;
           "integrator" holds the integrator's own statistics as strings).
 settings: dict of every setting that shaped the image (integrator, spp,
@@ -411,7 +420,7 @@ metadata: dict of str, the EXR header the murk CLI writes for this render.
 )doc")
       .def_readonly("beauty", &PyRenderResult::beauty, "float32 (H, W, 3) linear RGB, row 0 at the top.")
       .def_readonly("alpha", &PyRenderResult::alpha, "float32 (H, W).")
-      .def_readonly("passes", &PyRenderResult::passes, "dict name -> array: {'beauty', 'alpha'}.")
+      .def_readonly("passes", &PyRenderResult::passes, "dict name -> array: 'beauty', 'alpha' (+ passes and 'depth' with passes=True).")
       .def_readonly("stats", &PyRenderResult::stats, "Render statistics (dict).")
       .def_readonly("settings", &PyRenderResult::settings, "Effective settings (dict).")
       .def_readonly("metadata", &PyRenderResult::metadata, "The murk:* EXR header attributes the CLI writes (dict of str).")
@@ -427,14 +436,18 @@ metadata: dict of str, the EXR header the murk CLI writes for this render.
       });
 
   m.def("render", &doRender, py::arg("scene"), py::arg("threads") = 0, py::arg("progress") = false,
+        py::arg("passes") = false,
         R"doc(
 Render a scene; returns a murk.RenderResult.
 
 threads: worker threads (0 = all cores); the image does not depend on it.
 progress: draw a progress bar on stderr.
+passes: also fill result.passes with emission, volume_direct, volume_indirect,
+  surface_direct, surface_indirect, caustics (H, W, 3; they sum to the beauty)
+  and depth (H, W).
 
 The same scene and seed give exactly the pixels `murk render` writes. The GIL
-is released while rendering; Ctrl-C (SIGINT) stops the render within a tile
+is released while rendering; Ctrl-C (SIGINT) stops the render within a pixel
 and raises KeyboardInterrupt. Errors (missing VDB, ...) raise murk.Error.
 )doc");
 }

@@ -23,16 +23,30 @@ void writeImage(const std::string& path, const Image& img, const std::map<std::s
 
   auto out = OIIO::ImageOutput::create(path);
   if (!out) fail(path, ": cannot create an image writer: ", OIIO::geterror());
-  const int nc = exr && !img.alpha.empty() ? 4 : 3;
+  const int base = exr && !img.alpha.empty() ? 4 : 3;
+  std::vector<std::string> names = {"R", "G", "B"};
+  if (base == 4) names.push_back("A");
+  int nc = base;
+  if (exr)
+    for (const ImageLayer& l : img.layers) {
+      if (l.channels == 1) names.push_back(l.name + ".Y");
+      else for (const char* c : {".R", ".G", ".B"}) names.push_back(l.name + c);
+      nc += l.channels;
+    }
   OIIO::ImageSpec spec(img.width, img.height, nc, exr ? OIIO::TypeDesc::FLOAT : OIIO::TypeDesc::UINT8);
-  if (nc == 4) spec.alpha_channel = 3;
+  spec.channelnames = names;
+  if (base == 4) spec.alpha_channel = 3;
   std::vector<float> data(size_t(img.width) * img.height * nc);
   for (size_t i = 0; i < size_t(img.width) * img.height; ++i) {
     for (int c = 0; c < 3; ++c) {
       const float v = img.rgb[i * 3 + c];
       data[i * nc + c] = exr ? v : linearToSrgb(v);
     }
-    if (nc == 4) data[i * nc + 3] = img.alpha[i];
+    if (base == 4) data[i * nc + 3] = img.alpha[i];
+    if (!exr) continue;
+    int c = base;
+    for (const ImageLayer& l : img.layers)
+      for (int k = 0; k < l.channels; ++k) data[i * nc + c++] = l.data[i * l.channels + k];
   }
   if (exr) {
     spec.attribute("compression", "zip");
@@ -74,6 +88,23 @@ Image readImage(const std::string& path, std::map<std::string, std::string>* met
   for (size_t i = 0; i < n; ++i) {
     for (int c = 0; c < 3; ++c) img.rgb[i * 3 + c] = data[i * spec.nchannels + c];
     if (hasAlpha) img.alpha[i] = data[i * spec.nchannels + ai];
+  }
+  // Layers "name.R/G/B" or "name.Y" after the beauty channels.
+  for (int c = 0; c < spec.nchannels; ++c) {
+    const std::string& cn = spec.channelnames[c];
+    const size_t dot = cn.rfind('.');
+    if (dot == std::string::npos) continue;
+    const std::string layer = cn.substr(0, dot), ch = cn.substr(dot + 1);
+    if (ch == "Y" || ch == "R") {
+      ImageLayer l;
+      l.name = layer;
+      l.channels = ch == "Y" ? 1 : 3;
+      if (c + l.channels > spec.nchannels) continue;
+      l.data.resize(n * l.channels);
+      for (size_t i = 0; i < n; ++i)
+        for (int k = 0; k < l.channels; ++k) l.data[i * l.channels + k] = data[i * spec.nchannels + c + k];
+      img.layers.push_back(std::move(l));
+    }
   }
   if (metadata) {
     for (const auto& p : spec.extra_attribs) metadata->emplace(p.name().string(), p.get_string());

@@ -7,6 +7,12 @@
 
 namespace murk {
 
+const char* passName(int pass) {
+  static const char* names[kPassCount] = {"emission", "volume_direct", "volume_indirect", "surface_direct",
+                                          "surface_indirect", "caustics"};
+  return names[pass];
+}
+
 std::unique_ptr<Integrator> makeIntegrator(const Scene& scene) {
   const std::string& name = scene.desc.render.integrator;
   if (name == "path") return std::make_unique<PathIntegrator>(scene);

@@ -57,7 +57,17 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, RNG& rng, ThreadState& t
   const Lights& lights = *scene_.lights;
   const MediaSystem& media = scene_.media;
   RadianceSample out;
-  RGB L(0.0), beta(1.0);
+  RGB beta(1.0);
+  // Pass routing: count non-specular events; which kind came first; whether
+  // specular bounces followed the first one (then light is a caustic there).
+  int nonSpecular = 0;
+  bool firstInVolume = false, specularSinceFirst = false;
+  auto passOf = [&](bool nee) -> int {
+    if (nonSpecular == 0) return kPassEmission;
+    if (nonSpecular == 1 && !nee && specularSinceFirst) return kPassCaustics;
+    if (nonSpecular == 1) return firstInVolume ? kPassVolumeDirect : kPassSurfaceDirect;
+    return firstInVolume ? kPassVolumeIndirect : kPassSurfaceIndirect;
+  };
   SpectralMIS spectral;
   const int hero = int(rng.uniformInt(3));
   int depth = 0;
@@ -74,17 +84,20 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, RNG& rng, ThreadState& t
     const double tMax = hitSurface ? hit.t : kInfinity;
     if (primary) {
       out.alpha = hitSurface ? 1.0 : 1.0 - media.transmittance(ray, kInfinity, rng, *ts.media).average();
+      if (hitSurface) out.depth = hit.t;
     }
 
     if (!media.empty()) {
       const FreeFlight ff = media.sampleFreeFlight(ray, tMax, rng, *ts.media, hero);
+      if (primary && ff.event != FreeFlight::Event::Escaped) out.depth = ff.t;
       if (ff.event == FreeFlight::Event::Absorbed) break;
       if (!spectral.apply(ff.weight, &beta)) break;
       if (ff.event == FreeFlight::Event::Scattered) {
         ++ts.scatterEvents;
         if (++depth > maxDepth_) break;
+        if (++nonSpecular == 1) firstInVolume = true;
         const Vec3 p = ray.at(ff.t);
-        L += beta * directMedium(p, ray.d, *ff.phase, rng, ts);
+        out.add(passOf(true), beta * directMedium(p, ray.d, *ff.phase, rng, ts));
         double pdf = 0;
         const double u1 = rng.uniform(), u2 = rng.uniform();
         const Vec3 wi = ff.phase->sample(ray.d, u1, u2, &pdf);
@@ -101,7 +114,7 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, RNG& rng, ThreadState& t
     if (!hitSurface) {
       if (lights.hasEnvironment()) {
         const double w = specularBounce ? 1.0 : powerHeuristic(prevPdf, lights.environmentPdf());
-        L += beta * lights.environmentRadiance() * w;
+        out.add(passOf(false), beta * lights.environmentRadiance() * w);
       }
       break;
     }
@@ -109,7 +122,7 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, RNG& rng, ThreadState& t
       const RGB Le = lights.quadEmission(hit.light, ray.d);
       if (!Le.isBlack()) {
         const double w = specularBounce ? 1.0 : powerHeuristic(prevPdf, lights.quadPdf(hit.light, prevP, hit.p));
-        L += beta * Le * w;
+        out.add(passOf(false), beta * Le * w);
       }
       break;
     }
@@ -117,7 +130,12 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, RNG& rng, ThreadState& t
     {
       const MaterialDesc& m = scene_.material(hit.material);
       const Vec3 wo = -ray.d;
-      if (m.type == MaterialDesc::Type::Diffuse) L += beta * directSurface(hit.p, wo, hit.ns, hit.ng, hit.material, rng, ts);
+      if (m.type == MaterialDesc::Type::Diffuse) {
+        if (++nonSpecular == 1) firstInVolume = false;
+        out.add(passOf(true), beta * directSurface(hit.p, wo, hit.ns, hit.ng, hit.material, rng, ts));
+      } else if (nonSpecular > 0) {
+        specularSinceFirst = true;
+      }
       BSDFSample bs;
       const double uc = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
       if (!sampleBSDF(m, wo, hit.ns, hit.ng, uc, u1, u2, TransportMode::Radiance, &bs)) break;
@@ -129,7 +147,6 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, RNG& rng, ThreadState& t
     }
     if (!russianRoulette(depth, beta, rng)) break;
   }
-  out.L = L;
   return out;
 }
 

@@ -227,7 +227,7 @@ RGB PhotonIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFunc
 }
 
 RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool gatherRay, RNG& rng,
-                            ThreadState& ts, RGB* Tout) const {
+                            ThreadState& ts, RGB* Tout, MarchParts* parts) const {
   const MediaSystem& media = scene_.media;
   RGB T(1.0), L(0.0);
   *Tout = T;
@@ -238,8 +238,10 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
   MajorantSegment seg;
   // Photon-based in-scattering at x: what the step control looks at, as it
   // is smooth (shadow-ray estimates are noisy and would force tiny steps).
+  RGB Sc;  // the volume-caustic part of the last photon source
   auto photonSource = [&](const Vec3& x, const PhaseFunction& ph) {
-    RGB S = volumeEstimate(kVolume, x, r.d, ph, ts) + volumeEstimate(kVolumeCaustic, x, r.d, ph, ts);
+    Sc = volumeEstimate(kVolumeCaustic, x, r.d, ph, ts);
+    RGB S = volumeEstimate(kVolume, x, r.d, ph, ts) + Sc;
     if (gatherRay) S += volumeEstimate(kVolumeDirect, x, r.d, ph, ts);  // empty unless explicit + FG
     return S;
   };
@@ -268,6 +270,7 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
         x = r.at(t + 0.5 * hs);
         media.coefficients(x, *ts.media, &sigmaA, &sigmaS);
         ph = &media.phaseAt(x, *ts.media);
+        Sc = RGB(0.0);
         S = sigmaS.maxComponent() > 0 ? photonSource(x, *ph) : RGB(0.0);
         key = S.luminance() + (sigmaA + sigmaS).average();
         if (explicitDirect) key += sigmaS.luminance() * kInv4Pi * scene_.lights->unoccludedProxy(x);
@@ -289,7 +292,9 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
         }
       }
       prevKey = key;
-      if (explicitDirect && sigmaS.maxComponent() > 0) S += directMedium(x, r.d, *ph, sigmaS, rng, ts);
+      RGB Sd(0.0);
+      if (explicitDirect && sigmaS.maxComponent() > 0) Sd = directMedium(x, r.d, *ph, sigmaS, rng, ts);
+      S += Sd;
       // Exact integral of a constant source over the step: S (1 - e^{-sigma_t h}) / sigma_t.
       const RGB sigmaT = sigmaA + sigmaS;
       RGB stepT, w;
@@ -299,6 +304,12 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
         w[c] = tau > 1e-8 ? (1 - stepT[c]) / sigmaT[c] : hs;
       }
       L += T * S * w;
+      if (parts) {
+        parts->direct += T * Sd * w;
+        parts->caustic += T * Sc * w;
+        parts->indirect += T * (S - Sd - Sc) * w;
+        parts->depthSum += (t + 0.5 * hs) * (T - T * stepT).average();
+      }
       T *= stepT;
       t += hs;
       ++steps;
@@ -360,35 +371,45 @@ RGB PhotonIntegrator::finalGather(const Vec3& p, const Vec3& ns, const Vec3& ng,
 RadianceSample PhotonIntegrator::Li(const Ray& cameraRay, RNG& rng, ThreadState& ts) const {
   const Lights& lights = *scene_.lights;
   RadianceSample out;
-  RGB L(0.0), beta(1.0);
+  RGB beta(1.0);
   Ray ray = cameraRay;
   ++ts.cameraPaths;
+  // The camera path only follows specular surfaces, so every contribution
+  // is at its first non-specular event: the passes follow the estimates.
   for (int depth = 0;; ++depth) {
     SurfaceHit hit;
     ++ts.rays;
     const bool hitSurface = scene_.geometry->intersect(ray, kInfinity, &hit);
     RGB T;
-    L += beta * march(ray, hitSurface ? hit.t : kInfinity, s_.volumeDirectExplicit, false, rng, ts, &T);
-    if (depth == 0) out.alpha = hitSurface ? 1.0 : 1.0 - T.average();
+    MarchParts mp;
+    march(ray, hitSurface ? hit.t : kInfinity, s_.volumeDirectExplicit, false, rng, ts, &T, &mp);
+    out.add(kPassVolumeDirect, beta * mp.direct);
+    out.add(kPassVolumeIndirect, beta * mp.indirect);
+    out.add(kPassCaustics, beta * mp.caustic);
+    if (depth == 0) {
+      out.alpha = hitSurface ? 1.0 : 1.0 - T.average();
+      const double interact = 1 - T.average();
+      if (hitSurface) out.depth = mp.depthSum + T.average() * hit.t;
+      else if (interact > 1e-6) out.depth = mp.depthSum / interact;
+    }
     beta *= T;
     if (beta.isBlack()) break;
     if (!hitSurface) {
-      if (lights.hasEnvironment()) L += beta * lights.environmentRadiance();
+      if (lights.hasEnvironment()) out.add(kPassEmission, beta * lights.environmentRadiance());
       break;
     }
     if (hit.light >= 0) {
-      L += beta * lights.quadEmission(hit.light, ray.d);
+      out.add(kPassEmission, beta * lights.quadEmission(hit.light, ray.d));
       break;
     }
     if (depth >= s_.maxDepth) break;
     const MaterialDesc& m = scene_.material(hit.material);
     const Vec3 wo = -ray.d;
     if (m.type == MaterialDesc::Type::Diffuse) {
-      RGB Ls = directSurface(hit.p, wo, hit.ns, hit.ng, m, rng, ts);
-      Ls += surfaceEstimate(kCaustic, hit.p, hit.ng, wo, m.albedo, ts);
-      if (s_.finalGatherRays > 0) Ls += finalGather(hit.p, hit.ns, hit.ng, wo, m, rng, ts);
-      else Ls += surfaceEstimate(kIndirect, hit.p, hit.ng, wo, m.albedo, ts);
-      L += beta * Ls;
+      out.add(kPassSurfaceDirect, beta * directSurface(hit.p, wo, hit.ns, hit.ng, m, rng, ts));
+      out.add(kPassCaustics, beta * surfaceEstimate(kCaustic, hit.p, hit.ng, wo, m.albedo, ts));
+      out.add(kPassSurfaceIndirect, beta * (s_.finalGatherRays > 0 ? finalGather(hit.p, hit.ns, hit.ng, wo, m, rng, ts)
+                                                                  : surfaceEstimate(kIndirect, hit.p, hit.ng, wo, m.albedo, ts)));
       break;
     }
     // Specular surfaces are followed (one Fresnel-chosen branch per sample).
@@ -398,7 +419,6 @@ RadianceSample PhotonIntegrator::Li(const Ray& cameraRay, RNG& rng, ThreadState&
     beta *= bs.weight;
     ray = Ray{offsetRayOrigin(hit.p, hit.ng, bs.wi), bs.wi};
   }
-  out.L = L;
   return out;
 }
 

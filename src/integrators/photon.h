@@ -54,8 +54,12 @@ class PhotonIntegrator final : public Integrator {
   // explicitDirect: single scattering by shadow rays at each step; gatherRay:
   // a final-gather ray (coarser steps, photons only, including the
   // single-scattering photons kept for it).
+  struct MarchParts {
+    RGB direct, indirect, caustic;  // shadow rays, volume (+direct) map, volume caustic map
+    double depthSum = 0;            // sum of t * (T before - T after): for the depth pass
+  };
   RGB march(const Ray& r, double tMax, bool explicitDirect, bool gatherRay, RNG& rng, ThreadState& ts,
-            RGB* T) const;
+            RGB* T, MarchParts* parts = nullptr) const;
   // Volume radiance estimate: sum_p p(cos) dPhi_p / (4/3 pi r^3), i.e. the
   // in-scattered radiance sigma_s * integral(p L_i) at x towards -d
   // (photons are stored at scattering events; Jensen & Christensen 1998, eq. 10

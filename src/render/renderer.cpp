@@ -41,6 +41,10 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
   img.height = H;
   img.rgb.assign(size_t(W) * H * 3, 0.0f);
   img.alpha.assign(size_t(W) * H, 0.0f);
+  if (opt.passes) {
+    for (int p = 0; p < kPassCount; ++p) img.layers.push_back({passName(p), 3, std::vector<float>(size_t(W) * H * 3, 0.0f)});
+    img.layers.push_back({"depth", 1, std::vector<float>(size_t(W) * H, 0.0f)});
+  }
 
   constexpr int kTile = 16;
   const int tilesX = (W + kTile - 1) / kTile, tilesY = (H + kTile - 1) / kTile;
@@ -60,7 +64,9 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
         for (int y = y0; y < std::min(H, y0 + kTile); ++y)
           for (int x = x0; x < std::min(W, x0 + kTile); ++x) {
             if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) return;
-            double sum[3] = {0, 0, 0}, alpha = 0;
+            double sum[3] = {0, 0, 0}, alpha = 0, depthSum = 0;
+            int depthCount = 0;
+            RGB passSum[kPassCount];
             for (int s = 0; s < spp; ++s) {
               RNG rng(hashValues(seed, uint64_t(y) * W + x, uint64_t(s)));
               const double jx = rng.uniform(), jy = rng.uniform();
@@ -68,10 +74,21 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
               if (!r.L.isFinite()) { ++ts.nanSamples; continue; }
               for (int c = 0; c < 3; ++c) sum[c] += r.L[c];
               alpha += r.alpha;
+              if (opt.passes) {
+                for (int p = 0; p < kPassCount; ++p) passSum[p] += r.pass[p];
+                if (r.depth >= 0) { depthSum += r.depth; ++depthCount; }
+              }
             }
             float* px = img.pixel(x, y);
             for (int c = 0; c < 3; ++c) px[c] = float(sum[c] / spp);
-            img.alpha[size_t(y) * W + x] = float(alpha / spp);
+            const size_t pi = size_t(y) * W + x;
+            img.alpha[pi] = float(alpha / spp);
+            if (opt.passes) {
+              for (int p = 0; p < kPassCount; ++p)
+                for (int c = 0; c < 3; ++c) img.layers[p].data[pi * 3 + c] = float(passSum[p][c] / spp);
+              // Mean over the samples that met something; 0 where none did.
+              img.layers[kPassCount].data[pi] = depthCount ? float(depthSum / depthCount) : 0.0f;
+            }
           }
         progress.add(1);
       }

@@ -23,6 +23,8 @@ struct RenderOptions {
   // Polled per pixel; when it becomes true the render stops and throws
   // murk::Interrupted (Ctrl-C from Python, a farm's kill request).
   const std::atomic<bool>* cancel = nullptr;
+  // Also produce the passes (docs/pipeline.md) and the depth as image layers.
+  bool passes = false;
 };
 
 struct Interrupted : Error {

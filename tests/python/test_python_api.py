@@ -318,3 +318,20 @@ def test_pip_install(tmp_path):
     r = subprocess.run([str(py), "-c", code], capture_output=True, text=True, timeout=120, cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert "(12, 16, 3)" in r.stdout and str(venv) in r.stdout
+
+
+def test_passes_sum_to_beauty_and_match_the_cli(tmp_path):
+    import numpy as np
+    scene = murk.Scene.from_dict({
+        "camera": {"position": [0, 0.3, 3], "look_at": [0, 0, 0], "resolution": [16, 12]},
+        "lights": [{"type": "point", "position": [0.5, 2, 1], "intensity": 5}, {"type": "environment", "radiance": 0.2}],
+        "shapes": [{"type": "quad", "corner": [-3, -0.5, 3], "u": [6, 0, 0], "v": [0, 0, -6]}],
+        "media": [{"type": "homogeneous", "min": [-0.5, -0.5, -0.5], "max": [0.5, 0.5, 0.5], "sigma_s": 2}],
+        "render": {"integrator": "path", "spp": 4},
+    })
+    r = murk.render(scene, threads=2, passes=True)
+    names = ["emission", "volume_direct", "volume_indirect", "surface_direct", "surface_indirect", "caustics"]
+    total = sum(r.passes[n] for n in names)
+    np.testing.assert_allclose(total, r.beauty, rtol=1e-5, atol=1e-6)
+    assert r.passes["depth"].shape == (12, 16)
+    assert r.passes["volume_indirect"].sum() > 0 and r.passes["surface_direct"].sum() > 0

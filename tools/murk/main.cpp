@@ -75,6 +75,9 @@ const char* kRenderHelp =
     "  --frames LIST         render a sequence: 150-159, 1-99:2 or 1,5,9; #### or %04d in -o,\n"
     "                        --preview and the scene's VDB/mesh paths become the frame number\n"
     "  --skip-existing       leave frames whose output exists (resume a sequence)\n"
+    "  --passes              add layers to the EXR: emission, volume_direct, volume_indirect,\n"
+    "                        surface_direct, surface_indirect, caustics (they sum to the beauty)\n"
+    "                        and depth\n"
     "  -q, --quiet           no progress bar, no summary\n"
     "  -v, --verbose         more detail in the summary\n"
     "\n"
@@ -132,6 +135,7 @@ std::string jsonEscape(const std::string& s) {
 struct RenderJob {
   std::string scenePath, output, preview;
   int threads = 0;
+  bool passes = false;
 };
 
 // Renders one frame of an already validated description and writes it.
@@ -144,6 +148,7 @@ void renderFrame(const SceneDesc& desc, const RenderJob& job, const std::string&
                    desc.camera.height, " at ", desc.render.spp, " spp -> ", output));
   RenderOptions opt;
   opt.threads = job.threads;
+  opt.passes = job.passes;
   opt.progress = verbosity > 0 && isatty(STDERR_FILENO);
   const RenderResult res = render(*scene, *integrator, opt);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
@@ -232,6 +237,7 @@ int cmdRender(const std::vector<std::string>& args) {
     else if (a == "--set") overrides.push_back(needValue(args, i));
     else if (a == "--frames") frameSpec = needValue(args, i);
     else if (a == "--skip-existing") skipExisting = true;
+    else if (a == "--passes") job.passes = true;
     else if (a == "-q" || a == "--quiet") verbosity = 0;
     else if (a == "-v" || a == "--verbose") verbosity = 2;
     else if (!a.empty() && a[0] == '-') throw UsageError("unknown option " + a + " (see murk render --help)");

@@ -30,6 +30,8 @@ from ._murk import (  # noqa: F401  (re-exports)
     write_vdb,
 )
 
+from .sequence import has_frame_pattern, parse_frames, render_sequence, scene_for_frame, substitute_frame  # noqa: E402
+
 version: str = _murk.version
 __version__: str = _murk.__version__
 
@@ -41,6 +43,11 @@ __all__ = [
     "SceneError",
     "read_exr",
     "render",
+    "render_sequence",
+    "scene_for_frame",
+    "substitute_frame",
+    "parse_frames",
+    "has_frame_pattern",
     "vdb_info",
     "version",
     "write_exr",

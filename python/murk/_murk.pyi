@@ -115,7 +115,7 @@ class RenderResult:
     def write_exr(self, path: _Path) -> None:
         """Write beauty + alpha + metadata as a float RGBA EXR, like `murk render -o`."""
 
-def render(scene: Scene, threads: int = 0, progress: bool = False, passes: bool = False) -> RenderResult:
+def render(scene: Scene, threads: int = 0, progress: bool = False, passes: bool = False, crop: Optional[Tuple[int, int, int, int]] = None) -> RenderResult:
     """Render scene. threads: 0 = all cores (the image does not depend on it);
     progress: progress bar on stderr. Same scene + seed give the same pixels as
     `murk render`. Releases the GIL; Ctrl-C (SIGINT) stops the render and raises

@@ -273,7 +273,7 @@ std::map<std::string, std::string> cliMetadata(const SceneDesc& desc, const Rend
   return meta;
 }
 
-PyRenderResult doRender(const PyScene& scene, int threads, bool progress, bool passes) {
+PyRenderResult doRender(const PyScene& scene, int threads, bool progress, bool passes, py::object crop) {
   if (threads < 0) throw py::value_error("threads must be >= 0 (0 = all cores)");
   const SceneDesc desc = scene.desc;
   std::atomic<bool> cancel{false};
@@ -285,6 +285,12 @@ PyRenderResult doRender(const PyScene& scene, int threads, bool progress, bool p
   bool done = false;
   bool interrupted = false;  // a Python signal handler raised (Ctrl-C)
 
+  int cropBox[4] = {0, 0, -1, -1};
+  if (!crop.is_none()) {
+    const auto c = crop.cast<std::vector<int>>();
+    if (c.size() != 4) throw py::value_error("crop must be (x0, y0, x1, y1)");
+    for (int i = 0; i < 4; ++i) cropBox[i] = c[size_t(i)];
+  }
   {
     py::gil_scoped_release release;
     // The whole job (opening files, photon maps, camera pass) runs on a
@@ -298,6 +304,7 @@ PyRenderResult doRender(const PyScene& scene, int threads, bool progress, bool p
         opt.progress = progress;
         opt.cancel = &cancel;
         opt.passes = passes;
+        for (int i = 0; i < 4; ++i) opt.crop[i] = cropBox[i];
         res = render(*scn, *integrator, opt);
         memoryBytes = uint64_t(scn->media.memoryBytes());
       } catch (...) {
@@ -436,7 +443,7 @@ metadata: dict of str, the EXR header the murk CLI writes for this render.
       });
 
   m.def("render", &doRender, py::arg("scene"), py::arg("threads") = 0, py::arg("progress") = false,
-        py::arg("passes") = false,
+        py::arg("passes") = false, py::arg("crop") = py::none(),
         R"doc(
 Render a scene; returns a murk.RenderResult.
 
@@ -445,6 +452,8 @@ progress: draw a progress bar on stderr.
 passes: also fill result.passes with emission, volume_direct, volume_indirect,
   surface_direct, surface_indirect, caustics (H, W, 3; they sum to the beauty)
   and depth (H, W).
+crop: (x0, y0, x1, y1): render only those pixels (the rest are 0); the
+  pixels are the same as in a full render, so crops assemble exactly.
 
 The same scene and seed give exactly the pixels `murk render` writes. The GIL
 is released while rendering; Ctrl-C (SIGINT) stops the render within a pixel

@@ -46,6 +46,8 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
     img.layers.push_back({"depth", 1, std::vector<float>(size_t(W) * H, 0.0f)});
   }
 
+  const int cx0 = std::max(0, opt.crop[0]), cy0 = std::max(0, opt.crop[1]);
+  const int cx1 = opt.crop[2] < 0 ? W : std::min(W, opt.crop[2]), cy1 = opt.crop[3] < 0 ? H : std::min(H, opt.crop[3]);
   constexpr int kTile = 16;
   const int tilesX = (W + kTile - 1) / kTile, tilesY = (H + kTile - 1) / kTile;
   Progress progress(uint64_t(tilesX) * tilesY, opt.progress, "render");
@@ -61,8 +63,8 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
       for (int tile = range.begin(); tile != range.end(); ++tile) {
         if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) return;
         const int x0 = (tile % tilesX) * kTile, y0 = (tile / tilesX) * kTile;
-        for (int y = y0; y < std::min(H, y0 + kTile); ++y)
-          for (int x = x0; x < std::min(W, x0 + kTile); ++x) {
+        for (int y = std::max(y0, cy0); y < std::min({H, y0 + kTile, cy1}); ++y)
+          for (int x = std::max(x0, cx0); x < std::min({W, x0 + kTile, cx1}); ++x) {
             if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) return;
             double sum[3] = {0, 0, 0}, alpha = 0, depthSum = 0;
             int depthCount = 0;
@@ -98,7 +100,7 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
   if (opt.cancel && opt.cancel->load()) throw Interrupted();
   const auto t2 = std::chrono::steady_clock::now();
   res.stats.renderSeconds = std::chrono::duration<double>(t2 - t1).count();
-  res.stats.samples = uint64_t(W) * H * spp;
+  res.stats.samples = uint64_t(std::max(0, cx1 - cx0)) * std::max(0, cy1 - cy0) * spp;
   for (const ThreadState& ts : states) {
     res.stats.rays += ts.rays;
     res.stats.cameraPaths += ts.cameraPaths;

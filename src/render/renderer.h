@@ -25,6 +25,10 @@ struct RenderOptions {
   const std::atomic<bool>* cancel = nullptr;
   // Also produce the passes (docs/pipeline.md) and the depth as image layers.
   bool passes = false;
+  // Render only pixels x in [crop[0], crop[2]), y in [crop[1], crop[3]); the
+  // rest stays 0. Pixels do not depend on the crop, so tiles rendered
+  // apart (on a cluster) assemble into exactly the full image.
+  int crop[4] = {0, 0, -1, -1};
 };
 
 struct Interrupted : Error {

@@ -1,6 +1,7 @@
 // The murk command: a thin shell over the library.
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -75,6 +76,9 @@ const char* kRenderHelp =
     "  --frames LIST         render a sequence: 150-159, 1-99:2 or 1,5,9; #### or %04d in -o,\n"
     "                        --preview and the scene's VDB/mesh paths become the frame number\n"
     "  --skip-existing       leave frames whose output exists (resume a sequence)\n"
+    "  --scheduler ADDR      render on a Dask cluster (tcp://HOST:PORT): frames as tasks with\n"
+    "                        --frames, else one frame split in tiles; runs python3 -m murk.cluster\n"
+    "                        (MURK_PYTHON overrides the interpreter); paths must be shared\n"
     "  --passes              add layers to the EXR: emission, volume_direct, volume_indirect,\n"
     "                        surface_direct, surface_indirect, caustics (they sum to the beauty)\n"
     "                        and depth\n"
@@ -221,7 +225,24 @@ void renderFrame(const SceneDesc& desc, const RenderJob& job, const std::string&
   }
 }
 
+// `--scheduler ADDR` hands the whole command to the Python package, which
+// drives the Dask cluster (python -m murk.cluster render ...).
+int forwardToCluster(const std::vector<std::string>& args) {
+  const char* py = std::getenv("MURK_PYTHON");
+  std::vector<std::string> argv = {py ? py : "python3", "-m", "murk.cluster", "render"};
+  argv.insert(argv.end(), args.begin(), args.end());
+  std::vector<char*> cargv;
+  for (auto& a : argv) cargv.push_back(a.data());
+  cargv.push_back(nullptr);
+  execvp(cargv[0], cargv.data());
+  std::fprintf(stderr, "murk: error: --scheduler needs Python with the murk package and dask.distributed; "
+                       "cannot run %s (%s); set MURK_PYTHON\n", cargv[0], std::strerror(errno));
+  return kExitError;
+}
+
 int cmdRender(const std::vector<std::string>& args) {
+  for (const auto& a : args)
+    if (a == "--scheduler") return forwardToCluster(args);
   RenderJob job;
   std::vector<std::string> overrides;
   std::string frameSpec;

@@ -152,3 +152,8 @@ def write_vdb(
     """Write a 3-D array indexed density[x, y, z] as a sparse float fog-volume
     grid: voxel (x, y, z) is centred at origin + voxel_size * (x, y, z); zeros
     stay inactive. half: 16-bit floats on disk. Atomic."""
+
+
+def read_vdb(path: Union[str, "os.PathLike[str]"], grid: str = "density") -> Tuple[np.ndarray, Tuple[int, int, int], np.ndarray]:
+    """Read a scalar grid densely: (density[x, y, z] float32, index_min, 4x4 index-to-world)."""
+    ...

@@ -575,7 +575,35 @@ void writeVdb(const py::object& path, const py::object& density, double voxelSiz
   writeDenseAsVdb(p, grid, a.data(), nx, ny, nz, voxelSize, Vec3(o[0], o[1], o[2]), half);
 }
 
+py::tuple readVdb(const std::string& path, const std::string& grid) {
+  DenseGrid d;
+  {
+    py::gil_scoped_release release;
+    d = readVdbDense(path, grid);
+  }
+  // array[x, y, z], as write_vdb takes it.
+  py::array_t<float> a({d.dims[0], d.dims[1], d.dims[2]});
+  auto v = a.mutable_unchecked<3>();
+  for (int z = 0; z < d.dims[2]; ++z)
+    for (int y = 0; y < d.dims[1]; ++y)
+      for (int x = 0; x < d.dims[0]; ++x) v(x, y, z) = d.values[(size_t(z) * d.dims[1] + y) * d.dims[0] + x];
+  py::array_t<double> m({4, 4});
+  auto mm = m.mutable_unchecked<2>();
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) mm(i, j) = i < 3 ? d.indexToWorld.m[i][j] : (j == 3 ? 1.0 : 0.0);
+  return py::make_tuple(a, py::make_tuple(d.indexMin[0], d.indexMin[1], d.indexMin[2]), m);
+}
+
 void exportVdb(py::module_& m) {
+  m.def("read_vdb", &readVdb, py::arg("path"), py::arg("grid") = "density", R"doc(
+Read a scalar grid (float, double or half on disk) into a dense float32 array.
+
+Returns (density, index_min, index_to_world): density[x, y, z] covers the
+grid's active bounding box starting at index index_min (inactive voxels read
+0); index_to_world is the 4x4 matrix (column vectors) mapping index
+coordinates to world space. Raises murk.Error naming the file and the grids
+it has when the grid is missing.
+)doc");
   m.def("vdb_info", &vdbInfo, py::arg("path"), R"doc(
 List the grids of a VDB file (like `murk info`): one dict per grid with
 name, type, class, active_voxels, index_min/index_max (active voxel bbox,

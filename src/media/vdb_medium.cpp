@@ -311,6 +311,31 @@ std::vector<VdbGridInfo> inspectVdbFile(const std::string& path) {
   return out;
 }
 
+DenseGrid readVdbDense(const std::string& path, const std::string& gridName) {
+  openvdb::GridBase::Ptr base = readGrid(path, gridName, path);
+  openvdb::FloatGrid::Ptr g;
+  if (auto fg = openvdb::gridPtrCast<openvdb::FloatGrid>(base)) g = fg;
+  else if (auto dg = openvdb::gridPtrCast<openvdb::DoubleGrid>(base))
+    g = openvdb::FloatGrid::create(openvdb::FloatTree::Ptr(new openvdb::FloatTree(dg->tree())));
+  else fail(path, ": grid \"", gridName, "\" is ", base->valueType(), ", expected a scalar grid");
+  DenseGrid out;
+  out.indexToWorld = affineFromVdb(base->transform(), path);
+  openvdb::CoordBBox b;
+  if (!g->tree().evalActiveVoxelBoundingBox(b)) return out;
+  const size_t n = size_t(b.dim().x()) * b.dim().y() * b.dim().z();
+  if (n > (size_t(1) << 31)) fail(path, ": grid \"", gridName, "\" is too large to read densely (", n, " voxels)");
+  for (int a = 0; a < 3; ++a) { out.indexMin[a] = b.min()[a]; out.dims[a] = b.dim()[a]; }
+  out.values.assign(n, 0.0f);
+  auto acc = g->getConstAccessor();
+  for (int z = 0; z < out.dims[2]; ++z)
+    for (int y = 0; y < out.dims[1]; ++y)
+      for (int x = 0; x < out.dims[0]; ++x) {
+        const openvdb::Coord c(b.min().x() + x, b.min().y() + y, b.min().z() + z);
+        out.values[(size_t(z) * out.dims[1] + y) * out.dims[0] + x] = acc.isValueOn(c) ? acc.getValue(c) : 0.0f;
+      }
+  return out;
+}
+
 void writeDenseAsVdb(const std::string& path, const std::string& gridName, const float* data,
                      int nx, int ny, int nz, double voxelSize, const Vec3& origin, bool saveAsHalf) {
   initVdb();

@@ -40,6 +40,15 @@ void writeDenseAsVdb(const std::string& path, const std::string& gridName, const
                      int nx, int ny, int nz, double voxelSize, const Vec3& origin,
                      bool saveAsHalf = false);
 
+// A scalar grid read into a dense array over its active bounding box.
+struct DenseGrid {
+  int64_t indexMin[3] = {0, 0, 0};   // index of element (0, 0, 0)
+  int dims[3] = {0, 0, 0};           // nx, ny, nz
+  std::vector<float> values;         // x fastest
+  Affine indexToWorld;
+};
+DenseGrid readVdbDense(const std::string& path, const std::string& grid);
+
 void initVdb();  // openvdb::initialize(), once
 
 }  // namespace murk

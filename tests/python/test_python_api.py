@@ -335,3 +335,18 @@ def test_passes_sum_to_beauty_and_match_the_cli(tmp_path):
     np.testing.assert_allclose(total, r.beauty, rtol=1e-5, atol=1e-6)
     assert r.passes["depth"].shape == (12, 16)
     assert r.passes["volume_indirect"].sum() > 0 and r.passes["surface_direct"].sum() > 0
+
+
+def test_read_vdb_round_trips_write_vdb(tmp_path):
+    import numpy as np
+    d = np.zeros((6, 5, 4), np.float32)
+    d[1:4, 2:5, 1:3] = np.arange(18, dtype=np.float32).reshape(3, 3, 2) + 1
+    path = tmp_path / "g.vdb"
+    murk.write_vdb(str(path), d, voxel_size=0.5, origin=(1, 2, 3))
+    a, index_min, m = murk.read_vdb(str(path))
+    assert index_min == (1, 2, 1)
+    np.testing.assert_array_equal(a, d[1:4, 2:5, 1:3])
+    np.testing.assert_allclose(m[:3, 3], [1, 2, 3])
+    np.testing.assert_allclose(np.diag(m)[:3], [0.5, 0.5, 0.5])
+    with pytest.raises(murk.Error, match="density"):
+        murk.read_vdb(str(path), "nope")

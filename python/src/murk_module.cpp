@@ -25,6 +25,7 @@
 #include "image/image.h"
 #include "integrators/integrator.h"
 #include "media/vdb_medium.h"
+#include "render/metadata.h"
 #include "render/renderer.h"
 #include "render/scene.h"
 #include "scene/scene_desc.h"
@@ -224,54 +225,9 @@ py::object alphaArray(const Image& img) {
 // ---------------------------------------------------------------------------
 // Render
 
-std::string jsonEscape(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    if (c == '"' || c == '\\') { o += '\\'; o += c; }
-    else if (c == '\n') o += "\\n";
-    else o += c;
-  }
-  return o;
-}
-
 struct PyRenderResult {
   py::object beauty, alpha, passes, stats, settings, metadata;
 };
-
-// The EXR header the CLI writes (tools/murk/main.cpp), so a Python render
-// saved with write_exr(path, r.beauty, r.alpha, r.metadata) explains itself.
-std::map<std::string, std::string> cliMetadata(const SceneDesc& desc, const RenderResult& res,
-                                               std::string& settingsJson) {
-  std::ostringstream settings;
-  settings << "{\"integrator\":\"" << desc.render.integrator << "\",\"spp\":" << desc.render.spp
-           << ",\"max_depth\":" << desc.render.maxDepth << ",\"seed\":" << desc.render.seed
-           << ",\"resolution\":[" << desc.camera.width << "," << desc.camera.height << "]";
-  for (const auto& [k, v] : res.settings) settings << ",\"" << jsonEscape(k) << "\":\"" << jsonEscape(v) << "\"";
-  settings << "}";
-  settingsJson = settings.str();
-  std::map<std::string, std::string> meta = {
-      {"murk:version", MURK_VERSION},
-      {"murk:scene_file", desc.sourceName},
-      {"murk:scene", desc.effectiveJson},
-      {"murk:settings", settingsJson},
-      {"murk:seed", std::to_string(desc.render.seed)},
-      {"murk:spp", std::to_string(desc.render.spp)},
-      {"murk:integrator", desc.render.integrator},
-      {"murk:render_time", strCat(res.stats.renderSeconds)},
-      {"murk:threads", std::to_string(res.stats.threads)},
-  };
-  for (const auto& [k, v] : res.integratorStats) meta["murk:stats:" + k] = v;
-  meta["murk:stats:march_rays"] = std::to_string(res.stats.marchRays);
-  meta["murk:stats:march_steps_mean"] =
-      strCat(double(res.stats.marchSteps) / std::max<uint64_t>(1, res.stats.marchRays));
-  meta["murk:stats:march_steps_max"] = std::to_string(res.stats.marchMaxSteps);
-  meta["murk:stats:photon_lookups"] = std::to_string(res.stats.lookups);
-  meta["murk:stats:photons_per_lookup"] =
-      strCat(double(res.stats.lookupPhotons) / std::max<uint64_t>(1, res.stats.lookups));
-  meta["murk:stats:samples_per_second"] =
-      strCat(double(res.stats.samples) / std::max(1e-9, res.stats.renderSeconds));
-  return meta;
-}
 
 PyRenderResult doRender(const PyScene& scene, int threads, bool progress, bool passes, py::object crop) {
   if (threads < 0) throw py::value_error("threads must be >= 0 (0 = all cores)");
@@ -385,8 +341,8 @@ PyRenderResult doRender(const PyScene& scene, int threads, bool progress, bool p
   st["integrator"] = integ;
   r.stats = st;
 
-  std::string settingsJson;
-  const auto meta = cliMetadata(desc, res, settingsJson);
+  const auto meta = renderMetadata(desc, res, desc.sourceName);
+  const std::string settingsJson = meta.at("murk:settings");
   // The integrator reports its settings as text; numbers and booleans
   // become Python numbers and bools (other values stay strings).
   py::dict settingsDict = fromJson(settingsJson);

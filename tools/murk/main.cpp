@@ -18,6 +18,7 @@
 #include "integrators/integrator.h"
 #include "media/procedural.h"
 #include "media/vdb_medium.h"
+#include "render/metadata.h"
 #include "render/renderer.h"
 #include "render/scene.h"
 #include "scene/frames.h"
@@ -126,16 +127,6 @@ std::string humanBytes(double b) {
   return buf;
 }
 
-std::string jsonEscape(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    if (c == '"' || c == '\\') { o += '\\'; o += c; }
-    else if (c == '\n') o += "\\n";
-    else o += c;
-  }
-  return o;
-}
-
 struct RenderJob {
   std::string scenePath, output, preview;
   int threads = 0;
@@ -157,31 +148,7 @@ void renderFrame(const SceneDesc& desc, const RenderJob& job, const std::string&
   const RenderResult res = render(*scene, *integrator, opt);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
 
-  // Every setting that shaped the image, so the file explains itself.
-  std::ostringstream settings;
-  settings << "{\"integrator\":\"" << desc.render.integrator << "\",\"spp\":" << desc.render.spp
-           << ",\"max_depth\":" << desc.render.maxDepth << ",\"seed\":" << desc.render.seed
-           << ",\"resolution\":[" << desc.camera.width << "," << desc.camera.height << "]";
-  for (const auto& [k, v] : res.settings) settings << ",\"" << jsonEscape(k) << "\":\"" << jsonEscape(v) << "\"";
-  settings << "}";
-  std::map<std::string, std::string> meta = {
-      {"murk:version", MURK_VERSION},
-      {"murk:scene_file", job.scenePath},
-      {"murk:scene", desc.effectiveJson},
-      {"murk:settings", settings.str()},
-      {"murk:seed", std::to_string(desc.render.seed)},
-      {"murk:spp", std::to_string(desc.render.spp)},
-      {"murk:integrator", desc.render.integrator},
-      {"murk:render_time", strCat(res.stats.renderSeconds)},
-      {"murk:threads", std::to_string(res.stats.threads)},
-  };
-  for (const auto& [k, v] : res.integratorStats) meta["murk:stats:" + k] = v;
-  meta["murk:stats:march_rays"] = std::to_string(res.stats.marchRays);
-  meta["murk:stats:march_steps_mean"] = strCat(double(res.stats.marchSteps) / std::max<uint64_t>(1, res.stats.marchRays));
-  meta["murk:stats:march_steps_max"] = std::to_string(res.stats.marchMaxSteps);
-  meta["murk:stats:photon_lookups"] = std::to_string(res.stats.lookups);
-  meta["murk:stats:photons_per_lookup"] = strCat(double(res.stats.lookupPhotons) / std::max<uint64_t>(1, res.stats.lookups));
-  meta["murk:stats:samples_per_second"] = strCat(double(res.stats.samples) / std::max(1e-9, res.stats.renderSeconds));
+  const std::map<std::string, std::string> meta = renderMetadata(desc, res, job.scenePath);
   writeImage(output, res.image, meta);
   if (!preview.empty()) writeImage(preview, res.image);
 

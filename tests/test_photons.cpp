@@ -114,7 +114,7 @@ TEST(PhotonVolumeEstimate, ConvergesToClosedFormInInfiniteMedium) {
     for (double r : radii) {
       for (int q = 0; q < 40; ++q) {  // average over directions on the sphere of radius r
         const Vec3 x = sampleUniformSphere(rng.uniform(), rng.uniform()) * r;
-        const RGB est = pi.volumeEstimate(kVolume, x, Vec3(0, 0, 1), PhaseFunction::isotropic(), ts);
+        const RGB est = pi.volumeEstimate(kVolume, x, Vec3(0, 0, 1), PhaseFunction::isotropic(), RGB(sigmaS), ts);
         const double expect = sigmaS * Phi * std::exp(-sigmaT * r) / (16 * kPi * kPi * r * r);
         e2 += sqr(est.r / expect - 1);
         ++n;
@@ -151,11 +151,12 @@ TEST(PhotonIntegrator, ApproachesPathReferenceAndOptionsRun) {
                        "\"media\": [{\"type\": \"vdb\", \"file\": \"ball.vdb\", \"sigma_s\": 8, \"sigma_a\": 1}],"
                        "\"render\": {") + render + "}}";
   };
-  const RenderResult ref = renderJson(json("\"integrator\": \"path\", \"spp\": 256"), dir);
-  const RenderResult lo = renderJson(json("\"integrator\": \"photon\", \"spp\": 16, \"photons\": {\"volume\": 5000, \"indirect\": 5000}"), dir);
-  const RenderResult hi = renderJson(json("\"integrator\": \"photon\", \"spp\": 16, \"photons\": {\"volume\": 80000, \"indirect\": 80000}"), dir);
+  // All in-scattering from photons, so the photon maps' error is what is measured.
+  const RenderResult ref = renderJson(json("\"integrator\": \"path\", \"spp\": 1024"), dir);
+  const RenderResult lo = renderJson(json("\"integrator\": \"photon\", \"spp\": 16, \"volume_direct\": \"photons\", \"photons\": {\"volume\": 2500, \"indirect\": 2500}"), dir);
+  const RenderResult hi = renderJson(json("\"integrator\": \"photon\", \"spp\": 16, \"volume_direct\": \"photons\", \"photons\": {\"volume\": 80000, \"indirect\": 80000}"), dir);
   const double eLo = rmse(lo.image, ref.image), eHi = rmse(hi.image, ref.image);
-  EXPECT_LT(eHi, eLo * 0.85) << "photon error must fall with 16x photons: " << eLo << " -> " << eHi;
+  EXPECT_LT(eHi, eLo * 0.85) << "photon error must fall with 32x photons: " << eLo << " -> " << eHi;
   const ImageStats sr = imageStats(ref.image), sh = imageStats(hi.image);
   EXPECT_NEAR(sh.mean[0] / sr.mean[0], 1.0, 0.1) << "photon image mean vs path reference";
 

@@ -174,7 +174,7 @@ const Neighbors* PhotonIntegrator::gather(int kind, const Vec3& x, ThreadState& 
 }
 
 RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, const PhaseFunction& ph,
-                                     ThreadState& ts) const {
+                                     const RGB& sigmaS, ThreadState& ts) const {
   const PhotonMap& map = maps_[kind];
   double r2 = 0;
   const Neighbors* found = gather(kind, x, ts, &r2);
@@ -185,7 +185,7 @@ RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, con
     const Photon& p = map[nb.index[i]];
     sum += p.flux() * ph.eval(dot(p.direction(), -d));
   }
-  return sum * kernelScale(nb.size()) / (4.0 / 3.0 * kPi * r2 * std::sqrt(r2));
+  return sigmaS * sum * (kernelScale(nb.size()) / (4.0 / 3.0 * kPi * r2 * std::sqrt(r2)));
 }
 
 RGB PhotonIntegrator::surfaceEstimate(int kind, const Vec3& x, const Vec3& ng, const Vec3& wo,
@@ -239,10 +239,10 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
   // Photon-based in-scattering at x: what the step control looks at, as it
   // is smooth (shadow-ray estimates are noisy and would force tiny steps).
   RGB Sc;  // the volume-caustic part of the last photon source
-  auto photonSource = [&](const Vec3& x, const PhaseFunction& ph) {
-    Sc = volumeEstimate(kVolumeCaustic, x, r.d, ph, ts);
-    RGB S = volumeEstimate(kVolume, x, r.d, ph, ts) + Sc;
-    if (gatherRay) S += volumeEstimate(kVolumeDirect, x, r.d, ph, ts);  // empty unless explicit + FG
+  auto photonSource = [&](const Vec3& x, const PhaseFunction& ph, const RGB& sigmaS) {
+    Sc = volumeEstimate(kVolumeCaustic, x, r.d, ph, sigmaS, ts);
+    RGB S = volumeEstimate(kVolume, x, r.d, ph, sigmaS, ts) + Sc;
+    if (gatherRay) S += volumeEstimate(kVolumeDirect, x, r.d, ph, sigmaS, ts);  // empty unless explicit + FG
     return S;
   };
   const double h0 = gatherRay ? s_.maxStep : s_.step;
@@ -271,7 +271,7 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
         media.coefficients(x, *ts.media, &sigmaA, &sigmaS);
         ph = &media.phaseAt(x, *ts.media);
         Sc = RGB(0.0);
-        S = sigmaS.maxComponent() > 0 ? photonSource(x, *ph) : RGB(0.0);
+        S = sigmaS.maxComponent() > 0 ? photonSource(x, *ph, sigmaS) : RGB(0.0);
         key = S.luminance() + (sigmaA + sigmaS).average();
         if (explicitDirect) key += sigmaS.luminance() * kInv4Pi * scene_.lights->unoccludedProxy(x);
         if (!s_.adaptive || prevKey < 0 || hs <= s_.minStep * 1.0000001) break;

@@ -60,11 +60,12 @@ class PhotonIntegrator final : public Integrator {
   };
   RGB march(const Ray& r, double tMax, bool explicitDirect, bool gatherRay, RNG& rng, ThreadState& ts,
             RGB* T, MarchParts* parts = nullptr) const;
-  // Volume radiance estimate: sum_p p(cos) dPhi_p / (4/3 pi r^3), i.e. the
-  // in-scattered radiance sigma_s * integral(p L_i) at x towards -d
-  // (photons are stored at scattering events; Jensen & Christensen 1998, eq. 10
-  // times sigma_s).
-  RGB volumeEstimate(int kind, const Vec3& x, const Vec3& d, const PhaseFunction& ph, ThreadState& ts) const;
+  // Volume radiance estimate of the in-scattered radiance
+  // sigma_s(x) * integral(p L_i) at x towards -d: sigma_s(x) sum_p p(cos)
+  // (dPhi_p / sigma_s(x_p)) / (4/3 pi r^3) (Jensen & Christensen 1998, eq. 10;
+  // photons store dPhi_p / sigma_s(x_p)).
+  RGB volumeEstimate(int kind, const Vec3& x, const Vec3& d, const PhaseFunction& ph, const RGB& sigmaS,
+                     ThreadState& ts) const;
   // Surface radiance estimate: f_r sum_p dPhi_p / (pi r^2) (Jensen 1996).
   RGB surfaceEstimate(int kind, const Vec3& p, const Vec3& ng, const Vec3& wo, const RGB& albedo,
                       ThreadState& ts) const;

@@ -154,17 +154,26 @@ void tracePath(const Scene& scene, const PhotonTraceSettings& s, int64_t e, Medi
       if (ff.event == FreeFlight::Event::Scattered) {
         if (++depth > s.maxDepth) return;
         const Vec3 p = ray.at(ff.t);
+        // Volume photons carry flux / sigma_s at their own position: their
+        // density then estimates fluence, and the camera pass multiplies by
+        // sigma_s where it looks (Jensen & Christensen's 1/sigma_s factor,
+        // applied per photon so kernels do not smear in-scattering into
+        // thin regions of a heterogeneous medium).
+        RGB sa, ss;
+        scene.media.coefficients(p, mctx, &sa, &ss);
+        RGB vflux;
+        for (int c = 0; c < 3; ++c) vflux[c] = ss[c] > 0 ? flux[c] / ss[c] : 0.0;
         if (causticPass) {
-          if (specular && wantVolCaustic) out.push_back({kVolumeCaustic, makePhoton(p, flux, ray.d)});
+          if (specular && wantVolCaustic) out.push_back({kVolumeCaustic, makePhoton(p, vflux, ray.d)});
           return;
         }
         if (!diffuseOrVolume && specular) {
-          if (wantVolCaustic) out.push_back({kVolumeCaustic, makePhoton(p, flux, ray.d)});
+          if (wantVolCaustic) out.push_back({kVolumeCaustic, makePhoton(p, vflux, ray.d)});
         } else if (!diffuseOrVolume) {
-          if (s.volumeDirectInGlobal && wantVolume) out.push_back({kVolume, makePhoton(p, flux, ray.d)});
-          else if (wantVolDirect) out.push_back({kVolumeDirect, makePhoton(p, flux, ray.d)});
+          if (s.volumeDirectInGlobal && wantVolume) out.push_back({kVolume, makePhoton(p, vflux, ray.d)});
+          else if (wantVolDirect) out.push_back({kVolumeDirect, makePhoton(p, vflux, ray.d)});
         } else if (wantVolume) {
-          out.push_back({kVolume, makePhoton(p, flux, ray.d)});
+          out.push_back({kVolume, makePhoton(p, vflux, ray.d)});
         }
         const double a = rng.uniform(), b = rng.uniform();
         ray = Ray{p, ff.phase->sample(ray.d, a, b, nullptr)};

@@ -113,8 +113,10 @@ def test_compare_reports_metrics_and_rejects_mismatched_sizes(murk_bin, tmp_path
     assert r.returncode == 0, r.stderr
     same = json.loads(r.stdout)
     assert same["rmse"] == 0 and same["ssim"] == 1
-    diff = json.loads(run(murk_bin, "compare", str(a), str(b), "--json").stdout)
+    heat = tmp_path / "heat.png"
+    diff = json.loads(run(murk_bin, "compare", str(a), str(b), "--json", "--heatmap", str(heat)).stdout)
     assert diff["rmse"] > 0 and diff["relmse"] > 0 and diff["mae"] > 0 and diff["ssim"] < 1
+    assert diff["heatmap_max"] > 0 and heat.stat().st_size > 0
     big = dict(SMALL_SCENE, camera=dict(SMALL_SCENE["camera"], resolution=[20, 12]))
     c = tmp_path / "c.exr"
     assert run(murk_bin, "render", str(write_scene(tmp_path, big, "big.json")), "-o", str(c), "-q").returncode == 0

@@ -14,6 +14,7 @@
 
 #include "core/error.h"
 #include "image/image.h"
+#include "image/heatmap.h"
 #include "image/metrics.h"
 #include "integrators/integrator.h"
 #include "media/procedural.h"
@@ -312,35 +313,42 @@ int cmdInfo(const std::vector<std::string>& args) {
 }
 
 const char* kCompareHelp =
-    "usage: murk compare A.exr B.exr [--json]\n"
+    "usage: murk compare A.exr B.exr [--json] [--heatmap OUT.png]\n"
     "\n"
     "Error of image A against the reference B: RMSE, relative MSE (mean of\n"
     "(a-b)^2 / (b^2 + 0.01) over pixels and channels), mean absolute error, and\n"
-    "SSIM of the luminance (clamped to [0,1]). --json prints one JSON object.\n";
+    "SSIM of the luminance (clamped to [0,1]). --json prints one JSON object.\n"
+    "--heatmap writes the per-pixel relative error |a-b|/(|b|+0.01) (viridis, 0 to\n"
+    "its 99th percentile, which the colour bar is labelled with).\n";
 
 int cmdCompare(const std::vector<std::string>& args) {
   std::vector<std::string> files;
   bool json = false;
-  for (const auto& a : args) {
+  std::string heatmap;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
     if (a == "-h" || a == "--help") { std::fputs(kCompareHelp, stdout); return 0; }
     else if (a == "--json") json = true;
+    else if (a == "--heatmap") heatmap = needValue(args, i);
     else if (!a.empty() && a[0] == '-') throw UsageError("unknown option " + a + " (see murk compare --help)");
     else files.push_back(a);
   }
   if (files.size() != 2) throw UsageError("murk compare needs two images: A.exr B.exr");
   const Image a = readImage(files[0]), b = readImage(files[1]);
   const ImageMetrics m = compareImages(a, b, files[0], files[1]);
+  const double heatMax = heatmap.empty() ? 0 : writeErrorHeatmap(a, b, heatmap);
   if (json) {
     std::printf("{\"a\": \"%s\", \"b\": \"%s\", \"width\": %d, \"height\": %d, \"rmse\": %.9g, \"relmse\": %.9g, "
                 "\"mae\": %.9g, \"ssim\": %.9g, \"mean_a\": %.9g, \"mean_b\": %.9g, \"nonfinite_a\": %ld, "
-                "\"nonfinite_b\": %ld}\n",
+                "\"nonfinite_b\": %ld, \"heatmap_max\": %.9g}\n",
                 jsonEscape(files[0]).c_str(), jsonEscape(files[1]).c_str(), a.width, a.height, m.rmse, m.relMSE, m.mae,
-                m.ssim, m.meanA, m.meanB, m.nonFiniteA, m.nonFiniteB);
+                m.ssim, m.meanA, m.meanB, m.nonFiniteA, m.nonFiniteB, heatMax);
   } else {
     std::printf("%s against %s (%dx%d)\n  rmse    %.6g\n  relmse  %.6g\n  mae     %.6g\n  ssim    %.6f\n"
                 "  means   %.6g vs %.6g\n",
                 files[0].c_str(), files[1].c_str(), a.width, a.height, m.rmse, m.relMSE, m.mae, m.ssim, m.meanA, m.meanB);
     if (m.nonFiniteA || m.nonFiniteB) std::printf("  non-finite values: %ld in A, %ld in B\n", m.nonFiniteA, m.nonFiniteB);
+    if (!heatmap.empty()) std::printf("  heatmap %s (scale 0 .. %.3g)\n", heatmap.c_str(), heatMax);
   }
   return 0;
 }

@@ -131,3 +131,22 @@ def test_photon_integrator_runs_from_cli(murk_bin, tmp_path):
     r = run(murk_bin, "render", str(p), "-o", str(tmp_path / "p.exr"))
     assert r.returncode == 0, r.stderr
     assert "photons.volume.stored" in r.stderr and "ray marcher" in r.stderr
+
+
+def test_reference_is_cached_and_reports_its_noise(murk_bin, tmp_path):
+    scene = write_scene(tmp_path, dict(SMALL_SCENE, media=[{"type": "homogeneous", "min": [-1, -1, -1], "max": [1, 1, 1], "sigma_s": 1}]))
+    cache = tmp_path / "cache"
+    r = run(murk_bin, "reference", str(scene), "--spp", "16", "--cache", str(cache), "-o", str(tmp_path / "ref.exr"), "-q")
+    assert r.returncode == 0, r.stderr
+    first = json.loads(r.stdout)
+    assert first["cached"] is False and first["noise_rmse"] > 0 and first["spp"] == 16
+    r = run(murk_bin, "reference", str(scene), "--spp", "16", "--cache", str(cache), "-q")
+    again = json.loads(r.stdout)
+    assert again["cached"] is True and again["noise_rmse"] == first["noise_rmse"]
+    # More samples, less noise (about 1/2 for 4x the samples).
+    r = run(murk_bin, "reference", str(scene), "--spp", "64", "--cache", str(cache), "-q")
+    more = json.loads(r.stdout)
+    assert more["cached"] is False and more["noise_rmse"] < 0.7 * first["noise_rmse"]
+    # A changed scene is a different reference.
+    r = run(murk_bin, "reference", str(scene), "--spp", "16", "--cache", str(cache), "--set", "render.seed=5", "-q")
+    assert json.loads(r.stdout)["cached"] is False

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/rng.h"
 #include "image/image.h"
 #include "image/heatmap.h"
 #include "image/metrics.h"
@@ -60,6 +61,7 @@ const char* kMainHelp =
     "  info FILE.vdb                  list the grids of a VDB file\n"
     "  gen-cloud OUT.vdb              write the procedural test cloud\n"
     "  compare A.exr B.exr            error metrics of A against reference B\n"
+    "  reference SCENE.json           converged path-traced reference with its noise, cached\n"
     "\n"
     "options: --help (also after a command), --version\n"
     "exit codes: 0 success, 1 bad input or failed render, 2 bad command line\n";
@@ -312,6 +314,90 @@ int cmdInfo(const std::vector<std::string>& args) {
   return 0;
 }
 
+const char* kReferenceHelp =
+    "usage: murk reference SCENE.json [-o OUT.exr] [--spp N] [--cache DIR] [--threads N] [--set K=V ...] [-q]\n"
+    "\n"
+    "Renders a converged image with the unbiased path tracer, as two independent\n"
+    "halves (different seeds) averaged, and estimates its own noise from them:\n"
+    "noise_rmse = RMS over pixels and channels of (A - B) / 2, the standard error\n"
+    "of the average. Results are cached in DIR (default ~/.cache/murk/references),\n"
+    "keyed by the effective scene, the spp and murk's version; a cached reference\n"
+    "is reused. Prints the reference path and noise as JSON on stdout.\n";
+
+int cmdReference(const std::vector<std::string>& args) {
+  std::string scenePath, output, cacheDir;
+  std::vector<std::string> overrides;
+  int threads = 0;
+  long long spp = 1024;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "-h" || a == "--help") { std::fputs(kReferenceHelp, stdout); return 0; }
+    else if (a == "-o" || a == "--output") output = needValue(args, i);
+    else if (a == "--spp") { spp = parseInt(a, needValue(args, i)); if (spp < 2) throw UsageError("--spp must be >= 2"); }
+    else if (a == "--cache") cacheDir = needValue(args, i);
+    else if (a == "--threads") threads = int(parseInt(a, needValue(args, i)));
+    else if (a == "--set") overrides.push_back(needValue(args, i));
+    else if (a == "-q" || a == "--quiet") verbosity = 0;
+    else if (!a.empty() && a[0] == '-') throw UsageError("unknown option " + a + " (see murk reference --help)");
+    else if (scenePath.empty()) scenePath = a;
+    else throw UsageError("unexpected argument \"" + a + "\"");
+  }
+  if (scenePath.empty()) throw UsageError("murk reference: no scene file given");
+  overrides.push_back("render.integrator=path");
+  overrides.push_back("render.spp=" + std::to_string(spp / 2));
+  SceneDesc desc = loadSceneFile(scenePath, overrides);
+  if (cacheDir.empty()) {
+    const char* home = std::getenv("HOME");
+    cacheDir = std::string(home ? home : ".") + "/.cache/murk/references";
+  }
+  std::filesystem::create_directories(cacheDir);
+  // The key covers everything that shapes the image (the effective scene
+  // JSON holds every setting) plus the renderer's version.
+  const uint64_t key = hashValues(std::hash<std::string>{}(desc.effectiveJson), std::hash<std::string>{}(MURK_VERSION),
+                                  uint64_t(spp));
+  char name[64];
+  std::snprintf(name, sizeof name, "ref-%016llx.exr", (unsigned long long)key);
+  const std::string cached = (std::filesystem::path(cacheDir) / name).string();
+  std::map<std::string, std::string> meta;
+  Image ref;
+  bool hit = std::filesystem::exists(cached);
+  if (hit) {
+    ref = readImage(cached, &meta);
+    hit = meta.count("murk:reference_noise_rmse") > 0;
+  }
+  if (!hit) {
+    Image half[2];
+    RenderResult last;
+    for (int h = 0; h < 2; ++h) {
+      SceneDesc d = desc;
+      d.render.seed = desc.render.seed * 2 + uint64_t(h) + 1;  // independent halves
+      const auto scene = buildScene(d);
+      auto integrator = makeIntegrator(*scene);
+      RenderOptions opt;
+      opt.threads = threads;
+      opt.progress = verbosity > 0 && isatty(STDERR_FILENO);
+      last = render(*scene, *integrator, opt);
+      half[h] = last.image;
+    }
+    ref = half[0];
+    double se = 0;
+    for (size_t i = 0; i < ref.rgb.size(); ++i) {
+      se += sqr(0.5 * (double(half[0].rgb[i]) - half[1].rgb[i]));
+      ref.rgb[i] = 0.5f * (half[0].rgb[i] + half[1].rgb[i]);
+    }
+    for (size_t i = 0; i < ref.alpha.size(); ++i) ref.alpha[i] = 0.5f * (half[0].alpha[i] + half[1].alpha[i]);
+    meta = renderMetadata(desc, last, scenePath);
+    meta["murk:spp"] = std::to_string(spp);
+    meta["murk:reference_noise_rmse"] = strCat(std::sqrt(se / double(std::max<size_t>(1, ref.rgb.size()))));
+    writeImage(cached, ref, meta);
+  }
+  if (!output.empty()) writeImage(output, ref, meta);
+  std::printf("{\"reference\": \"%s\", \"cached\": %s, \"spp\": %lld, \"noise_rmse\": %s}\n",
+              jsonEscape(output.empty() ? cached : output).c_str(), hit ? "true" : "false", spp,
+              meta["murk:reference_noise_rmse"].c_str());
+  return 0;
+}
+
 const char* kCompareHelp =
     "usage: murk compare A.exr B.exr [--json] [--heatmap OUT.png]\n"
     "\n"
@@ -389,6 +475,7 @@ int main(int argc, char** argv) {
     if (cmd == "info") return cmdInfo(rest);
     if (cmd == "gen-cloud") return cmdGenCloud(rest);
     if (cmd == "compare") return cmdCompare(rest);
+    if (cmd == "reference") return cmdReference(rest);
     throw UsageError("unknown command \"" + cmd + "\" (see murk --help)");
   } catch (const UsageError& e) {
     std::fprintf(stderr, "murk: %s\n", e.what());

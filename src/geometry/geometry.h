@@ -26,7 +26,7 @@ struct BoundingSphere {
 
 class Geometry {
  public:
-  // quadLights: pairs of (light index, desc) to add as emitting surfaces.
+  // All shapes, plus every quad light as an opaque, emitting surface.
   explicit Geometry(const SceneDesc& scene);
   ~Geometry();
   Geometry(const Geometry&) = delete;

@@ -36,7 +36,6 @@ PhotonSettings resolvePhotonSettings(const Scene& scene) {
   // Final-gather rays need single-scattered light too, which explicit mode
   // otherwise leaves to shadow rays: keep those photons in their own map.
   s.budget[kVolumeDirect] = mediaScatter && fg && s.volumeDirectExplicit ? std::max<int64_t>(1, s.budget[kVolume] / 2) : 0;
-  if (!s.volumeDirectExplicit) s.budget[kVolumeDirect] = 0;
   s.k = r.gatherK;
   const double R = scene.lights->sceneRadius();
   const double h = scene.media.featureSize();

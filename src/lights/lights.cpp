@@ -4,6 +4,19 @@
 
 namespace murk {
 
+namespace {
+RGB lightPower(const LightDesc& l, double radius) {
+  const double disk = kPi * radius * radius;
+  switch (l.type) {
+    case LightDesc::Type::Point: return l.intensity * (4 * kPi);
+    case LightDesc::Type::Quad: return l.radiance * (kPi * length(cross(l.u, l.v)));
+    case LightDesc::Type::Directional: return l.irradiance * disk;
+    case LightDesc::Type::Environment: return l.radiance * (4 * kPi * disk);
+  }
+  return RGB(0.0);
+}
+}  // namespace
+
 Lights::Lights(const std::vector<LightDesc>& lights, const BBox& bounds) {
   if (!bounds.empty()) {
     center_ = bounds.center();
@@ -18,22 +31,15 @@ Lights::Lights(const std::vector<LightDesc>& lights, const BBox& bounds) {
     lights_.push_back(l);
   }
   if (envIndex_ >= 0) lights_[envIndex_].radiance = envRadiance_;
-  const double disk = kPi * radius_ * radius_;
+  std::vector<double> power;
   double total = 0;
   for (const LightDesc& l : lights_) {
-    double p = 0;
-    switch (l.type) {
-      case LightDesc::Type::Point: p = 4 * kPi * l.intensity.average(); break;
-      case LightDesc::Type::Quad: p = kPi * length(cross(l.u, l.v)) * l.radiance.average(); break;
-      case LightDesc::Type::Directional: p = disk * l.irradiance.average(); break;
-      case LightDesc::Type::Environment: p = 4 * kPi * disk * l.radiance.average(); break;
-    }
-    power_.push_back(p);
-    total += p;
+    power.push_back(lightPower(l, radius_).average());
+    total += power.back();
   }
   double acc = 0;
   for (size_t i = 0; i < lights_.size(); ++i) {
-    prob_.push_back(total > 0 ? power_[i] / total : 1.0 / lights_.size());
+    prob_.push_back(total > 0 ? power[i] / total : 1.0 / lights_.size());
     acc += prob_.back();
     cdf_.push_back(acc);
   }
@@ -98,18 +104,6 @@ bool Lights::sample(const Vec3& p, double uSelect, double u1, double u2, LightSa
   return false;
 }
 
-namespace {
-RGB lightPower(const LightDesc& l, double radius) {
-  const double disk = kPi * radius * radius;
-  switch (l.type) {
-    case LightDesc::Type::Point: return l.intensity * (4 * kPi);
-    case LightDesc::Type::Quad: return l.radiance * (kPi * length(cross(l.u, l.v)));
-    case LightDesc::Type::Directional: return l.irradiance * disk;
-    case LightDesc::Type::Environment: return l.radiance * (4 * kPi * disk);
-  }
-  return RGB(0.0);
-}
-}  // namespace
 
 double Lights::unoccludedProxy(const Vec3& x) const {
   double e = 0;

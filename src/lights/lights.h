@@ -49,6 +49,7 @@ class Lights {
   RGB environmentRadiance() const { return envRadiance_; }
   double environmentPdf() const;  // solid angle, with selection
   double selectionProbability(int li) const { return prob_[li]; }
+  int select(double u) const;  // light index in proportion to power, from u in [0, 1)
   // Scene bounding sphere used for directional and environment power.
   Vec3 sceneCenter() const { return center_; }
   double sceneRadius() const { return radius_; }
@@ -63,13 +64,10 @@ class Lights {
   // Total emitted power, per channel (W), as emitPhoton distributes it.
   RGB totalPower() const;
 
-  // Power estimate per light (average over channels), W.
-  double power(int li) const { return power_[li]; }
 
  private:
-  int select(double u) const;  // light index by power, from u in [0, 1)
   std::vector<LightDesc> lights_;
-  std::vector<double> power_, prob_, cdf_;
+  std::vector<double> prob_, cdf_;
   int envIndex_ = -1;  // all environment lights merge into this one
   RGB envRadiance_;
   Vec3 center_;

@@ -75,12 +75,7 @@ double diskMixturePdf(const std::vector<BoundingSphere>& targets, const Vec3& o,
 // divides by that pdf, so the caustic maps fill without waste.
 bool emitCausticPhoton(const Scene& scene, const std::vector<BoundingSphere>& targets, RNG& rng, PhotonRay* out) {
   const Lights& lights = *scene.lights;
-  double u = rng.uniform(), acc = 0;
-  int li = 0;
-  for (; li + 1 < int(lights.size()); ++li) {
-    acc += lights.selectionProbability(li);
-    if (u < acc) break;
-  }
+  const int li = lights.select(rng.uniform());
   const LightDesc& l = lights.desc(size_t(li));
   const double sel = lights.selectionProbability(li);
   if (sel <= 0) return false;
@@ -303,7 +298,6 @@ PhotonTraceResult tracePhotons(const Scene& scene, const PhotonTraceSettings& s,
     for (Photon& p : res.photons[k])
       for (float& c : p.power) c *= inv;
   }
-  res.emittedPower = scene.lights->totalPower();
   res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return res;
 }

@@ -42,7 +42,6 @@ struct PhotonTraceResult {
   std::array<int64_t, kNumMaps> emitted{};  // n_i: emissions the map's flux is divided by
   int64_t totalEmitted = 0;    // main pass
   int64_t causticEmitted = 0;  // caustic pass (towards specular shapes)
-  RGB emittedPower;  // sum of emitted flux / totalEmitted (should equal the lights' power)
   double seconds = 0;
 };
 

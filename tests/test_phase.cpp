@@ -120,6 +120,7 @@ TEST_P(PhaseTest, IntegratesToOne) {
 TEST_P(PhaseTest, MeanCosineMatchesQuadrature) {
   const PhaseFunction ph = GetParam().phase;
   const double expectedMean = cosMoment(ph, 1);
+  EXPECT_NEAR(ph.meanCosine(), expectedMean, 1e-6) << GetParam().name;
   if (ph.type == PhaseFunction::Type::HenyeyGreenstein) {
     EXPECT_NEAR(expectedMean, ph.g, 1e-6);
   } else if (ph.type == PhaseFunction::Type::Isotropic) {
@@ -182,6 +183,12 @@ TEST(PhaseSchlick, MeanCosineClosedForm) {
     const double closed = 1.0 / k - (1.0 - k * k) / (2.0 * k * k) * std::log((1.0 + k) / (1.0 - k));
     EXPECT_NEAR(cosMoment(PhaseFunction::schlick(k), 1), closed, 1e-6) << "k = " << k;
   }
+}
+
+// The small-k series and the closed form meet without a jump.
+TEST(PhaseSchlick, MeanCosineContinuousNearZero) {
+  for (double k : {-2e-3, -9.99e-4, -1e-6, 1e-6, 9.99e-4, 1.001e-3, 2e-3})
+    EXPECT_NEAR(PhaseFunction::schlick(k).meanCosine(), cosMoment(PhaseFunction::schlick(k), 1), 1e-9) << "k = " << k;
 }
 
 void expectSampleCosIncreasing(const PhaseFunction& ph, double k) {

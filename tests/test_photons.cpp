@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "integrators/photon.h"
+#include "photons/radiance_cache.h"
 #include "lights/lights.h"
 #include "test_util.h"
 
@@ -294,4 +295,108 @@ TEST(PhotonCaustics, TargetingKeepsCausticPower) {
   }
   EXPECT_NEAR(total[1] / total[0], 1.0, 0.03) << "untargeted " << total[0] << ", targeted " << total[1];
   EXPECT_LT(emitted[1] * 4, emitted[0]) << "targeting must need far fewer emissions";
+}
+
+// Aiming a pass at the media's bounding spheres splits emission into two
+// strata; the maps' total flux is the same as with untargeted tracing, for
+// every light type, in the volume map and in the surface map that both
+// passes feed.
+TEST(PhotonMediaPass, TargetingKeepsPower) {
+  const std::string dir = tempDir();
+  const std::string json =
+      "{\"camera\": {\"position\": [0, 3, 3], \"look_at\": [0, 0, 0], \"resolution\": [8, 8]},"
+      "\"lights\": [{\"type\": \"point\", \"position\": [0.5, 2, 0], \"intensity\": 5},"
+      "  {\"type\": \"quad\", \"corner\": [-1, 2.5, -1], \"u\": [0.5, 0, 0], \"v\": [0, 0, 0.5], \"radiance\": 10},"
+      "  {\"type\": \"directional\", \"direction\": [0.2, -1, 0.1], \"irradiance\": 1},"
+      "  {\"type\": \"environment\", \"radiance\": 0.1}],"
+      "\"materials\": {\"d\": {\"type\": \"diffuse\", \"albedo\": 0.7}},"
+      "\"shapes\": [{\"type\": \"quad\", \"corner\": [-3, 0, 3], \"u\": [6, 0, 0], \"v\": [0, 0, -6], \"material\": \"d\"}],"
+      "\"media\": [{\"type\": \"homogeneous\", \"min\": [-0.4, 0.3, -0.4], \"max\": [0.4, 1.0, 0.3], \"sigma_s\": 3, \"sigma_a\": 0.5}],"
+      "\"render\": {\"integrator\": \"photon\"}}";
+  auto scene = buildScene(parseSceneText(json, "test.json", dir));
+  PhotonTraceSettings s;
+  s.budget[kVolume] = 200000;
+  s.budget[kIndirect] = 200000;
+  s.maxDepth = 16;
+  double vol[2], ind[2];
+  int64_t emitted[2];
+  for (int targeted = 0; targeted < 2; ++targeted) {
+    s.targetMedia = targeted == 1;
+    s.maxEmitted = targeted ? 0 : 6000000;
+    const PhotonTraceResult r = tracePhotons(*scene, s, 2);
+    double v = 0, i = 0;
+    for (const Photon& p : r.photons[kVolume]) v += p.flux().average();
+    for (const Photon& p : r.photons[kIndirect]) i += p.flux().average();
+    vol[targeted] = v;
+    ind[targeted] = i;
+    emitted[targeted] = r.emitted[kVolume];
+    if (targeted) {
+      EXPECT_GT(r.mediaEmitted, 0);
+      EXPECT_GT(r.mainEmitted, 0);
+    }
+  }
+  EXPECT_NEAR(vol[1] / vol[0], 1.0, 0.02) << "untargeted " << vol[0] << ", targeted " << vol[1];
+  EXPECT_NEAR(ind[1] / ind[0], 1.0, 0.02) << "untargeted " << ind[0] << ", targeted " << ind[1];
+  EXPECT_LT(emitted[1] * 2, emitted[0]) << "targeting must need fewer emissions for the volume map";
+}
+
+// The radiance cache at its own lattice points is the k-NN estimate (bands
+// 0 and 1 of the photon directions, weighted by 3 g for the linear band);
+// between them it interpolates; where a kernel is finer than the lattice it
+// declines and the caller gathers exactly.
+TEST(RadianceCache, LatticePointsEqualTheEstimateAndFineKernelsDecline) {
+  RNG rng(11);
+  std::vector<Photon> photons;
+  for (int i = 0; i < 60000; ++i) {
+    Photon p;
+    const Vec3 x(rng.uniform() * 4 - 2, rng.uniform() * 4 - 2, rng.uniform() * 4 - 2);
+    const Vec3 d = normalize(Vec3(0.3, 0.2, 1) + sampleUniformSphere(rng.uniform(), rng.uniform()) * 0.8);
+    for (int a = 0; a < 3; ++a) p.p[a] = float(x[a]), p.dir[a] = float(d[a]);
+    p.power[0] = float(0.5 + rng.uniform()), p.power[1] = 1, p.power[2] = float(rng.uniform());
+    photons.push_back(p);
+  }
+  for (int i = 0; i < 3000; ++i) {  // a dense knot at (1, 1, 1)
+    Photon p = photons[size_t(i)];
+    for (int a = 0; a < 3; ++a) p.p[a] = float(1 + 0.01 * (rng.uniform() - 0.5));
+    photons.push_back(p);
+  }
+  PhotonMap map;
+  map.build(photons, 0.3);
+  const int k = 50;
+  const double maxR = 0.6;
+  const double h = VolumeRadianceCache::suggestSpacing(map, k, maxR);
+  EXPECT_GT(h, 0.1);
+  EXPECT_LT(h, 0.6);
+  VolumeRadianceCache cache;
+  cache.build(map, k, maxR, h, nullptr);
+  ASSERT_FALSE(cache.empty());
+  const Vec3 wo = normalize(Vec3(-0.2, 0.5, 0.7));
+  Neighbors nb;
+  for (int q = 0; q < 200; ++q) {
+    const Vec3 x(std::round((rng.uniform() * 3 - 1.5) / h) * h, std::round((rng.uniform() * 3 - 1.5) / h) * h,
+                 std::round((rng.uniform() * 3 - 1.5) / h) * h);
+    if (length(x - Vec3(1, 1, 1)) < 1.5 * h) continue;
+    map.knn(x, k, maxR, &nb);
+    ASSERT_EQ(int(nb.size()), k);
+    const double r2 = nb.dist2.back(), V = 4.0 / 3.0 * kPi * r2 * std::sqrt(r2);
+    for (double g : {0.0, 0.4}) {
+      RGB expect(0.0);
+      for (size_t i = 0; i < nb.size(); ++i)
+        expect += map[nb.index[i]].flux() * (1 + 3 * g * dot(map[nb.index[i]].direction(), wo));
+      expect *= (k - 1.0) / k / V * kInv4Pi;
+      RGB got;
+      ASSERT_TRUE(cache.eval(x, wo, g, &got));
+      for (int c = 0; c < 3; ++c) EXPECT_NEAR(got[c], expect[c], 1e-4 * expect[c]) << "x " << x.x << " " << x.y << " " << x.z;
+    }
+  }
+  // Midway between lattice points: within the interpolated range.
+  RGB mid, a, b;
+  const Vec3 x0(0, 0, 0), x1(h, 0, 0);
+  ASSERT_TRUE(cache.eval(x0, wo, 0, &a) && cache.eval(x1, wo, 0, &b) && cache.eval((x0 + x1) * 0.5, wo, 0, &mid));
+  EXPECT_NEAR(mid.g, 0.5 * (a.g + b.g), 1e-9 * a.g);
+  RGB knot;
+  EXPECT_FALSE(cache.eval(Vec3(1, 1, 1), wo, 0, &knot)) << "the dense knot's kernels are finer than the lattice";
+  RGB far;
+  EXPECT_TRUE(cache.eval(Vec3(50, 50, 50), wo, 0, &far));
+  EXPECT_EQ(far.g, 0.0);
 }

@@ -207,6 +207,7 @@ TEST(SceneParseErrors, RenderRanges) {
   EXPECT_ERROR(scene(R"("render": {"gather": {"k": 0}})"), "render.gather.k", "integer >= 1");
   EXPECT_ERROR(scene(R"("render": {"gather": {"max_radius": 0}})"), "render.gather.max_radius",
                "number > 0");
+  EXPECT_ERROR(scene(R"("render": {"gather": {"cache": 1}})"), "render.gather.cache", "true or false");
   EXPECT_ERROR(scene(R"("render": {"final_gather": {"rays": -1}})"), "render.final_gather.rays",
                "integer >= 0");
   EXPECT_ERROR(scene(R"("render": {"march": {"step": 0}})"), "render.march.step", "> 0");
@@ -376,6 +377,7 @@ TEST(SceneParse, Defaults) {
                r.photonsVolumeCaustic);
   EXPECT_EQ(r.gatherK, 64);
   EXPECT_FALSE(r.gatherMaxRadius);
+  EXPECT_TRUE(r.gatherCache);
   EXPECT_EQ(r.finalGatherRays, 0);
   EXPECT_FALSE(r.resample);
   EXPECT_EQ(r.marchMode, "adaptive");
@@ -423,7 +425,7 @@ TEST(SceneParse, FullScene) {
     "render": {"integrator": "path", "spp": 4.0, "max_depth": 0, "seed": 18446744073709551615,
                "photons": {"direct": 0, "indirect": 100000, "caustic": 5000000000, "volume": 7,
                            "volume_caustic": 8},
-               "gather": {"k": 100, "max_radius": 0.25}, "final_gather": {"rays": 32},
+               "gather": {"k": 100, "max_radius": 0.25, "cache": false}, "final_gather": {"rays": 32},
                "resample": true,
                "march": {"mode": "fixed", "step": 0.1, "min_step": 0.01, "max_step": 0.01,
                          "tolerance": 0.001},
@@ -492,6 +494,7 @@ TEST(SceneParse, FullScene) {
   EXPECT_EQ(*r.photonsVolumeCaustic, 8);
   EXPECT_EQ(r.gatherK, 100);
   EXPECT_DOUBLE_EQ(*r.gatherMaxRadius, 0.25);
+  EXPECT_FALSE(r.gatherCache);
   EXPECT_EQ(r.finalGatherRays, 32);
   EXPECT_TRUE(r.resample);
   EXPECT_EQ(r.marchMode, "fixed");

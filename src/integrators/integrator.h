@@ -23,7 +23,7 @@ struct ThreadState {
   uint64_t nanSamples = 0;
   // Photon integrator: ray-marcher steps and photon lookups.
   uint64_t marchRays = 0, marchSteps = 0, marchMaxSteps = 0, marchRejected = 0;
-  uint64_t lookups = 0, lookupPhotons = 0;
+  uint64_t lookups = 0, lookupPhotons = 0, cacheLookups = 0;
 };
 
 // The split of radiance into passes (docs/pipeline.md). Every contribution

@@ -3,6 +3,8 @@
 #include "integrators/shadow.h"
 
 #include <chrono>
+
+#include <tbb/enumerable_thread_specific.h>
 #include <sstream>
 
 #include "core/error.h"
@@ -25,6 +27,7 @@ PhotonSettings resolvePhotonSettings(const Scene& scene) {
   }
   s.finalGatherRays = r.finalGatherRays;
   s.volumeDirectExplicit = r.volumeDirect == "explicit";
+  s.cache = r.gatherCache;
   const bool fg = s.finalGatherRays > 0;
   // Defaults, then explicit budgets; a map the scene cannot use is never built.
   auto pick = [](const std::optional<int64_t>& v, int64_t def) { return v ? *v : def; };
@@ -92,6 +95,7 @@ void PhotonIntegrator::preprocess(int threads, bool progress) {
   PhotonTraceResult tr = tracePhotons(scene_, ts, threads);
   traceSeconds_ = tr.seconds;
   totalEmitted_ = tr.totalEmitted;
+  passEmitted_ = {tr.mainEmitted, tr.mediaEmitted, tr.causticEmitted};
   emitted_ = tr.emitted;
   const auto t0 = std::chrono::steady_clock::now();
   for (int k = 0; k < kNumMaps; ++k) {
@@ -113,7 +117,20 @@ void PhotonIntegrator::preprocess(int threads, bool progress) {
     }
     cellSize_[k] = maps_[k].cellSize();
   }
-  buildSeconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto t1 = std::chrono::steady_clock::now();
+  buildSeconds_ = std::chrono::duration<double>(t1 - t0).count();
+  // The global volume maps vary on the kernel's scale: cache their estimate.
+  // The volume caustic map keeps exact lookups (its features are sharp).
+  tbb::enumerable_thread_specific<std::unique_ptr<MediaContext>> contexts([&] { return scene_.media.makeContext(); });
+  const VolumeRadianceCache::SupportFn support = [&](const Vec3& x, double r) {
+    return supportFraction(x, r, *contexts.local());
+  };
+  for (int k : {int(kVolume), int(kVolumeDirect)}) {
+    if (!s_.cache || maps_[k].empty()) continue;
+    caches_[k].build(maps_[k], s_.k, s_.maxRadius, VolumeRadianceCache::suggestSpacing(maps_[k], s_.k, s_.maxRadius),
+                     support);
+  }
+  cacheSeconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
 }
 
 std::map<std::string, std::string> PhotonIntegrator::effectiveSettings() const {
@@ -122,6 +139,7 @@ std::map<std::string, std::string> PhotonIntegrator::effectiveSettings() const {
   for (int k = 0; k < kNumMaps; ++k) m[std::string("photons.") + mapName(k)] = std::to_string(s_.budget[k]);
   m["gather.k"] = std::to_string(s_.k);
   m["gather.max_radius"] = strCat(s_.maxRadius);
+  m["gather.cache"] = s_.cache ? "true" : "false";
   m["final_gather.rays"] = std::to_string(s_.finalGatherRays);
   m["resample"] = s_.resample ? "true" : "false";
   m["march.mode"] = s_.adaptive ? "adaptive" : "fixed";
@@ -137,6 +155,9 @@ std::map<std::string, std::string> PhotonIntegrator::effectiveSettings() const {
 std::map<std::string, std::string> PhotonIntegrator::statistics() const {
   std::map<std::string, std::string> m;
   m["photons.emitted"] = std::to_string(totalEmitted_);
+  const char* passes[3] = {"main", "media", "caustic"};
+  for (int i = 0; i < 3; ++i)
+    if (passEmitted_[i] > 0) m[std::string("photons.emitted.") + passes[i]] = std::to_string(passEmitted_[i]);
   size_t mem = 0;
   for (int k = 0; k < kNumMaps; ++k) {
     if (s_.budget[k] == 0) continue;
@@ -146,11 +167,49 @@ std::map<std::string, std::string> PhotonIntegrator::statistics() const {
     m["photons." + n + ".cell_size"] = strCat(cellSize_[k]);
     if (s_.resample) m["photons." + n + ".resampled_away"] = std::to_string(resampledAway_[k]);
     mem += maps_[k].memoryBytes();
+    if (!caches_[k].empty()) {
+      m["photons." + n + ".cache_points"] = std::to_string(caches_[k].points());
+      m["photons." + n + ".cache_spacing"] = strCat(caches_[k].spacing());
+      mem += caches_[k].memoryBytes();
+    }
   }
   m["photons.memory_bytes"] = std::to_string(mem);
   m["photons.trace_seconds"] = strCat(traceSeconds_);
   m["photons.build_seconds"] = strCat(buildSeconds_);
+  if (s_.cache) m["photons.cache_seconds"] = strCat(cacheSeconds_);
   return m;
+}
+
+// Photons exist only where the medium scatters, so near its edge part of
+// the gather ball can hold none whatever the light there: dividing by the
+// whole ball darkens the edge (the visible layer of a cloud). The estimate
+// divides by the scattering part of the ball instead, measured at fixed
+// points (a stratified set of kSupportPoints in the unit ball).
+namespace {
+constexpr int kSupportPoints = 32;
+const std::array<Vec3, kSupportPoints>& unitBallPoints() {
+  static const std::array<Vec3, kSupportPoints> pts = [] {
+    std::array<Vec3, kSupportPoints> p;
+    for (int i = 0; i < kSupportPoints; ++i) {
+      // Spherical Fibonacci directions, radii stratified in volume.
+      const double z = 1 - (2 * i + 1.0) / kSupportPoints, phi = i * 2.399963229728653;
+      const double s = std::sqrt(std::max(0.0, 1 - z * z)), rad = std::cbrt((i + 0.5) / kSupportPoints);
+      p[size_t(i)] = Vec3(rad * s * std::cos(phi), rad * s * std::sin(phi), rad * z);
+    }
+    return p;
+  }();
+  return pts;
+}
+}  // namespace
+
+double PhotonIntegrator::supportFraction(const Vec3& x, double r, MediaContext& ctx) const {
+  int inside = 0;
+  for (const Vec3& u : unitBallPoints()) {
+    RGB sa, ss;
+    scene_.media.coefficients(x + u * r, ctx, &sa, &ss);
+    inside += ss.maxComponent() > 0;
+  }
+  return std::max(1, inside) / double(kSupportPoints);
 }
 
 // When the k-th photon sets the radius it sits on the kernel's boundary, and
@@ -174,6 +233,11 @@ const Neighbors* PhotonIntegrator::gather(int kind, const Vec3& x, ThreadState& 
 
 RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, const PhaseFunction& ph,
                                      const RGB& sigmaS, ThreadState& ts) const {
+  RGB cached;
+  if (!caches_[kind].empty() && caches_[kind].eval(x, -d, ph.meanCosine(), &cached)) {
+    ++ts.cacheLookups;
+    return sigmaS * cached;
+  }
   const PhotonMap& map = maps_[kind];
   double r2 = 0;
   const Neighbors* found = gather(kind, x, ts, &r2);
@@ -184,7 +248,8 @@ RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, con
     const Photon& p = map[nb.index[i]];
     sum += p.flux() * ph.eval(dot(p.direction(), -d));
   }
-  return sigmaS * sum * (kernelScale(nb.size()) / (4.0 / 3.0 * kPi * r2 * std::sqrt(r2)));
+  const double frac = kind == kVolumeCaustic ? 1.0 : supportFraction(x, std::sqrt(r2), *ts.media);
+  return sigmaS * sum * (kernelScale(nb.size()) / (4.0 / 3.0 * kPi * r2 * std::sqrt(r2) * frac));
 }
 
 RGB PhotonIntegrator::surfaceEstimate(int kind, const Vec3& x, const Vec3& ng, const Vec3& wo,
@@ -203,26 +268,68 @@ RGB PhotonIntegrator::surfaceEstimate(int kind, const Vec3& x, const Vec3& ng, c
   return albedo * sum * (kernelScale(nb.size()) * kInvPi / (kPi * r2));
 }
 
+// Direct light: with few lights, one sample of each (no selection noise);
+// otherwise one light chosen by power. A constant environment is sampled by
+// the cosine lobe at surfaces and by the phase function in media, which
+// leaves only visibility to chance.
+template <class F>
+RGB overLights(const Lights& lights, RNG& rng, const F& one) {
+  constexpr size_t kSampleAllLights = 8;
+  if (lights.size() <= kSampleAllLights) {
+    RGB sum(0.0);
+    for (size_t li = 0; li < lights.size(); ++li)
+      if (lights.selectionProbability(int(li)) > 0) sum += one(int(li), 1.0);
+    return sum;
+  }
+  const int li = lights.select(rng.uniform());
+  const double sel = lights.selectionProbability(li);
+  return sel > 0 ? one(li, 1.0 / sel) : RGB(0.0);
+}
+
 RGB PhotonIntegrator::directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng,
                                     const MaterialDesc& m, RNG& rng, ThreadState& ts) const {
-  LightSample ls;
-  const double uSel = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
-  if (!scene_.lights->sample(p, uSel, u1, u2, &ls)) return RGB(0.0);
-  const RGB f = evalDiffuse(m, wo, ls.wi, ns, ng);
-  if (f.isBlack()) return RGB(0.0);
-  const RGB Tr = shadowTransmittance(scene_, offsetRayOrigin(p, ng, ls.wi), p, ls, rng, ts);
-  return f * ls.Li * Tr / ls.pdf;
+  const Lights& lights = *scene_.lights;
+  auto one = [&](int li, double scale) -> RGB {
+    const double u1 = rng.uniform(), u2 = rng.uniform();
+    LightSample ls;
+    if (lights.desc(size_t(li)).type == LightDesc::Type::Environment) {
+      BSDFSample bs;
+      if (!sampleBSDF(m, wo, ns, ng, 0.5, u1, u2, TransportMode::Radiance, &bs)) return RGB(0.0);
+      ls.wi = bs.wi;
+      ls.Li = lights.environmentRadiance();
+      ls.light = li;
+      const RGB Tr = shadowTransmittance(scene_, offsetRayOrigin(p, ng, ls.wi), p, ls, rng, ts);
+      return bs.weight * ls.Li * Tr * scale;
+    }
+    if (!lights.sampleLight(li, p, u1, u2, &ls)) return RGB(0.0);
+    const RGB f = evalDiffuse(m, wo, ls.wi, ns, ng);
+    if (f.isBlack()) return RGB(0.0);
+    const RGB Tr = shadowTransmittance(scene_, offsetRayOrigin(p, ng, ls.wi), p, ls, rng, ts);
+    return f * ls.Li * Tr * (scale / ls.pdf);
+  };
+  return overLights(lights, rng, one);
 }
 
 RGB PhotonIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, const RGB& sigmaS,
                                    RNG& rng, ThreadState& ts) const {
-  LightSample ls;
-  const double uSel = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
-  if (!scene_.lights->sample(p, uSel, u1, u2, &ls)) return RGB(0.0);
-  const double f = ph.eval(dot(ls.wi, d));
-  if (f <= 0) return RGB(0.0);
-  const RGB Tr = shadowTransmittance(scene_, p, p, ls, rng, ts);
-  return sigmaS * ls.Li * Tr * (f / ls.pdf);
+  const Lights& lights = *scene_.lights;
+  auto one = [&](int li, double scale) -> RGB {
+    const double u1 = rng.uniform(), u2 = rng.uniform();
+    LightSample ls;
+    if (lights.desc(size_t(li)).type == LightDesc::Type::Environment) {
+      // p(cos t) with cos t = dot(wi, d): sampling it as the scattered
+      // direction gives wi with weight 1.
+      ls.wi = ph.sample(d, u1, u2, nullptr);
+      ls.Li = lights.environmentRadiance();
+      ls.light = li;
+      return sigmaS * ls.Li * shadowTransmittance(scene_, p, p, ls, rng, ts) * scale;
+    }
+    if (!lights.sampleLight(li, p, u1, u2, &ls)) return RGB(0.0);
+    const double f = ph.eval(dot(ls.wi, d));
+    if (f <= 0) return RGB(0.0);
+    return sigmaS * ls.Li * shadowTransmittance(scene_, p, p, ls, rng, ts) * (f * scale / ls.pdf);
+  };
+  return overLights(lights, rng, one);
 }
 
 RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool gatherRay, RNG& rng,

@@ -13,6 +13,7 @@
 #include "lights/lights.h"
 #include "photons/photon_map.h"
 #include "photons/photon_tracer.h"
+#include "photons/radiance_cache.h"
 
 namespace murk {
 
@@ -25,6 +26,7 @@ struct PhotonSettings {
   bool adaptive = true;
   double step = 0, minStep = 0, maxStep = 0, tolerance = 0.05;
   bool volumeDirectExplicit = true;
+  bool cache = true;  // volume radiance cache for the global volume maps
   int maxDepth = 64;
 };
 
@@ -79,6 +81,7 @@ class PhotonIntegrator final : public Integrator {
   // when none. The buffer is thread-local, valid until the next call.
   const Neighbors* gather(int kind, const Vec3& x, ThreadState& ts, double* r2) const;
   double kernelScale(size_t found) const;
+  double supportFraction(const Vec3& x, double r, MediaContext& ctx) const;
   RGB finalGather(const Vec3& p, const Vec3& ns, const Vec3& ng, const Vec3& wo, const MaterialDesc& m,
                   RNG& rng, ThreadState& ts) const;
 
@@ -88,8 +91,10 @@ class PhotonIntegrator final : public Integrator {
   std::array<int64_t, kNumMaps> emitted_{};
   std::array<size_t, kNumMaps> resampledAway_{};
   std::array<double, kNumMaps> cellSize_{};
+  std::array<VolumeRadianceCache, kNumMaps> caches_;
   int64_t totalEmitted_ = 0;
-  double traceSeconds_ = 0, buildSeconds_ = 0;
+  std::array<int64_t, 3> passEmitted_{};  // main, media, caustic pass
+  double traceSeconds_ = 0, buildSeconds_ = 0, cacheSeconds_ = 0;
 };
 
 }  // namespace murk

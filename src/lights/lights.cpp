@@ -55,9 +55,15 @@ int Lights::select(double u) const {
 bool Lights::sample(const Vec3& p, double uSelect, double u1, double u2, LightSample* s) const {
   if (lights_.empty()) return false;
   const int li = select(uSelect);
-  const LightDesc& l = lights_[li];
   const double sel = prob_[li];
-  if (sel <= 0) return false;
+  if (sel <= 0 || !sampleLight(li, p, u1, u2, s)) return false;
+  s->pdf *= sel;
+  return true;
+}
+
+bool Lights::sampleLight(int li, const Vec3& p, double u1, double u2, LightSample* s) const {
+  const LightDesc& l = lights_[li];
+  const double sel = 1.0;
   s->light = li;
   switch (l.type) {
     case LightDesc::Type::Point: {

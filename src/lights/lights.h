@@ -38,6 +38,8 @@ class Lights {
   const LightDesc& desc(size_t i) const { return lights_[i]; }
 
   bool sample(const Vec3& p, double uSelect, double u1, double u2, LightSample* s) const;
+  // The same for light li alone: pdf without the selection probability.
+  bool sampleLight(int li, const Vec3& p, double u1, double u2, LightSample* s) const;
 
   // Radiance seen along a ray that hits quad light li at q, travelling d.
   RGB quadEmission(int li, const Vec3& d) const;

@@ -37,6 +37,21 @@ struct PhaseFunction {
     return 0;
   }
 
+  // Mean cosine g_1 = 2 pi integral(cos t p(cos t) dcos t): the first
+  // Legendre coefficient, which scales the linear (l = 1) part of radiance.
+  double meanCosine() const {
+    switch (type) {
+      case Type::Isotropic: return 0;
+      case Type::HenyeyGreenstein: return g;
+      case Type::Schlick: {
+        const double k = g;
+        if (std::abs(k) < 1e-3) return 2 * k / 3 + 2 * k * k * k / 15;  // series; the closed form cancels
+        return 1 / k + (1 - k * k) / (2 * k * k) * std::log((1 - k) / (1 + k));
+      }
+    }
+    return 0;
+  }
+
   // Inverse-CDF sample of cos t for u in [0, 1).
   double sampleCos(double u) const {
     switch (type) {

@@ -69,11 +69,23 @@ double diskMixturePdf(const std::vector<BoundingSphere>& targets, const Vec3& o,
   return pdf / double(targets.size());
 }
 
+// Does the ray (from its origin on) meet any of the spheres? Exactly the
+// support of emitTargetedPhoton's pdf.
+bool hitsAny(const std::vector<BoundingSphere>& targets, const Ray& r) {
+  for (const BoundingSphere& t : targets) {
+    const Vec3 c = t.center - r.o;
+    const double r2 = t.radius * t.radius, along = dot(c, r.d);
+    if (length2(c) <= r2) return true;
+    if (along > 0 && length2(c) - along * along <= r2) return true;
+  }
+  return false;
+}
+
 // The seed report's caustic photons, "shot to specular objects
 // intentionally": directions (or, for lights at infinity, positions) are
-// drawn towards the bounding spheres of the specular shapes, and the flux
-// divides by that pdf, so the caustic maps fill without waste.
-bool emitCausticPhoton(const Scene& scene, const std::vector<BoundingSphere>& targets, RNG& rng, PhotonRay* out) {
+// drawn towards the bounding spheres of the specular shapes (or of the
+// media), and the flux divides by that pdf, so the maps fill without waste.
+bool emitTargetedPhoton(const Scene& scene, const std::vector<BoundingSphere>& targets, RNG& rng, PhotonRay* out) {
   const Lights& lights = *scene.lights;
   const int li = lights.select(rng.uniform());
   const LightDesc& l = lights.desc(size_t(li));
@@ -117,19 +129,34 @@ bool emitCausticPhoton(const Scene& scene, const std::vector<BoundingSphere>& ta
   return false;
 }
 
-// Traces emission e; appends what it stores to `out`. The caustic pass
-// emits towards specular shapes and keeps only the first non-specular event
-// after at least one specular bounce.
-void tracePath(const Scene& scene, const PhotonTraceSettings& s, int64_t e, MediaContext& mctx,
-               std::vector<Stored>& out, const std::vector<BoundingSphere>* causticTargets) {
-  const bool causticPass = causticTargets != nullptr;
-  RNG rng(hashValues(s.seed, causticPass ? 0x636175737469637ULL : 0x70686f746f6e73ULL, uint64_t(e)));
+// One pass of photon tracing. Emission is split into disjoint strata, each
+// its own estimator with its own emission count: the media pass takes the
+// emissions whose first ray meets a medium's bounding sphere, the main pass
+// everything else (it drops the media pass's emissions at once), and the
+// caustic pass owns the caustic maps for all emissions.
+struct Pass {
+  enum Kind { kMain, kMedia, kCaustic } kind = kMain;
+  const std::vector<BoundingSphere>* targets = nullptr;  // media / caustic: where emission aims
+  const std::vector<BoundingSphere>* exclude = nullptr;  // main: the media pass's stratum
+  std::array<bool, kNumMaps> store{};   // maps this pass contributes to
+  std::array<bool, kNumMaps> driver{};  // the pass ends when these are full (or at the cap)
+};
+
+// Traces emission e of pass `pass`; appends what it stores to `out`. The
+// caustic pass keeps only the first non-specular event after at least one
+// specular bounce.
+void tracePath(const Scene& scene, const PhotonTraceSettings& s, const Pass& pass, int64_t e, MediaContext& mctx,
+               std::vector<Stored>& out) {
+  const bool causticPass = pass.kind == Pass::kCaustic;
+  static constexpr uint64_t kTags[3] = {0x70686f746f6e73ULL, 0x6d65646961ULL, 0x636175737469637ULL};
+  RNG rng(hashValues(s.seed, kTags[pass.kind], uint64_t(e)));
   PhotonRay pr;
-  if (causticPass) {
-    if (!emitCausticPhoton(scene, *causticTargets, rng, &pr)) return;
+  if (pass.targets) {
+    if (!emitTargetedPhoton(scene, *pass.targets, rng, &pr)) return;
   } else {
     const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform(), u4 = rng.uniform();
     if (!scene.lights->emitPhoton(u0, u1, u2, u3, u4, &pr)) return;
+    if (pass.exclude && hitsAny(*pass.exclude, pr.ray)) return;  // the media pass's emission
   }
   const int hero = int(rng.uniformInt(3));
   RGB flux = pr.flux;
@@ -137,8 +164,8 @@ void tracePath(const Scene& scene, const PhotonTraceSettings& s, int64_t e, Medi
   Ray ray = pr.ray;
   bool diffuseOrVolume = false, specular = false;
   int depth = 0;
-  const bool wantVolume = s.budget[kVolume] > 0, wantVolCaustic = s.budget[kVolumeCaustic] > 0,
-             wantVolDirect = s.budget[kVolumeDirect] > 0;
+  const bool wantVolume = pass.store[kVolume], wantVolCaustic = pass.store[kVolumeCaustic],
+             wantVolDirect = pass.store[kVolumeDirect];
   for (;;) {
     SurfaceHit hit;
     const bool hitSurface = scene.geometry->intersect(ray, kInfinity, &hit);
@@ -183,10 +210,10 @@ void tracePath(const Scene& scene, const PhotonTraceSettings& s, int64_t e, Medi
     if (m.type == MaterialDesc::Type::Diffuse) {
       const int map = !diffuseOrVolume ? (specular ? kCaustic : kDirect) : kIndirect;
       if (causticPass) {
-        if (specular && s.budget[kCaustic] > 0) out.push_back({kCaustic, makePhoton(hit.p, flux, ray.d)});
+        if (specular && pass.store[kCaustic]) out.push_back({kCaustic, makePhoton(hit.p, flux, ray.d)});
         return;
       }
-      if (s.budget[map] > 0) out.push_back({map, makePhoton(hit.p, flux, ray.d)});
+      if (pass.store[map]) out.push_back({map, makePhoton(hit.p, flux, ray.d)});
       // Russian roulette on the albedo keeps photon powers even.
       const double pSurvive = std::min(1.0, m.albedo.maxComponent());
       if (rng.uniform() >= pSurvive) return;
@@ -217,20 +244,34 @@ void tracePath(const Scene& scene, const PhotonTraceSettings& s, int64_t e, Medi
 
 namespace {
 
-// Emits in fixed batches until every map of `s.budget` is full (or the
-// emission cap is reached); within a batch paths run in parallel but are
-// merged in emission order, so maps do not depend on thread count.
-void runPass(const Scene& scene, const PhotonTraceSettings& s, const std::vector<BoundingSphere>* targets,
-             PhotonTraceResult& res, int64_t* emittedTotal) {
+// Emits in fixed batches until every driver map of the pass is full (or the
+// emission cap is reached); other maps the pass stores into take what
+// arrives, up to their budget. Each map's photons divide by the emissions it
+// saw (n_i), per pass. Within a batch paths run in parallel but are merged
+// in emission order, so maps do not depend on thread count.
+void runPass(const Scene& scene, const PhotonTraceSettings& s, const Pass& pass, PhotonTraceResult& res,
+             int64_t* emittedTotal) {
+  *emittedTotal = 0;
   int64_t maxBudget = 0;
-  for (int k = 0; k < kNumMaps; ++k) maxBudget = std::max(maxBudget, s.budget[k]);
-  if (maxBudget == 0) return;
-  const int64_t maxEmitted = s.maxEmitted > 0 ? s.maxEmitted : std::max<int64_t>(1000000, 50 * maxBudget);
+  bool anyDriver = false;
+  for (int k = 0; k < kNumMaps; ++k)
+    if (pass.driver[k] && s.budget[k] > 0) maxBudget = std::max(maxBudget, s.budget[k]), anyDriver = true;
+  if (!anyDriver) return;
+  // A map that has not filled after ten emissions per stored photon gets
+  // little light from this pass; more emissions would cost more than they add.
+  const int64_t maxEmitted = s.maxEmitted > 0 ? s.maxEmitted : std::max<int64_t>(1000000, 10 * maxBudget);
   std::array<bool, kNumMaps> full{};
-  for (int k = 0; k < kNumMaps; ++k) full[k] = s.budget[k] == 0;
+  std::array<int64_t, kNumMaps> emitted{};
+  std::array<std::vector<Photon>, kNumMaps> photons;
+  for (int k = 0; k < kNumMaps; ++k) full[k] = !pass.store[k] || s.budget[k] == 0;
+  auto driversFull = [&] {
+    for (int k = 0; k < kNumMaps; ++k)
+      if (pass.driver[k] && !full[k]) return false;
+    return true;
+  };
   const int64_t batch = std::max<int64_t>(4096, std::min<int64_t>(1 << 18, maxBudget / 2));
   int64_t next = 0;
-  while (next < maxEmitted && !std::all_of(full.begin(), full.end(), [](bool f) { return f; })) {
+  while (next < maxEmitted && !driversFull()) {
     const int64_t n = std::min(batch, maxEmitted - next);
     const int64_t chunk = 1024;
     const int64_t nChunks = (n + chunk - 1) / chunk;
@@ -242,7 +283,7 @@ void runPass(const Scene& scene, const PhotonTraceSettings& s, const std::vector
       auto& en = ends[size_t(c)];
       const int64_t b = next + c * chunk, e = std::min(next + n, b + chunk);
       for (int64_t i = b; i < e; ++i) {
-        tracePath(scene, s, i, *mctx, out, targets);
+        tracePath(scene, s, pass, i, *mctx, out);
         en.push_back(int64_t(out.size()));
       }
     });
@@ -254,10 +295,10 @@ void runPass(const Scene& scene, const PhotonTraceSettings& s, const std::vector
         for (size_t q = begin; q < end; ++q) {
           const Stored& st = perChunk[size_t(c)][q];
           if (full[st.map]) continue;
-          res.photons[st.map].push_back(st.photon);
-          if (int64_t(res.photons[st.map].size()) >= s.budget[st.map]) {
+          photons[st.map].push_back(st.photon);
+          if (int64_t(photons[st.map].size()) >= s.budget[st.map]) {
             full[st.map] = true;
-            res.emitted[st.map] = emission + 1;
+            emitted[st.map] = emission + 1;
           }
         }
         begin = end;
@@ -265,9 +306,32 @@ void runPass(const Scene& scene, const PhotonTraceSettings& s, const std::vector
     }
     next += n;
   }
-  for (int k = 0; k < kNumMaps; ++k)
-    if (s.budget[k] > 0 && res.emitted[k] == 0) res.emitted[k] = next;  // never filled: all emissions count
+  for (int k = 0; k < kNumMaps; ++k) {
+    if (!pass.store[k] || s.budget[k] == 0) continue;
+    if (emitted[k] == 0) emitted[k] = next;  // never filled: all emissions count
+    const float inv = float(1.0 / double(emitted[k]));
+    for (Photon& p : photons[k])
+      for (float& c : p.power) c *= inv;
+    res.photons[k].insert(res.photons[k].end(), photons[k].begin(), photons[k].end());
+    res.emitted[k] += emitted[k];
+  }
   *emittedTotal = next;
+}
+
+// Bounding spheres of the scattering media, or none if one is unbounded
+// (then every emission may reach it and there is nothing to aim at).
+std::vector<BoundingSphere> mediaTargets(const Scene& scene) {
+  std::vector<BoundingSphere> out;
+  for (size_t i = 0; i < scene.media.size(); ++i) {
+    const MediumDesc& m = scene.desc.media[i];
+    if (!(m.sigmaS.maxComponent() > 0 && m.densityScale > 0)) continue;
+    const BBox b = scene.media.medium(int(i)).bounds();
+    if (b.empty()) continue;
+    const Vec3 ext = b.hi - b.lo;
+    if (!std::isfinite(ext.x) || !std::isfinite(ext.y) || !std::isfinite(ext.z)) return {};
+    out.push_back({(b.lo + b.hi) * 0.5, 0.5 * length(ext) * (1 + 1e-6) + 1e-9});
+  }
+  return out;
 }
 
 }  // namespace
@@ -276,29 +340,42 @@ PhotonTraceResult tracePhotons(const Scene& scene, const PhotonTraceSettings& s,
   const auto t0 = std::chrono::steady_clock::now();
   PhotonTraceResult res;
   if (scene.lights->empty()) return res;
-  // Specular shapes get their own pass for the caustic maps.
-  std::vector<BoundingSphere> targets;
+  std::vector<BoundingSphere> specular;
   for (size_t i = 0; i < scene.desc.shapes.size() && s.targetCaustics; ++i)
-    if (isSpecular(scene.material(scene.desc.shapes[i].material))) targets.push_back(scene.geometry->shapeBounds(i));
-  PhotonTraceSettings main = s, caustic = s;
-  caustic.budget.fill(0);
-  if (!targets.empty()) {
-    caustic.budget[kCaustic] = s.budget[kCaustic];
-    caustic.budget[kVolumeCaustic] = s.budget[kVolumeCaustic];
-    main.budget[kCaustic] = main.budget[kVolumeCaustic] = 0;
+    if (isSpecular(scene.material(scene.desc.shapes[i].material))) specular.push_back(scene.geometry->shapeBounds(i));
+  const bool volumeMaps = s.budget[kVolume] > 0 || s.budget[kVolumeDirect] > 0;
+  const std::vector<BoundingSphere> media = s.targetMedia && volumeMaps ? mediaTargets(scene) : std::vector<BoundingSphere>{};
+  const bool surfaceMaps = s.budget[kDirect] > 0 || s.budget[kIndirect] > 0;
+
+  Pass main, mediaPass, caustic;
+  for (int k = 0; k < kNumMaps; ++k) main.store[k] = main.driver[k] = s.budget[k] > 0;
+  if (!specular.empty()) {  // the caustic pass owns the caustic maps
+    caustic.kind = Pass::kCaustic;
+    caustic.targets = &specular;
+    caustic.store[kCaustic] = caustic.driver[kCaustic] = s.budget[kCaustic] > 0;
+    caustic.store[kVolumeCaustic] = caustic.driver[kVolumeCaustic] = s.budget[kVolumeCaustic] > 0;
+    main.store[kCaustic] = main.driver[kCaustic] = main.store[kVolumeCaustic] = main.driver[kVolumeCaustic] = false;
   }
-  int64_t nMain = 0, nCaustic = 0;
-  runPass(scene, main, nullptr, res, &nMain);
-  if (!targets.empty()) runPass(scene, caustic, &targets, res, &nCaustic);
-  res.totalEmitted = nMain;
-  res.causticEmitted = nCaustic;
-  for (int k = 0; k < kNumMaps; ++k) {
-    if (s.budget[k] == 0 || res.emitted[k] == 0) continue;
-    const float inv = float(1.0 / double(res.emitted[k]));
-    for (Photon& p : res.photons[k])
-      for (float& c : p.power) c *= inv;
+  if (!media.empty()) {
+    // Emissions towards the media: driven by the volume maps, with whatever
+    // the other maps receive on the way. The main pass keeps the rest,
+    // driven by the surface maps (or, without any, by the volume maps: light
+    // can still reach a medium by way of a surface).
+    mediaPass.kind = Pass::kMedia;
+    mediaPass.targets = &media;
+    mediaPass.store = main.store;
+    mediaPass.driver.fill(false);
+    mediaPass.driver[kVolume] = s.budget[kVolume] > 0;
+    mediaPass.driver[kVolumeDirect] = s.budget[kVolumeDirect] > 0;
+    main.exclude = &media;
+    if (surfaceMaps) main.driver[kVolume] = main.driver[kVolumeDirect] = false;
   }
+  runPass(scene, s, main, res, &res.mainEmitted);
+  if (!media.empty()) runPass(scene, s, mediaPass, res, &res.mediaEmitted);
+  if (!specular.empty()) runPass(scene, s, caustic, res, &res.causticEmitted);
+  res.totalEmitted = res.mainEmitted + res.mediaEmitted + res.causticEmitted;
   res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  (void)threads;
   return res;
 }
 

@@ -114,6 +114,7 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
     res.stats.marchRejected += ts.marchRejected;
     res.stats.lookups += ts.lookups;
     res.stats.lookupPhotons += ts.lookupPhotons;
+    res.stats.cacheLookups += ts.cacheLookups;
   }
   res.stats.peakRssBytes = peakRssBytes();
   res.settings = integrator.effectiveSettings();

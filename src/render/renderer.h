@@ -40,7 +40,7 @@ struct RenderStats {
   uint64_t samples = 0, rays = 0, cameraPaths = 0, scatterEvents = 0;
   uint64_t trackingSteps = 0, flights = 0, nanSamples = 0;
   uint64_t marchRays = 0, marchSteps = 0, marchMaxSteps = 0, marchRejected = 0;
-  uint64_t lookups = 0, lookupPhotons = 0;
+  uint64_t lookups = 0, lookupPhotons = 0, cacheLookups = 0;
   size_t peakRssBytes = 0;
   int threads = 1;
 };

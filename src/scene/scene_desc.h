@@ -83,6 +83,7 @@ struct RenderDesc {
       photonsVolumeCaustic;
   int gatherK = 64;
   std::optional<double> gatherMaxRadius;
+  bool gatherCache = true;  // extension: render.gather.cache
   int finalGatherRays = 0;
   bool resample = false;
   std::string marchMode = "adaptive";  // "adaptive" | "fixed"

@@ -805,6 +805,7 @@ RenderDesc parseRender(const Value& v) {
     Object g = x->object();
     if (auto k = g.optional("k")) r.gatherK = k->intIn(1);
     if (auto radius = g.optional("max_radius")) r.gatherMaxRadius = radius->number(Range::above(0));
+    if (auto cache = g.optional("cache")) r.gatherCache = cache->boolean();
     g.finish();
   }
   if (auto x = o.optional("final_gather")) {

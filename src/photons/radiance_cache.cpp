@@ -1,0 +1,148 @@
+#include "photons/radiance_cache.h"
+
+#include <openvdb/openvdb.h>
+#include <openvdb/tools/Morphology.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "core/error.h"
+#include "photons/photon_map.h"
+
+namespace murk {
+
+namespace {
+
+using IndexTree = openvdb::tree::Tree4<int32_t, 5, 4, 3>::Type;  // lattice point -> record, -1 = none
+
+// F0 (RGB) and F1 (RGB x xyz), already divided by the kernel volume.
+struct Record {
+  float f0[3];
+  float f1[3][3];
+  bool fine;  // the kernel here is under half the spacing: not interpolable
+};
+
+}  // namespace
+
+struct VolumeRadianceCache::Impl {
+  IndexTree tree{-1};
+  std::vector<Record> records;
+};
+
+VolumeRadianceCache::VolumeRadianceCache() = default;
+VolumeRadianceCache::~VolumeRadianceCache() = default;
+VolumeRadianceCache::VolumeRadianceCache(VolumeRadianceCache&&) noexcept = default;
+VolumeRadianceCache& VolumeRadianceCache::operator=(VolumeRadianceCache&&) noexcept = default;
+
+double VolumeRadianceCache::suggestSpacing(const PhotonMap& map, int k, double maxRadius) {
+  if (map.empty()) return maxRadius;
+  const size_t n = map.size(), samples = std::min<size_t>(n, 1024);
+  std::vector<double> radii(samples);
+  tbb::parallel_for(size_t(0), samples, [&](size_t i) {
+    thread_local Neighbors nb;
+    map.knn(map[i * n / samples].position(), k, maxRadius, &nb);
+    radii[i] = int(nb.size()) >= k ? std::sqrt(double(nb.dist2.back())) : maxRadius;
+  });
+  std::nth_element(radii.begin(), radii.begin() + samples / 2, radii.end());
+  return std::max(radii[samples / 2], 1e-6 * maxRadius);
+}
+
+void VolumeRadianceCache::build(const PhotonMap& map, int k, double maxRadius, double h, const SupportFn& support) {
+  if (!(h > 0) || !std::isfinite(h)) fail("VolumeRadianceCache: the spacing must be positive, got ", h);
+  impl_ = std::make_unique<Impl>();
+  points_ = 0;
+  h_ = h;
+  if (map.empty()) return;
+  // Lattice points around every photon's cell, dilated so that any x within
+  // a cell of the photons has all eight corners.
+  openvdb::BoolTree mask(false);
+  {
+    openvdb::tree::ValueAccessor<openvdb::BoolTree> acc(mask);
+    for (const Photon& p : map.photons())
+      acc.setValueOn(openvdb::Coord(int(std::floor(p.p[0] / h)), int(std::floor(p.p[1] / h)),
+                                    int(std::floor(p.p[2] / h))));
+  }
+  openvdb::tools::dilateActiveValues(mask, 2, openvdb::tools::NN_FACE_EDGE_VERTEX,
+                                     openvdb::tools::IGNORE_TILES);
+  std::vector<openvdb::Coord> coords;
+  coords.reserve(mask.activeVoxelCount());
+  for (auto it = mask.cbeginValueOn(); it; ++it) coords.push_back(it.getCoord());  // tree order: deterministic
+  if (coords.size() >= size_t(INT32_MAX)) fail("VolumeRadianceCache: ", coords.size(), " lattice points is too many");
+  {
+    openvdb::tree::ValueAccessor<IndexTree> acc(impl_->tree);
+    for (size_t i = 0; i < coords.size(); ++i) acc.setValueOn(coords[i], int32_t(i));
+  }
+  impl_->records.resize(coords.size());
+  tbb::parallel_for(size_t(0), coords.size(), [&](size_t i) {
+    thread_local Neighbors nb;
+    const Vec3 x(coords[i].x() * h, coords[i].y() * h, coords[i].z() * h);
+    map.knn(x, k, maxRadius, &nb);
+    Record& r = impl_->records[i];
+    double f0[3] = {0, 0, 0}, f1[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+    r.fine = false;
+    if (nb.size() > 0) {
+      const bool full = int(nb.size()) >= k;
+      const double r2 = full ? double(nb.dist2.back()) : maxRadius * maxRadius;
+      r.fine = r2 < 0.25 * h * h;
+      // Same kernel as PhotonIntegrator::volumeEstimate.
+      const double frac = support ? support(x, std::sqrt(r2)) : 1.0;
+      const double scale = (full && k > 1 ? double(k - 1) / k : 1.0) / (4.0 / 3.0 * kPi * r2 * std::sqrt(r2) * frac);
+      for (size_t j = 0; j < nb.size(); ++j) {
+        const Photon& p = map[nb.index[j]];
+        for (int c = 0; c < 3; ++c) {
+          f0[c] += p.power[c];
+          for (int a = 0; a < 3; ++a) f1[c][a] += double(p.power[c]) * p.dir[a];
+        }
+      }
+      if (!(r2 > 0)) std::fill(f0, f0 + 3, 0.0), std::fill(&f1[0][0], &f1[0][0] + 9, 0.0);
+      else {
+        for (double& v : f0) v *= scale;
+        for (auto& row : f1)
+          for (double& v : row) v *= scale;
+      }
+    }
+    for (int c = 0; c < 3; ++c) {
+      r.f0[c] = float(f0[c]);
+      for (int a = 0; a < 3; ++a) r.f1[c][a] = float(f1[c][a]);
+    }
+  });
+  points_ = coords.size();
+}
+
+size_t VolumeRadianceCache::memoryBytes() const {
+  return impl_ ? impl_->records.capacity() * sizeof(Record) + impl_->tree.memUsage() : 0;
+}
+
+bool VolumeRadianceCache::eval(const Vec3& x, const Vec3& wo, double g, RGB* result) const {
+  *result = RGB(0.0);
+  if (points_ == 0) return true;
+  const double u[3] = {x.x / h_, x.y / h_, x.z / h_};
+  int i0[3];
+  double f[3];
+  for (int a = 0; a < 3; ++a) {
+    const double fl = std::floor(u[a]);
+    if (!(std::abs(fl) < double(1 << 30))) return true;
+    i0[a] = int(fl);
+    f[a] = u[a] - fl;
+  }
+  openvdb::tree::ValueAccessor<const IndexTree> acc(impl_->tree);
+  double f0[3] = {0, 0, 0}, f1w[3] = {0, 0, 0};  // F0 and F1 . wo, interpolated
+  for (int corner = 0; corner < 8; ++corner) {
+    const int dx = corner & 1, dy = (corner >> 1) & 1, dz = corner >> 2;
+    const int32_t idx = acc.getValue(openvdb::Coord(i0[0] + dx, i0[1] + dy, i0[2] + dz));
+    if (idx < 0) continue;
+    const double w = (dx ? f[0] : 1 - f[0]) * (dy ? f[1] : 1 - f[1]) * (dz ? f[2] : 1 - f[2]);
+    const Record& r = impl_->records[size_t(idx)];
+    if (r.fine) return false;
+    for (int c = 0; c < 3; ++c) {
+      f0[c] += w * r.f0[c];
+      f1w[c] += w * (r.f1[c][0] * wo.x + r.f1[c][1] * wo.y + r.f1[c][2] * wo.z);
+    }
+  }
+  for (int c = 0; c < 3; ++c) (*result)[c] = std::max(0.0, (f0[c] + 3 * g * f1w[c]) * kInv4Pi);
+  return true;
+}
+
+}  // namespace murk

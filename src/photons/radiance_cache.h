@@ -1,0 +1,65 @@
+// Volume radiance cache: the volume radiance estimate of a photon map,
+// evaluated once at the points of a sparse lattice around the photons and
+// interpolated trilinearly by the camera pass. A k-NN gather per march step
+// (~6 us) becomes 8 tree reads.
+//
+// Each lattice point keeps the first two spherical-harmonic bands of the
+// gathered photon flux, F0 = sum dPhi_p and F1 = sum dPhi_p w_p (over the
+// kernel volume). For a phase function with Legendre coefficients g_l, the
+// estimate sum_p p(w_p . wo) dPhi_p is (F0 + 3 g_1 F1 . wo) / (4 pi) plus
+// bands l >= 2, which the cache drops: exact for isotropic media, and for
+// anisotropic ones it keeps the mean-cosine part of multiple-scattered light
+// (which is what the map holds when single scattering is explicit).
+// Christensen (1999, "Faster photon map global illumination") precomputes
+// surface irradiance at photon positions the same way.
+#pragma once
+
+#include <cstddef>
+#include <functional>
+#include <memory>
+
+#include "core/math.h"
+
+namespace murk {
+
+class PhotonMap;
+
+class VolumeRadianceCache {
+ public:
+  VolumeRadianceCache();
+  ~VolumeRadianceCache();
+  VolumeRadianceCache(VolumeRadianceCache&&) noexcept;
+  VolumeRadianceCache& operator=(VolumeRadianceCache&&) noexcept;
+
+  // Fraction of the ball (x, r) where the medium scatters; called from
+  // worker threads. The estimate divides by that part of the kernel volume.
+  using SupportFn = std::function<double(const Vec3& x, double r)>;
+
+  // Lattice spacing h; points within two cells of any photon get the k-NN
+  // estimate (k photons within maxRadius; (k-1)/k when the k-th sets r).
+  void build(const PhotonMap& map, int k, double maxRadius, double h, const SupportFn& support);
+  // A spacing from the map: the median k-NN radius at a deterministic
+  // sample of photon positions (the estimate varies on that scale).
+  static double suggestSpacing(const PhotonMap& map, int k, double maxRadius);
+
+  bool empty() const { return points_ == 0; }
+  size_t points() const { return points_; }
+  double spacing() const { return h_; }
+  size_t memoryBytes() const;
+
+  // sum_p p(w_p . wo) dPhi_p / V at x, for a phase of mean cosine g; wo is
+  // the direction light leaves in (towards the viewer). False where the
+  // lattice cannot represent the estimate: next to a lattice point whose
+  // kernel is smaller than half the spacing (the estimate varies faster
+  // than the lattice, as near a light inside a medium); the caller then
+  // gathers exactly. Thread-safe.
+  bool eval(const Vec3& x, const Vec3& wo, double g, RGB* out) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  size_t points_ = 0;
+  double h_ = 1;
+};
+
+}  // namespace murk

@@ -400,3 +400,26 @@ TEST(RadianceCache, LatticePointsEqualTheEstimateAndFineKernelsDecline) {
   EXPECT_TRUE(cache.eval(Vec3(50, 50, 50), wo, 0, &far));
   EXPECT_EQ(far.g, 0.0);
 }
+
+// Single scattering from a few importance-placed shadow rays per camera ray
+// estimates the same sum as one shadow ray per step (near a quad light and a
+// point light in fog, where the light varies as 1/r^2 along the rays), with
+// far fewer rays.
+TEST(RayMarcher, PlacedShadowRaysMatchOnePerStep) {
+  const std::string dir = tempDir();
+  auto json = [&](int m) {
+    return "{\"camera\": {\"position\": [0, 0.5, 3], \"look_at\": [0, 0.5, 0], \"fov\": 50, \"resolution\": [12, 12]},"
+           "\"lights\": [{\"type\": \"quad\", \"corner\": [-0.3, 1.2, -0.3], \"u\": [0.6, 0, 0], \"v\": [0, 0, 0.6], \"radiance\": 20},"
+           "  {\"type\": \"point\", \"position\": [0.5, 0.3, 0.2], \"intensity\": 0.5}],"
+           "\"shapes\": [{\"type\": \"quad\", \"corner\": [-2, -0.2, 2], \"u\": [4, 0, 0], \"v\": [0, 0, -4]}],"
+           "\"media\": [{\"type\": \"homogeneous\", \"min\": [-1, -0.2, -1], \"max\": [1, 1.3, 1], \"sigma_s\": 0.6, \"sigma_a\": 0.1}],"
+           "\"render\": {\"integrator\": \"photon\", \"spp\": 256, \"photons\": {\"volume\": 20000, \"indirect\": 20000},"
+           "\"march\": {\"shadow_rays\": " + std::to_string(m) + "}}}";
+  };
+  const RenderResult all = renderJson(json(0), dir), placed = renderJson(json(2), dir);
+  const ImageStats a = imageStats(all.image), b = imageStats(placed.image);
+  for (int c = 0; c < 3; ++c)
+    EXPECT_NEAR(b.mean[c], a.mean[c], 4 * std::hypot(a.stderr_[c], b.stderr_[c]) + 0.005 * a.mean[c]) << "channel " << c;
+  EXPECT_LT(placed.stats.rays * 2, all.stats.rays) << "placed shadow rays must trace far fewer rays";
+  for (float v : placed.image.rgb) ASSERT_TRUE(std::isfinite(v));
+}

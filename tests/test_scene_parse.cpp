@@ -211,6 +211,7 @@ TEST(SceneParseErrors, RenderRanges) {
   EXPECT_ERROR(scene(R"("render": {"final_gather": {"rays": -1}})"), "render.final_gather.rays",
                "integer >= 0");
   EXPECT_ERROR(scene(R"("render": {"march": {"step": 0}})"), "render.march.step", "> 0");
+  EXPECT_ERROR(scene(R"("render": {"march": {"shadow_rays": -1}})"), "render.march.shadow_rays", "integer >= 0");
   EXPECT_ERROR(scene(R"("render": {"march": {"tolerance": -1}})"), "render.march.tolerance", "> 0");
   EXPECT_ERROR(scene(R"("render": {"march": {"min_step": 0.5, "max_step": 0.1}})"), "render.march",
                "expected min_step <= max_step");

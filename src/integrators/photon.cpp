@@ -56,6 +56,7 @@ PhotonSettings resolvePhotonSettings(const Scene& scene) {
   if (s.minStep > s.step) s.minStep = s.step;
   if (s.maxStep < s.step) s.maxStep = s.step;
   s.tolerance = r.marchTolerance ? *r.marchTolerance : 0.25;
+  s.shadowRays = r.marchShadowRays ? *r.marchShadowRays : 4;
   s.maxDepth = r.maxDepth;
   return s;
 }
@@ -125,8 +126,12 @@ void PhotonIntegrator::preprocess(int threads, bool progress) {
   const VolumeRadianceCache::SupportFn support = [&](const Vec3& x, double r) {
     return supportFraction(x, r, *contexts.local());
   };
+  // With volume_direct = "photons" the global map holds single scattering,
+  // whose direction dependence (anisotropic phase functions) and shadow
+  // edges two bands cannot carry: gather exactly then. The volume-direct map
+  // only serves final-gather rays, which average it anyway.
   for (int k : {int(kVolume), int(kVolumeDirect)}) {
-    if (!s_.cache || maps_[k].empty()) continue;
+    if (!s_.cache || maps_[k].empty() || (k == kVolume && !s_.volumeDirectExplicit)) continue;
     caches_[k].build(maps_[k], s_.k, s_.maxRadius, VolumeRadianceCache::suggestSpacing(maps_[k], s_.k, s_.maxRadius),
                      support);
   }
@@ -147,6 +152,7 @@ std::map<std::string, std::string> PhotonIntegrator::effectiveSettings() const {
   m["march.min_step"] = strCat(s_.minStep);
   m["march.max_step"] = strCat(s_.maxStep);
   m["march.tolerance"] = strCat(s_.tolerance);
+  m["march.shadow_rays"] = std::to_string(s_.shadowRays);
   m["volume_direct"] = s_.volumeDirectExplicit ? "explicit" : "photons";
   m["max_depth"] = std::to_string(s_.maxDepth);
   return m;
@@ -351,6 +357,14 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
     if (gatherRay) S += volumeEstimate(kVolumeDirect, x, r.d, ph, sigmaS, ts);  // empty unless explicit + FG
     return S;
   };
+  struct DirectStep {
+    Vec3 x;
+    const PhaseFunction* ph;
+    RGB sigmaS, Tw;
+    double proxy, imp;
+  };
+  thread_local std::vector<DirectStep> directSteps;
+  directSteps.clear();
   const double h0 = gatherRay ? s_.maxStep : s_.step;
   bool first = true;
   double h = h0;
@@ -369,7 +383,7 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
       if (!(hs > 1e-12 * (1 + std::abs(t)))) break;
       RGB sigmaA, sigmaS, S;
       Vec3 x;
-      double key = 0;
+      double key = 0, proxy = 0;
       const PhaseFunction* ph = nullptr;
       bool halved = false;
       for (;;) {
@@ -379,7 +393,10 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
         Sc = RGB(0.0);
         S = sigmaS.maxComponent() > 0 ? photonSource(x, *ph, sigmaS) : RGB(0.0);
         key = S.luminance() + (sigmaA + sigmaS).average();
-        if (explicitDirect) key += sigmaS.luminance() * kInv4Pi * scene_.lights->unoccludedProxy(x);
+        if (explicitDirect) {
+          proxy = scene_.lights->unoccludedProxy(x);
+          key += sigmaS.luminance() * kInv4Pi * proxy;
+        }
         if (!s_.adaptive || prevKey < 0 || hs <= s_.minStep * 1.0000001) break;
         const double diff = std::abs(key - prevKey) / std::max({key, prevKey, 1e-12});
         if (diff <= s_.tolerance) break;
@@ -398,9 +415,6 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
         }
       }
       prevKey = key;
-      RGB Sd(0.0);
-      if (explicitDirect && sigmaS.maxComponent() > 0) Sd = directMedium(x, r.d, *ph, sigmaS, rng, ts);
-      S += Sd;
       // Exact integral of a constant source over the step: S (1 - e^{-sigma_t h}) / sigma_t.
       const RGB sigmaT = sigmaA + sigmaS;
       RGB stepT, w;
@@ -409,6 +423,12 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
         stepT[c] = std::exp(-tau);
         w[c] = tau > 1e-8 ? (1 - stepT[c]) / sigmaT[c] : hs;
       }
+      RGB Sd(0.0);
+      if (explicitDirect && sigmaS.maxComponent() > 0) {
+        if (s_.shadowRays == 0) Sd = directMedium(x, r.d, *ph, sigmaS, rng, ts);
+        else directSteps.push_back({x, ph, sigmaS, T * w, proxy, 0.0});  // placed after the march
+      }
+      S += Sd;
       L += T * S * w;
       if (parts) {
         parts->direct += T * Sd * w;
@@ -428,6 +448,35 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
       }
     }
     if (T.isBlack()) break;
+  }
+  // Single scattering from shadow_rays shadow rays per ray, at steps drawn
+  // (stratified) from a defensive mixture: half in proportion to T w sigma_s,
+  // half to that times the lights' visibility-free proxy (which sees 1/r^2
+  // near lights but can be 0 where light still arrives). An unbiased
+  // estimate of the one-per-step sum.
+  if (!directSteps.empty()) {
+    double t1 = 0, t2 = 0;
+    for (DirectStep& ds : directSteps) {
+      ds.imp = (ds.Tw * ds.sigmaS).luminance();
+      t1 += ds.imp;
+      t2 += ds.imp * ds.proxy;
+    }
+    const int M = s_.shadowRays;
+    auto pdf = [&](const DirectStep& ds) { return t2 > 0 ? 0.5 * ds.imp / t1 + 0.5 * ds.imp * ds.proxy / t2 : ds.imp / t1; };
+    size_t i = 0;
+    double cum = t1 > 0 ? pdf(directSteps[0]) : 0;
+    const double u0 = rng.uniform();
+    for (int j = 0; j < M && t1 > 0; ++j) {
+      const double u = (j + u0) / M;
+      while (cum <= u && i + 1 < directSteps.size()) cum += pdf(directSteps[++i]);
+      const DirectStep& ds = directSteps[i];
+      const double p = pdf(ds);
+      if (!(p > 0)) continue;
+      const RGB Ld = ds.Tw * directMedium(ds.x, r.d, *ds.ph, ds.sigmaS, rng, ts) / (M * p);
+      L += Ld;
+      if (parts) parts->direct += Ld;
+    }
+    directSteps.clear();
   }
   ts.marchSteps += steps;
   ts.marchMaxSteps = std::max(ts.marchMaxSteps, steps);

@@ -25,6 +25,7 @@ struct PhotonSettings {
   bool resample = false;
   bool adaptive = true;
   double step = 0, minStep = 0, maxStep = 0, tolerance = 0.05;
+  int shadowRays = 0;  // explicit single scattering: shadow rays per camera ray, 0 = one per step
   bool volumeDirectExplicit = true;
   bool cache = true;  // volume radiance cache for the global volume maps
   int maxDepth = 64;

@@ -117,11 +117,14 @@ double Lights::unoccludedProxy(const Vec3& x) const {
     switch (l.type) {
       case LightDesc::Type::Point: e += l.intensity.luminance() / std::max(1e-12, length2(l.position - x)); break;
       case LightDesc::Type::Quad: {
+        // A point at the centre, but softened so that it stays positive
+        // beside the quad and finite next to it (a quad lights its own plane).
         const Vec3 c = l.corner + (l.u + l.v) * 0.5;
         const Vec3 nc = cross(l.u, l.v);
+        const double area = length(nc);
         const double d2 = std::max(1e-12, length2(c - x));
-        const double cosL = std::max(0.0, dot(nc, x - c)) / (length(nc) * std::sqrt(d2));
-        e += l.radiance.luminance() * length(nc) * cosL / d2;
+        const double cosL = dot(nc, x - c) / (area * std::sqrt(d2));
+        e += l.radiance.luminance() * area * 0.5 * (1 + cosL) / std::max(d2, area);
         break;
       }
       case LightDesc::Type::Directional: e += l.irradiance.luminance(); break;

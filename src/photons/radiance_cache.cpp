@@ -46,7 +46,7 @@ double VolumeRadianceCache::suggestSpacing(const PhotonMap& map, int k, double m
     radii[i] = int(nb.size()) >= k ? std::sqrt(double(nb.dist2.back())) : maxRadius;
   });
   std::nth_element(radii.begin(), radii.begin() + samples / 2, radii.end());
-  return std::max(radii[samples / 2], 1e-6 * maxRadius);
+  return std::max(1.5 * radii[samples / 2], 1e-6 * maxRadius);
 }
 
 void VolumeRadianceCache::build(const PhotonMap& map, int k, double maxRadius, double h, const SupportFn& support) {
@@ -85,7 +85,7 @@ void VolumeRadianceCache::build(const PhotonMap& map, int k, double maxRadius, d
     if (nb.size() > 0) {
       const bool full = int(nb.size()) >= k;
       const double r2 = full ? double(nb.dist2.back()) : maxRadius * maxRadius;
-      r.fine = r2 < 0.25 * h * h;
+      r.fine = 9 * r2 < h * h;
       // Same kernel as PhotonIntegrator::volumeEstimate.
       const double frac = support ? support(x, std::sqrt(r2)) : 1.0;
       const double scale = (full && k > 1 ? double(k - 1) / k : 1.0) / (4.0 / 3.0 * kPi * r2 * std::sqrt(r2) * frac);

@@ -88,6 +88,7 @@ struct RenderDesc {
   bool resample = false;
   std::string marchMode = "adaptive";  // "adaptive" | "fixed"
   std::optional<double> marchStep, marchMinStep, marchMaxStep, marchTolerance;
+  std::optional<int> marchShadowRays;  // extension: render.march.shadow_rays
   std::string volumeDirect = "explicit";  // "explicit" | "photons"
 };
 

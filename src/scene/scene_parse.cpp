@@ -822,6 +822,7 @@ RenderDesc parseRender(const Value& v) {
     if (auto h = m.optional("min_step")) r.marchMinStep = h->number(positive);
     if (auto h = m.optional("max_step")) r.marchMaxStep = h->number(positive);
     if (auto t = m.optional("tolerance")) r.marchTolerance = t->number(positive);
+    if (auto n = m.optional("shadow_rays")) r.marchShadowRays = n->intIn(0);
     m.finish();
     if (r.marchMinStep && r.marchMaxStep && *r.marchMinStep > *r.marchMaxStep)
       x->fail("expected min_step <= max_step, got min_step " + fmtNumber(*r.marchMinStep) +

@@ -423,3 +423,37 @@ TEST(RayMarcher, PlacedShadowRaysMatchOnePerStep) {
   EXPECT_LT(placed.stats.rays * 2, all.stats.rays) << "placed shadow rays must trace far fewer rays";
   for (float v : placed.image.rgb) ASSERT_TRUE(std::isfinite(v));
 }
+
+// The weight cap touches only photons far thinner than their kernel's median.
+TEST(RadianceCache, WeightCapsOnlyTheThinTail) {
+  std::vector<Photon> photons(9);
+  for (size_t i = 0; i < photons.size(); ++i) {
+    photons[i].p[0] = float(i) * 0.01f;
+    photons[i].sigma = 2.0f;
+  }
+  photons[3].sigma = 2.0f / float(kVolumeWeightRatio * 4);  // 4x below the floor
+  photons[5].sigma = 2.0f / float(kVolumeWeightRatio / 2);  // above the floor
+  PhotonMap map;
+  map.build(photons, 1.0);
+  Neighbors nb;
+  map.radius(Vec3(0.04, 0, 0), 1.0, &nb);
+  ASSERT_EQ(nb.size(), 9u);
+  std::vector<float> scratch, caps;
+  volumeWeightCaps(map, nb, scratch, &caps);
+  int capped = 0;
+  for (size_t i = 0; i < nb.size(); ++i) {
+    const float s = map[nb.index[i]].sigma;
+    if (s < 2.0f / float(kVolumeWeightRatio)) {  // under the floor, median / ratio
+      EXPECT_NEAR(caps[i], 0.25, 1e-6);
+      ++capped;
+    } else {
+      EXPECT_EQ(caps[i], 1.0f);
+    }
+  }
+  EXPECT_EQ(capped, 1);
+  for (Photon& p : photons) p.sigma = 1e-4f;  // a uniformly thin region: nothing capped
+  map.build(photons, 1.0);
+  map.radius(Vec3(0.04, 0, 0), 1.0, &nb);
+  volumeWeightCaps(map, nb, scratch, &caps);
+  for (float c : caps) EXPECT_EQ(c, 1.0f);
+}

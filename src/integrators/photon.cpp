@@ -249,10 +249,12 @@ RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, con
   const Neighbors* found = gather(kind, x, ts, &r2);
   if (!found) return RGB(0.0);
   const Neighbors& nb = *found;
+  thread_local std::vector<float> scratch, caps;
+  volumeWeightCaps(map, nb, scratch, &caps);
   RGB sum(0.0);
   for (size_t i = 0; i < nb.size(); ++i) {
     const Photon& p = map[nb.index[i]];
-    sum += p.flux() * ph.eval(dot(p.direction(), -d));
+    sum += p.flux() * (caps[i] * ph.eval(dot(p.direction(), -d)));
   }
   const double frac = kind == kVolumeCaustic ? 1.0 : supportFraction(x, std::sqrt(r2), *ts.media);
   return sigmaS * sum * (kernelScale(nb.size()) / (4.0 / 3.0 * kPi * r2 * std::sqrt(r2) * frac));

@@ -18,6 +18,7 @@ struct Photon {
   float p[3];      // position
   float power[3];  // flux, W (RGB)
   float dir[3];    // unit direction the photon was travelling when stored
+  float sigma = 0;  // volume photons: luminance of sigma_s where stored (power is flux / sigma_s)
   Vec3 position() const { return {p[0], p[1], p[2]}; }
   RGB flux() const { return {power[0], power[1], power[2]}; }
   Vec3 direction() const { return {dir[0], dir[1], dir[2]}; }

@@ -23,8 +23,9 @@ struct Stored {
   Photon photon;  // flux not yet divided by n_i
 };
 
-Photon makePhoton(const Vec3& p, const RGB& flux, const Vec3& d) {
+Photon makePhoton(const Vec3& p, const RGB& flux, const Vec3& d, double sigma = 0) {
   Photon ph;
+  ph.sigma = float(sigma);
   for (int i = 0; i < 3; ++i) {
     ph.p[i] = float(p[i]);
     ph.power[i] = float(flux[i]);
@@ -186,16 +187,16 @@ void tracePath(const Scene& scene, const PhotonTraceSettings& s, const Pass& pas
         RGB vflux;
         for (int c = 0; c < 3; ++c) vflux[c] = ss[c] > 0 ? flux[c] / ss[c] : 0.0;
         if (causticPass) {
-          if (specular && wantVolCaustic) out.push_back({kVolumeCaustic, makePhoton(p, vflux, ray.d)});
+          if (specular && wantVolCaustic) out.push_back({kVolumeCaustic, makePhoton(p, vflux, ray.d, ss.luminance())});
           return;
         }
         if (!diffuseOrVolume && specular) {
-          if (wantVolCaustic) out.push_back({kVolumeCaustic, makePhoton(p, vflux, ray.d)});
+          if (wantVolCaustic) out.push_back({kVolumeCaustic, makePhoton(p, vflux, ray.d, ss.luminance())});
         } else if (!diffuseOrVolume) {
-          if (s.volumeDirectInGlobal && wantVolume) out.push_back({kVolume, makePhoton(p, vflux, ray.d)});
-          else if (wantVolDirect) out.push_back({kVolumeDirect, makePhoton(p, vflux, ray.d)});
+          if (s.volumeDirectInGlobal && wantVolume) out.push_back({kVolume, makePhoton(p, vflux, ray.d, ss.luminance())});
+          else if (wantVolDirect) out.push_back({kVolumeDirect, makePhoton(p, vflux, ray.d, ss.luminance())});
         } else if (wantVolume) {
-          out.push_back({kVolume, makePhoton(p, vflux, ray.d)});
+          out.push_back({kVolume, makePhoton(p, vflux, ray.d, ss.luminance())});
         }
         const double a = rng.uniform(), b = rng.uniform();
         ray = Ray{p, ff.phase->sample(ray.d, a, b, nullptr)};

@@ -31,6 +31,21 @@ struct VolumeRadianceCache::Impl {
   std::vector<Record> records;
 };
 
+void volumeWeightCaps(const PhotonMap& map, const Neighbors& nb, std::vector<float>& scratch,
+                      std::vector<float>* caps) {
+  const size_t n = nb.size();
+  scratch.resize(n);
+  for (size_t i = 0; i < n; ++i) scratch[i] = map[nb.index[i]].sigma;
+  caps->assign(n, 1.0f);
+  if (n == 0) return;
+  std::nth_element(scratch.begin(), scratch.begin() + n / 2, scratch.end());
+  const double floor = scratch[n / 2] / kVolumeWeightRatio;
+  for (size_t i = 0; i < n; ++i) {
+    const double s = map[nb.index[i]].sigma;
+    if (s < floor) (*caps)[i] = float(s / floor);
+  }
+}
+
 VolumeRadianceCache::VolumeRadianceCache() = default;
 VolumeRadianceCache::~VolumeRadianceCache() = default;
 VolumeRadianceCache::VolumeRadianceCache(VolumeRadianceCache&&) noexcept = default;
@@ -77,8 +92,10 @@ void VolumeRadianceCache::build(const PhotonMap& map, int k, double maxRadius, d
   impl_->records.resize(coords.size());
   tbb::parallel_for(size_t(0), coords.size(), [&](size_t i) {
     thread_local Neighbors nb;
+    thread_local std::vector<float> scratch, caps;
     const Vec3 x(coords[i].x() * h, coords[i].y() * h, coords[i].z() * h);
     map.knn(x, k, maxRadius, &nb);
+    volumeWeightCaps(map, nb, scratch, &caps);
     Record& r = impl_->records[i];
     double f0[3] = {0, 0, 0}, f1[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
     r.fine = false;
@@ -92,8 +109,9 @@ void VolumeRadianceCache::build(const PhotonMap& map, int k, double maxRadius, d
       for (size_t j = 0; j < nb.size(); ++j) {
         const Photon& p = map[nb.index[j]];
         for (int c = 0; c < 3; ++c) {
-          f0[c] += p.power[c];
-          for (int a = 0; a < 3; ++a) f1[c][a] += double(p.power[c]) * p.dir[a];
+          const double w = double(p.power[c]) * caps[j];
+          f0[c] += w;
+          for (int a = 0; a < 3; ++a) f1[c][a] += w * p.dir[a];
         }
       }
       if (!(r2 > 0)) std::fill(f0, f0 + 3, 0.0), std::fill(&f1[0][0], &f1[0][0] + 9, 0.0);

@@ -17,12 +17,29 @@
 #include <cstddef>
 #include <functional>
 #include <memory>
+#include <vector>
 
 #include "core/math.h"
 
 namespace murk {
 
 class PhotonMap;
+struct Neighbors;
+
+// Volume photons carry flux / sigma_s(x_p), so the density estimate of
+// fluence is unbiased but heavy-tailed: a photon that scattered where the
+// medium is thin carries a huge weight into every kernel that reaches it (in
+// the default cloud the largest weighed 6000x the median, 2% of the map, and
+// showed as a bright blob). Within one kernel, photons stored at sigma_s
+// under 1/kVolumeWeightRatio of the kernel's median sigma_s weigh as if
+// stored there: inside a thin region the median is thin too and nothing
+// changes; only across a steep density step does the kernel lose the tail
+// (ratio 10 darkened the cloud by 2%, 100 by 0.5%, within seed noise).
+constexpr double kVolumeWeightRatio = 100;
+// Per found photon, the factor min(1, ratio sigma_p / median sigma); `scratch`
+// is a buffer the caller owns.
+void volumeWeightCaps(const PhotonMap& map, const Neighbors& nb, std::vector<float>& scratch,
+                      std::vector<float>* caps);
 
 class VolumeRadianceCache {
  public:

@@ -4,12 +4,18 @@
 For each scene: a converged `path` reference from `murk reference` (cached
 in out/pvp/refs), the path tracer at a ladder of spp, and the photon
 integrator at its defaults over a ladder of spp (plus any extra settings).
-Wall time is the whole `murk render` process (load, photon tracing, render).
+Time is the CPU time (user + system, all threads) of the whole `murk render`
+process (start-up, load, photon tracing, render): on a shared machine it
+measures work more stably than wall time. Divide by the thread count for an
+ideal wall time.
 
-Path tracing is unbiased, so its MSE falls as 1/time: from its ladder,
-c = median(MSE * time), and the path tracer needs c / MSE seconds to reach a
-given MSE. The table states, for each photon render, that equal-error path
-time and the ratio photon time / path time (below 1: photon mapping wins).
+Path tracing is unbiased, so its error falls as 1/spp: a least-squares fit
+of time = a + b / E over its ladder (a: start-up and load; E: MSE or relMSE)
+gives the time the path tracer needs to reach a given error. The table
+states, for each photon render, that equal-error path time and the ratio
+photon time / path time (below 1: photon mapping wins), for RMSE and for
+relMSE. RMSE is dominated by the few pixels that see an emitter's edge,
+which only spp resolves; relMSE weighs every pixel by its own brightness.
 
     python3 bench/photon_vs_path.py [--scene S ...] [--resolution W H] [--ref-spp N] [--threads 2]
 """
@@ -17,6 +23,7 @@ import argparse
 import json
 import os
 import pathlib
+import resource
 import statistics
 import subprocess
 import time
@@ -26,12 +33,19 @@ MURK = os.environ.get("MURK_BIN", str(ROOT / "build" / "tools" / "murk"))
 SCENES = [("cloud", [160, 120]), ("cornell-smoke", [128, 128]), ("fog-glass", [160, 120])]
 
 
+def cpu_seconds():
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
 def run(cmd):
-    t0 = time.perf_counter()
+    """Runs cmd; returns (CPU seconds of the child, its stdout). CPU time, not
+    wall time: on a shared machine it is the stabler measure of work."""
+    c0 = cpu_seconds()
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} failed:\n{r.stderr}")
-    return time.perf_counter() - t0, r.stdout
+    return cpu_seconds() - c0, r.stdout
 
 
 def render(scene, out, sets, threads):
@@ -52,28 +66,37 @@ def bench_scene(name, res, args, out):
     _, txt = run([MURK, "reference", str(scene), "--spp", str(args.ref_spp), "--cache", str(out / "refs"),
                   "--threads", str(args.threads), "-o", str(ref), "--set", sres, "-q"])
     noise = json.loads(txt.strip().splitlines()[-1])["noise_rmse"] if txt.strip() else float("nan")
-    rows, c = [], []
+    rows, fit = [], []
     for spp in args.path_spp:
         img = out / f"{name}-path-{spp}.exr"
         t = render(scene, img, [sres, "render.integrator=\"path\"", f"render.spp={spp}", "render.seed=1"], args.threads)
         m = compare(img, ref)
-        c.append(m["rmse"] ** 2 * t)
-        rows.append((f"path {spp} spp", t, m, None))
-    cpath = statistics.median(c)
+        fit.append((t, m["rmse"] ** 2, m["relmse"]))
+        rows.append((f"path {spp} spp", t, m))
+    # time = a + b / E, least squares in (1/E, time), for E = MSE and relMSE
+    def line(xs, ys):
+        n, mx, my = len(xs), sum(xs) / len(xs), sum(ys) / len(ys)
+        b = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / max(1e-300, sum((x - mx) ** 2 for x in xs))
+        return my - b * mx, b
+    a_mse, b_mse = line([1 / f[1] for f in fit], [f[0] for f in fit])
+    a_rel, b_rel = line([1 / f[2] for f in fit], [f[0] for f in fit])
     for spp in args.photon_spp:
         img = out / f"{name}-photon-{spp}.exr"
         t = render(scene, img, [sres, "render.integrator=\"photon\"", f"render.spp={spp}", "render.seed=1"] + args.set,
                    args.threads)
-        m = compare(img, ref)
-        rows.append((f"photon {spp} spp", t, m, cpath / m["rmse"] ** 2))
-    print(f"\n### {name} ({res[0]}x{res[1]}; reference path {args.ref_spp} spp, its noise RMSE {noise:.3g})\n")
-    print("| render | wall s | RMSE | relMSE | SSIM | mean / ref | path s for this RMSE | photon / path time |")
-    print("|---|---|---|---|---|---|---|---|")
-    for label, t, m, tp in rows:
-        eq = f"{tp:.3g}" if tp else ""
-        ratio = f"**{t / tp:.3f}**" if tp else ""
+        rows.append((f"photon {spp} spp", t, compare(img, ref)))
+    print(f"\n### {name} ({res[0]}x{res[1]}; reference path {args.ref_spp} spp, its noise RMSE {noise:.3g}; "
+          f"path fit: t = {a_mse:.2f} s + {b_mse:.3g} / MSE)\n")
+    print("| render | CPU s | RMSE | relMSE | SSIM | mean / ref | path s at this RMSE | photon / path | "
+          "path s at this relMSE | photon / path |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for label, t, m in rows:
+        cells = ["", "", "", ""]
+        if label.startswith("photon"):
+            tm, tr = a_mse + b_mse / m["rmse"] ** 2, a_rel + b_rel / m["relmse"]
+            cells = [f"{tm:.3g}", f"**{t / tm:.2f}**", f"{tr:.3g}", f"**{t / tr:.2f}**"]
         print(f"| {label} | {t:.2f} | {m['rmse']:.4g} | {m['relmse']:.4g} | {m['ssim']:.3f} | "
-              f"{m['mean_a'] / m['mean_b']:.4f} | {eq} | {ratio} |")
+              f"{m['mean_a'] / m['mean_b']:.4f} | " + " | ".join(cells) + " |")
 
 
 def main():

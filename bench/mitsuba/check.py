@@ -27,7 +27,7 @@ sys.path.insert(0, HERE)
 import murk2mitsuba  # noqa: E402
 
 MURK = os.environ.get("MURK", os.path.join(HERE, "..", "..", "build", "tools", "murk"))
-DEFAULT_SCENES = ["fog", "glass", "inside", "cloud", "cloud_xf", "blocks", "furnace"]
+DEFAULT_SCENES = ["fog", "glass", "inside", "cloud", "cloud_xf", "blocks", "furnace", "schlick", "fogfloor"]
 
 
 def ensure_inputs():

@@ -3,9 +3,10 @@
 
 Supported subset: camera; point / quad / directional / environment lights;
 diffuse / mirror / glass materials; sphere / quad / box shapes; homogeneous
-media (bounded box, or all of space) and vdb media, with isotropic or hg
-phase; render.max_depth / spp / seed.  Anything else raises Unsupported,
-rather than silently rendering something with a different meaning.
+media (bounded box, or all of space) and vdb media, with isotropic, hg or
+schlick phase (schlick: a Python phase plugin, registered on first use);
+render.max_depth / spp / seed.  Anything else raises Unsupported, rather than
+silently rendering something with a different meaning.
 
 Conventions (see docs/checking-against-mitsuba.md):
   * fov is vertical -> perspective fov_axis='y'; box reconstruction filter.
@@ -16,7 +17,13 @@ Conventions (see docs/checking-against-mitsuba.md):
     [i_min-0.5, i_max+0.5] (after padding one voxel of zeros), inside a cube
     with a null BSDF.
   * chromatic extinction: convert with channel=c (0,1,2) to get a grey pass
-    that uses channel c's coefficients; keep channel c of its image.
+    that uses channel c's coefficients; keep channel c of its image
+    (passes() lists the passes a scene needs).
+  * an opaque quad lying on a face of a bounded homogeneous medium's box
+    (fog-glass: floor at the fog's min.y) makes Mitsuba's medium tracking
+    ill-defined; if the quad covers that whole face, the box is extended by
+    FACE_NUDGE behind it (a slab reachable only through its edges), else the
+    scene is refused.
 
 Usage as a module:  to_mitsuba(scene_path, spp=..., seed=..., channel=None)
 Usage as a script:  murk2mitsuba.py SCENE.json OUT.exr [--spp N]
@@ -35,8 +42,60 @@ import numpy as np
 GRID_MARGIN = 0.5
 
 
+# How far a medium box is extended behind an opaque quad lying on its face,
+# relative to the box's largest extent.
+FACE_NUDGE = 1e-4
+
+
 class Unsupported(Exception):
     pass
+
+
+_SCHLICK_REGISTERED = set()
+
+
+def _register_schlick():
+    """Register the 'schlick' phase plugin for the current variant.
+
+    p(cos t) = (1 - k^2) / (4 pi (1 - k cos t)^2), cos t between the travel
+    directions before and after scattering (murk's convention; Mitsuba's wi
+    points back along the incoming ray, so cos t = -dot(wi, wo)); sampled by
+    the exact inverse CDF, so weight 1 and pdf = value, as in murk.  Under
+    scalar_rgb every call goes through Python, which makes it much slower
+    than a built-in phase function; under llvm_ad_rgb it is traced into the
+    kernel like one."""
+    import mitsuba as mi
+    import drjit as dr
+    if mi.variant() in _SCHLICK_REGISTERED:
+        return
+
+    class SchlickPhase(mi.PhaseFunction):
+        def __init__(self, props):
+            mi.PhaseFunction.__init__(self, props)
+            self.k = float(props.get("k", 0.0))
+            self.m_flags = int(mi.PhaseFunctionFlags.Anisotropic)
+
+        def _p(self, c):
+            d = 1.0 - self.k * c
+            return dr.inv_four_pi * (1.0 - self.k * self.k) / (d * d)
+
+        def sample(self, ctx, mei, sample1, sample2, active=True):
+            k, u = self.k, sample2.x
+            c = dr.clip((2.0 * u + k - 1.0) / (1.0 - k + 2.0 * k * u), -1.0, 1.0)
+            s = dr.safe_sqrt(1.0 - c * c)
+            sp, cp = dr.sincos(dr.two_pi * sample2.y)
+            wo = mi.Frame3f(-mei.wi).to_world(mi.Vector3f(s * cp, s * sp, c))
+            return wo, mi.Spectrum(1.0), self._p(c)
+
+        def eval_pdf(self, ctx, mei, wo, active=True):
+            p = self._p(-dr.dot(wo, mei.wi))
+            return mi.Spectrum(p), p
+
+        def to_string(self):
+            return f"SchlickPhase[k={self.k}]"
+
+    mi.register_phase("schlick", lambda props: SchlickPhase(props))
+    _SCHLICK_REGISTERED.add(mi.variant())
 
 
 def _vec3(x, name):
@@ -88,8 +147,10 @@ def _phase(p, name):
         return {"type": "isotropic"}
     if p.get("type") == "hg":
         return {"type": "hg", "g": float(p["g"])}
-    raise Unsupported(f"{name}: phase type {p.get('type')!r} is not supported "
-                      "(Mitsuba has no built-in Schlick phase; see the doc)")
+    if p.get("type") == "schlick":
+        _register_schlick()
+        return {"type": "schlick", "k": float(p["k"])}
+    raise Unsupported(f"{name}: phase type {p.get('type')!r} is not supported")
 
 
 def _chan(v3, channel):
@@ -131,6 +192,55 @@ def _load_vdb(path, grid_name):
     if np.abs(np.array(g.transform.indexToWorld(p)) - (M @ np.array([*p, 1]))[:3]).max() > 1e-6:
         raise Unsupported(f"{path}:{grid_name}: non-affine index-to-world transform")
     return a, lo, hi, M
+
+
+def _clear_faces(scene, bmin, bmax, name):
+    """Handle opaque quads lying on a face of the medium box [bmin, bmax].
+
+    Mitsuba tracks the current medium by crossing interfaces, so a surface on
+    the box face makes it ill-defined whether a ray leaves the medium there.
+    murk evaluates media by position and has no such ambiguity.  A quad that
+    covers the whole face and is opaque hides the region behind it: the box
+    is extended by FACE_NUDGE (relative) into that region.  Anything else
+    coincident with a face (partial cover, glass, a box shape) is refused."""
+    bmin, bmax = bmin.copy(), bmax.copy()
+    eps = FACE_NUDGE * float(np.max(bmax - bmin))
+    tol = 1e-9 * max(1.0, float(np.abs(np.concatenate([bmin, bmax])).max()))
+    mats = scene.get("materials", {})
+    for i, sh in enumerate(scene.get("shapes", [])):
+        t = sh.get("type")
+        if t == "box":
+            smin, smax = np.array(_vec3(sh["min"], "min")), np.array(_vec3(sh["max"], "max"))
+            for a in range(3):
+                for plane in (smin[a], smax[a]):
+                    for face in (bmin[a], bmax[a]):
+                        o = [b for b in range(3) if b != a]
+                        if abs(plane - face) < tol and all(smin[b] < bmax[b] and bmin[b] < smax[b] for b in o):
+                            raise Unsupported(f"shapes[{i}] (box) lies on a face of {name}'s box")
+        if t != "quad":
+            continue
+        c, u, v = (np.array(_vec3(sh[k], k)) for k in ("corner", "u", "v"))
+        n = np.cross(u, v)
+        a = int(np.argmax(np.abs(n)))
+        if np.abs(n).max() - np.abs(n[a]) > 0 or np.count_nonzero(np.abs(n) > tol * np.abs(n).max()) != 1:
+            continue                      # not axis-aligned: can only cross a face, not lie on it
+        o = [b for b in range(3) if b != a]
+        pts = np.array([c, c + u, c + v, c + u + v])
+        qmin, qmax = pts.min(0), pts.max(0)
+        for side, face in ((0, bmin[a]), (1, bmax[a])):
+            if abs(c[a] - face) >= tol or not all(qmin[b] < bmax[b] and bmin[b] < qmax[b] for b in o):
+                continue
+            aligned = all(np.count_nonzero(np.abs(w) > tol) == 1 for w in (u, v))
+            covers = aligned and all(qmin[b] <= bmin[b] + tol and qmax[b] >= bmax[b] - tol for b in o)
+            opaque = mats.get(sh.get("material"), {"type": "diffuse"}).get("type") != "glass"
+            if not (covers and opaque):
+                raise Unsupported(f"shapes[{i}] (quad) lies on a face of {name}'s box without covering it "
+                                  "opaquely; Mitsuba's medium tracking is ill-defined there")
+            if side == 0:
+                bmin[a] -= eps
+            else:
+                bmax[a] += eps
+    return bmin, bmax
 
 
 def _box_to_world(bmin, bmax):
@@ -252,6 +362,7 @@ def to_mitsuba(scene_path, spp=None, seed=0, channel=None, rr_depth=None):
                 global_medium = (mid, med)
                 continue
             bmin, bmax = np.array(_vec3(m["min"], "min")), np.array(_vec3(m["max"], "max"))
+            bmin, bmax = _clear_faces(scene, bmin, bmax, name)
             out[f"{mid}_box"] = {"type": "cube", "to_world": tf(_box_to_world(bmin, bmax)),
                                  "bsdf": {"type": "null"}, "interior": med}
             media_boxes.append((mid, bmin, bmax, med))
@@ -373,6 +484,17 @@ def _quad_matrix(c, u, v):
     return M
 
 
+def passes(scene_path, spp=None, seed=0, rr_depth=None):
+    """The Mitsuba renders a murk scene needs: a list of (channels, dict).
+    One pass keeping all channels, or three grey passes (chromatic
+    extinction), pass c keeping channel c of its image."""
+    with open(scene_path) as f:
+        scene = json.load(f)
+    if media_are_chromatic(scene):
+        return [([c], to_mitsuba(scene_path, spp=spp, seed=seed, channel=c, rr_depth=rr_depth)[0]) for c in range(3)]
+    return [([0, 1, 2], to_mitsuba(scene_path, spp=spp, seed=seed, rr_depth=rr_depth)[0])]
+
+
 def render(scene_path, spp=None, seed=0, threads=2):
     """Render with Mitsuba; handles chromatic extinction by 3 grey passes.
     Returns an (H, W, 3) float64 array."""
@@ -381,19 +503,13 @@ def render(scene_path, spp=None, seed=0, threads=2):
     if mi.variant() is None:
         mi.set_variant("scalar_rgb")
     dr.set_thread_count(threads)
-    with open(scene_path) as f:
-        scene = json.load(f)
-    if media_are_chromatic(scene):
-        img = None
-        for c in range(3):
-            d, _ = to_mitsuba(scene_path, spp=spp, seed=seed, channel=c)
-            im = np.array(mi.render(mi.load_dict(d), seed=seed), dtype=np.float64)
-            if img is None:
-                img = np.zeros_like(im[..., :3])
-            img[..., c] = im[..., c]
-        return img
-    d, _ = to_mitsuba(scene_path, spp=spp, seed=seed)
-    return np.array(mi.render(mi.load_dict(d), seed=seed), dtype=np.float64)[..., :3]
+    img = None
+    for chans, d in passes(scene_path, spp=spp, seed=seed):
+        im = np.array(mi.render(mi.load_dict(d), seed=seed), dtype=np.float64)[..., :3]
+        if img is None:
+            img = np.zeros_like(im)
+        img[..., chans] = im[..., chans]
+    return img
 
 
 if __name__ == "__main__":

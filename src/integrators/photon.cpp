@@ -32,9 +32,9 @@ PhotonSettings resolvePhotonSettings(const Scene& scene) {
   // Defaults, then explicit budgets; a map the scene cannot use is never built.
   auto pick = [](const std::optional<int64_t>& v, int64_t def) { return v ? *v : def; };
   s.budget[kDirect] = diffuse && fg ? pick(r.photonsDirect, 100000) : 0;
-  s.budget[kIndirect] = diffuse ? pick(r.photonsIndirect, 200000) : 0;
+  s.budget[kIndirect] = diffuse ? pick(r.photonsIndirect, 100000) : 0;
   s.budget[kCaustic] = diffuse && specular ? pick(r.photonsCaustic, 100000) : 0;
-  s.budget[kVolume] = mediaScatter ? pick(r.photonsVolume, 400000) : 0;
+  s.budget[kVolume] = mediaScatter ? pick(r.photonsVolume, 200000) : 0;
   s.budget[kVolumeCaustic] = mediaScatter && specular ? pick(r.photonsVolumeCaustic, 100000) : 0;
   // Final-gather rays need single-scattered light too, which explicit mode
   // otherwise leaves to shadow rays: keep those photons in their own map.

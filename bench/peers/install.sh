@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# Installs the peer renderers for bench/peers (Debian 12, as root; idempotent):
+#   libllvm19           LLVM for Mitsuba's llvm_ad_rgb variant (Debian's LLVM 15 fails: "Cannot select ... fminimum")
+#   libopenvdb-tools    vdb_render
+#   python3-openvdb     pyopenvdb, which murk2mitsuba.py uses to read VDB grids
+#   python3-matplotlib  the chart (with Debian's numpy 1.24, which pyopenvdb is built against:
+#                       a pip numpy 2 in the venv would break pyopenvdb)
+#   bench/peers/.venv   mitsuba 3.9.1 (with drjit) only; --system-site-packages for the three above
+set -euo pipefail
+here="$(cd "$(dirname "$0")" && pwd)"
+need=()
+for p in libllvm19 libopenvdb-tools python3-openvdb python3-matplotlib python3-numpy python3-venv; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || need+=("$p")
+done
+if [ ${#need[@]} -gt 0 ]; then
+  apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}"
+fi
+if [ ! -x "$here/.venv/bin/python" ]; then
+  /usr/bin/python3 -m venv --system-site-packages "$here/.venv"
+fi
+"$here/.venv/bin/python" -c "import mitsuba; assert mitsuba.__version__ == '3.9.1'" 2>/dev/null ||
+  "$here/.venv/bin/pip" install -q "mitsuba==3.9.1"
+"$here/.venv/bin/python" -c "import numpy, pyopenvdb, matplotlib" ||
+  { echo "install.sh: numpy/pyopenvdb/matplotlib not importable in $here/.venv (a pip numpy 2 shadowing Debian's? delete the venv and rerun)" >&2; exit 1; }
+llvm="$(dpkg -L libllvm19 | grep -E '/libLLVM(-19)?\.so(\.[0-9.]+)?$' | sort | head -1)"
+[ -n "$llvm" ] || { echo "install.sh: libLLVM.so not found in package libllvm19" >&2; exit 1; }
+command -v vdb_render >/dev/null || { echo "install.sh: vdb_render missing after installing libopenvdb-tools" >&2; exit 1; }
+echo "peers ready: venv $here/.venv, libLLVM $llvm, $(command -v vdb_render)"

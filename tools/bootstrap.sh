@@ -43,7 +43,7 @@ setup_venv() {
     say "creating Python venv in $VENV"
     /usr/bin/python3 -m venv "$VENV"
   fi
-  if ! "$VENV/bin/python" -c "import pytest, numpy, distributed" 2>/dev/null; then
+  if ! "$VENV/bin/python" -c "import pytest, numpy, distributed, matplotlib" 2>/dev/null; then
     say "installing Python packages"
     "$VENV/bin/pip" install -q --disable-pip-version-check -r "$ROOT/python/requirements-dev.txt"
   fi

@@ -132,6 +132,11 @@ def write_exr(
     values stored as JSON). .exr = linear float; .png = sRGB preview (no
     metadata). Raises Error."""
 
+def compare_exr(a: _Path, b: _Path) -> Dict[str, Any]:
+    """Metrics of image a against reference b as `murk compare --json` gives
+    them (width, height, rmse, relmse, mae, ssim, mean_a, mean_b,
+    nonfinite_a, nonfinite_b), without FLIP. Raises Error on size mismatch."""
+
 def read_exr(path: _Path) -> Tuple[_F32, Optional[_F32], Dict[str, str]]:
     """Read an image as linear float: (rgb (H, W, 3), alpha (H, W) or None,
     metadata: every header attribute as str)."""

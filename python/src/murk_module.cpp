@@ -23,6 +23,7 @@
 
 #include "core/error.h"
 #include "image/image.h"
+#include "image/metrics.h"
 #include "integrators/integrator.h"
 #include "media/vdb_medium.h"
 #include "render/metadata.h"
@@ -461,6 +462,32 @@ py::tuple readExr(const py::object& path) {
   return py::make_tuple(rgbArray(img), alphaArray(img), md);
 }
 
+// The metrics of `murk compare`, in-process (the sweep compares hundreds of runs).
+py::dict compareExr(const py::object& a, const py::object& b) {
+  const std::string pa = fsPath(a), pb = fsPath(b);
+  ImageMetrics mt;
+  int w = 0, h = 0;
+  {
+    py::gil_scoped_release release;
+    const Image ia = readImage(pa), ib = readImage(pb);
+    mt = compareImages(ia, ib, pa, pb);
+    w = ia.width;
+    h = ia.height;
+  }
+  py::dict d;
+  d["width"] = w;
+  d["height"] = h;
+  d["rmse"] = mt.rmse;
+  d["relmse"] = mt.relMSE;
+  d["mae"] = mt.mae;
+  d["ssim"] = mt.ssim;
+  d["mean_a"] = mt.meanA;
+  d["mean_b"] = mt.meanB;
+  d["nonfinite_a"] = mt.nonFiniteA;
+  d["nonfinite_b"] = mt.nonFiniteB;
+  return d;
+}
+
 void exportImage(py::module_& m) {
   m.def("write_exr", &writeExr, py::arg("path"), py::arg("rgb"), py::arg("alpha") = py::none(),
         py::arg("metadata") = py::none(), R"doc(
@@ -472,6 +499,12 @@ metadata: optional dict; keys become EXR string attributes; values that are
 not str are stored as JSON text.
 A .exr path writes linear float (zip); a .png path writes an sRGB preview
 (metadata ignored). Raises murk.Error on failure.
+)doc");
+  m.def("compare_exr", &compareExr, py::arg("a"), py::arg("b"), R"doc(
+Error metrics of image a against the reference b, as `murk compare --json`
+computes them (without FLIP): dict with width, height, rmse, relmse
+(mean of (a-b)^2 / (b^2 + 0.01)), mae, ssim (luminance), mean_a, mean_b,
+nonfinite_a, nonfinite_b. Raises murk.Error when sizes differ.
 )doc");
   m.def("read_exr", &readExr, py::arg("path"), R"doc(
 Read an image (EXR or anything OpenImageIO reads) as linear float.

@@ -1,4 +1,7 @@
 // The murk command: a thin shell over the library.
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -62,6 +65,8 @@ const char* kMainHelp =
     "  gen-cloud OUT.vdb              write the procedural test cloud\n"
     "  compare A.exr B.exr            error metrics of A against reference B\n"
     "  reference SCENE.json           converged path-traced reference with its noise, cached\n"
+    "  sweep SCENE.json               error against time and memory over method settings, charts, report\n"
+    "  stability [--fast]             scenes built to break methods: NaN/Inf, seed spread, trends, bounds\n"
     "\n"
     "options: --help (also after a command), --version\n"
     "exit codes: 0 success, 1 bad input or failed render, 2 bad command line\n";
@@ -195,19 +200,109 @@ void renderFrame(const SceneDesc& desc, const RenderJob& job, const std::string&
   }
 }
 
-// `--scheduler ADDR` hands the whole command to the Python package, which
-// drives the Dask cluster (python -m murk.cluster render ...).
-int forwardToCluster(const std::vector<std::string>& args) {
-  const char* py = std::getenv("MURK_PYTHON");
-  std::vector<std::string> argv = {py ? py : "python3", "-m", "murk.cluster", "render"};
+// Commands implemented in Python (murk.cluster, murk.sweep, murk.stability,
+// murk.flip) run in MURK_PYTHON, else the source tree's .venv when it exists,
+// else python3. The package built next to this binary goes first on
+// PYTHONPATH, so the Python side matches the binary (and the venv's .pth,
+// which may point at another build, loses).
+std::string pythonInterpreter() {
+  if (const char* py = std::getenv("MURK_PYTHON"); py && *py) return py;
+#ifdef MURK_SOURCE_DIR
+  const std::string venv = std::string(MURK_SOURCE_DIR) + "/.venv/bin/python";
+  if (access(venv.c_str(), X_OK) == 0) return venv;
+#endif
+  return "python3";
+}
+
+std::string selfPath() {
+  std::error_code ec;
+  const auto p = std::filesystem::read_symlink("/proc/self/exe", ec);
+  return ec ? std::string() : p.string();
+}
+
+// Puts this build's python/ folder on PYTHONPATH and this binary in MURK_BIN
+// (the sweep and stability runs measure the renderer that was invoked).
+void preparePythonEnv() {
+  const std::string self = selfPath();
+  if (self.empty()) return;
+  setenv("MURK_BIN", self.c_str(), 1);
+#ifdef MURK_SOURCE_DIR
+  setenv("MURK_SOURCE_DIR", MURK_SOURCE_DIR, 0);  // where scenes/sweeps and scenes/stability live
+#endif
+  const auto pkg = std::filesystem::path(self).parent_path().parent_path() / "python";
+  if (!std::filesystem::exists(pkg / "murk" / "__init__.py")) return;
+  const char* old = std::getenv("PYTHONPATH");
+  const std::string v = pkg.string() + (old && *old ? ":" + std::string(old) : "");
+  setenv("PYTHONPATH", v.c_str(), 1);
+}
+
+// Replaces this process with `python -m MODULE ARGS...`.
+int forwardToPython(const std::string& module, const std::vector<std::string>& args, const char* needs) {
+  preparePythonEnv();
+  std::vector<std::string> argv = {pythonInterpreter(), "-m", module};
   argv.insert(argv.end(), args.begin(), args.end());
   std::vector<char*> cargv;
   for (auto& a : argv) cargv.push_back(a.data());
   cargv.push_back(nullptr);
   execvp(cargv[0], cargv.data());
-  std::fprintf(stderr, "murk: error: --scheduler needs Python with the murk package and dask.distributed; "
-                       "cannot run %s (%s); set MURK_PYTHON\n", cargv[0], std::strerror(errno));
+  std::fprintf(stderr, "murk: error: this command needs Python with the murk package%s; cannot run %s (%s); set MURK_PYTHON\n",
+               needs, cargv[0], std::strerror(errno));
   return kExitError;
+}
+
+// `--scheduler ADDR` hands the whole command to the Python package, which
+// drives the Dask cluster (python -m murk.cluster render ...).
+int forwardToCluster(const std::vector<std::string>& args) {
+  std::vector<std::string> a = {"render"};
+  a.insert(a.end(), args.begin(), args.end());
+  return forwardToPython("murk.cluster", a, " and dask.distributed");
+}
+
+// Runs argv with stdout captured and stderr discarded; returns the exit
+// status, or -1 if it could not be started.
+int runCapture(const std::vector<std::string>& argv, std::string* out) {
+  int fds[2];
+  if (pipe(fds) != 0) return -1;
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_adddup2(&fa, fds[1], STDOUT_FILENO);
+  posix_spawn_file_actions_addclose(&fa, fds[0]);
+  posix_spawn_file_actions_addclose(&fa, fds[1]);
+  posix_spawn_file_actions_addopen(&fa, STDERR_FILENO, "/dev/null", O_WRONLY, 0);
+  std::vector<std::string> copy = argv;
+  std::vector<char*> cargv;
+  for (auto& a : copy) cargv.push_back(a.data());
+  cargv.push_back(nullptr);
+  pid_t pid = 0;
+  const int rc = posix_spawnp(&pid, cargv[0], &fa, nullptr, cargv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  close(fds[1]);
+  if (rc != 0) { close(fds[0]); return -1; }
+  char buf[4096];
+  for (ssize_t n; (n = read(fds[0], buf, sizeof buf)) > 0;) out->append(buf, size_t(n));
+  close(fds[0]);
+  int status = 0;
+  if (waitpid(pid, &status, 0) < 0) return -1;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// FLIP (NVIDIA's perceptual error, HDR mode) through `python -m murk.flip`,
+// which needs the flip-evaluator package. Returns false with the reason when
+// it cannot be computed.
+bool computeFlip(const std::string& a, const std::string& b, double* flip, std::string* why) {
+  preparePythonEnv();
+  const std::string py = pythonInterpreter();
+  std::string out;
+  const int rc = runCapture({py, "-m", "murk.flip", a, b}, &out);
+  while (!out.empty() && (out.back() == '\n' || out.back() == '\r')) out.pop_back();
+  if (rc == 0 && out.rfind("ok ", 0) == 0) {
+    *flip = std::strtod(out.c_str() + 3, nullptr);
+    return true;
+  }
+  if (out.rfind("unavailable ", 0) == 0) *why = out.substr(12);
+  else if (rc < 0) *why = "cannot run " + py + "; set MURK_PYTHON (pip install flip-evaluator)";
+  else *why = py + " cannot import murk.flip; set MURK_PYTHON (pip install flip-evaluator)";
+  return false;
 }
 
 int cmdRender(const std::vector<std::string>& args) {
@@ -399,23 +494,27 @@ int cmdReference(const std::vector<std::string>& args) {
 }
 
 const char* kCompareHelp =
-    "usage: murk compare A.exr B.exr [--json] [--heatmap OUT.png]\n"
+    "usage: murk compare A.exr B.exr [--json] [--heatmap OUT.png] [--no-flip]\n"
     "\n"
     "Error of image A against the reference B: RMSE, relative MSE (mean of\n"
     "(a-b)^2 / (b^2 + 0.01) over pixels and channels), mean absolute error, and\n"
-    "SSIM of the luminance (clamped to [0,1]). --json prints one JSON object.\n"
+    "SSIM of the luminance (clamped to [0,1]), and FLIP (HDR-FLIP, mean over pixels,\n"
+    "0 = identical) where Python has the flip-evaluator package (through\n"
+    "python -m murk.flip; MURK_PYTHON picks the interpreter; --no-flip skips it).\n"
+    "--json prints one JSON object (\"flip\": null when FLIP is unavailable).\n"
     "--heatmap writes the per-pixel relative error |a-b|/(|b|+0.01) (viridis, 0 to\n"
     "its 99th percentile, which the colour bar is labelled with).\n";
 
 int cmdCompare(const std::vector<std::string>& args) {
   std::vector<std::string> files;
-  bool json = false;
+  bool json = false, noFlip = false;
   std::string heatmap;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     if (a == "-h" || a == "--help") { std::fputs(kCompareHelp, stdout); return 0; }
     else if (a == "--json") json = true;
     else if (a == "--heatmap") heatmap = needValue(args, i);
+    else if (a == "--no-flip") noFlip = true;
     else if (!a.empty() && a[0] == '-') throw UsageError("unknown option " + a + " (see murk compare --help)");
     else files.push_back(a);
   }
@@ -423,16 +522,26 @@ int cmdCompare(const std::vector<std::string>& args) {
   const Image a = readImage(files[0]), b = readImage(files[1]);
   const ImageMetrics m = compareImages(a, b, files[0], files[1]);
   const double heatMax = heatmap.empty() ? 0 : writeErrorHeatmap(a, b, heatmap);
+  // Sizes and channels were checked above, so FLIP only sees valid pairs.
+  double flip = 0;
+  std::string flipWhy = "skipped (--no-flip)";
+  const bool hasFlip = !noFlip && computeFlip(files[0], files[1], &flip, &flipWhy);
   if (json) {
+    char flipNum[64];
+    std::snprintf(flipNum, sizeof flipNum, "\"flip\": %.9g", flip);
+    const std::string flipJson =
+        hasFlip ? flipNum : "\"flip\": null, \"flip_unavailable\": \"" + jsonEscape(flipWhy) + "\"";
     std::printf("{\"a\": \"%s\", \"b\": \"%s\", \"width\": %d, \"height\": %d, \"rmse\": %.9g, \"relmse\": %.9g, "
-                "\"mae\": %.9g, \"ssim\": %.9g, \"mean_a\": %.9g, \"mean_b\": %.9g, \"nonfinite_a\": %ld, "
+                "\"mae\": %.9g, \"ssim\": %.9g, %s, \"mean_a\": %.9g, \"mean_b\": %.9g, \"nonfinite_a\": %ld, "
                 "\"nonfinite_b\": %ld, \"heatmap_max\": %.9g}\n",
                 jsonEscape(files[0]).c_str(), jsonEscape(files[1]).c_str(), a.width, a.height, m.rmse, m.relMSE, m.mae,
-                m.ssim, m.meanA, m.meanB, m.nonFiniteA, m.nonFiniteB, heatMax);
+                m.ssim, flipJson.c_str(), m.meanA, m.meanB, m.nonFiniteA, m.nonFiniteB, heatMax);
   } else {
-    std::printf("%s against %s (%dx%d)\n  rmse    %.6g\n  relmse  %.6g\n  mae     %.6g\n  ssim    %.6f\n"
-                "  means   %.6g vs %.6g\n",
-                files[0].c_str(), files[1].c_str(), a.width, a.height, m.rmse, m.relMSE, m.mae, m.ssim, m.meanA, m.meanB);
+    std::printf("%s against %s (%dx%d)\n  rmse    %.6g\n  relmse  %.6g\n  mae     %.6g\n  ssim    %.6f\n",
+                files[0].c_str(), files[1].c_str(), a.width, a.height, m.rmse, m.relMSE, m.mae, m.ssim);
+    if (hasFlip) std::printf("  flip    %.6f\n", flip);
+    else std::printf("  FLIP: unavailable: %s\n", flipWhy.c_str());
+    std::printf("  means   %.6g vs %.6g\n", m.meanA, m.meanB);
     if (m.nonFiniteA || m.nonFiniteB) std::printf("  non-finite values: %ld in A, %ld in B\n", m.nonFiniteA, m.nonFiniteB);
     if (!heatmap.empty()) std::printf("  heatmap %s (scale 0 .. %.3g)\n", heatmap.c_str(), heatMax);
   }
@@ -476,6 +585,8 @@ int main(int argc, char** argv) {
     if (cmd == "gen-cloud") return cmdGenCloud(rest);
     if (cmd == "compare") return cmdCompare(rest);
     if (cmd == "reference") return cmdReference(rest);
+    if (cmd == "sweep") return forwardToPython("murk.sweep", rest, " and matplotlib");
+    if (cmd == "stability") return forwardToPython("murk.stability", rest, " and matplotlib");
     throw UsageError("unknown command \"" + cmd + "\" (see murk --help)");
   } catch (const UsageError& e) {
     std::fprintf(stderr, "murk: %s\n", e.what());

@@ -457,3 +457,24 @@ TEST(RadianceCache, WeightCapsOnlyTheThinTail) {
   volumeWeightCaps(map, nb, scratch, &caps);
   for (float c : caps) EXPECT_EQ(c, 1.0f);
 }
+
+// The camera pass reads the cache by default and gathers at every step
+// without it; both images agree (isotropic medium: the cache is exact at its
+// lattice points and interpolates between them).
+TEST(RadianceCache, UsedByDefaultAndMatchesExactGathers) {
+  const std::string dir = tempDir();
+  auto json = [&](const char* cache) {
+    return std::string("{\"camera\": {\"position\": [0, 0.3, 3], \"look_at\": [0, 0.3, 0], \"fov\": 45, \"resolution\": [16, 16]},"
+                       "\"lights\": [{\"type\": \"directional\", \"direction\": [0.3, -1, -0.2], \"irradiance\": 2}],"
+                       "\"media\": [{\"type\": \"homogeneous\", \"min\": [-0.6, 0, -0.6], \"max\": [0.6, 0.8, 0.6], \"sigma_s\": 4, \"sigma_a\": 0.2}],"
+                       "\"render\": {\"integrator\": \"photon\", \"spp\": 16, \"photons\": {\"volume\": 40000},"
+                       "\"gather\": {\"cache\": ") + cache + "}}}";
+  };
+  const RenderResult on = renderJson(json("true"), dir), off = renderJson(json("false"), dir);
+  EXPECT_GT(on.stats.cacheLookups, 0u);
+  EXPECT_EQ(off.stats.cacheLookups, 0u);
+  EXPECT_GT(off.stats.lookups, on.stats.lookups * 10);
+  const ImageStats a = imageStats(on.image), b = imageStats(off.image);
+  EXPECT_NEAR(a.mean[1], b.mean[1], 0.03 * b.mean[1]);
+  EXPECT_LT(rmse(on.image, off.image), 0.1 * b.mean[1]);
+}

@@ -334,6 +334,7 @@ PyRenderResult doRender(const PyScene& scene, int threads, bool progress, bool p
   st["march_rejected"] = s.marchRejected;
   st["photon_lookups"] = s.lookups;
   st["lookup_photons"] = s.lookupPhotons;
+  st["cache_lookups"] = s.cacheLookups;
   st["peak_rss_bytes"] = s.peakRssBytes;
   st["media_memory_bytes"] = memoryBytes;
   st["threads"] = s.threads;

@@ -189,6 +189,10 @@ void renderFrame(const SceneDesc& desc, const RenderJob& job, const std::string&
                     double(s.lookupPhotons) / double(s.lookups));
       o << line;
     }
+    if (s.cacheLookups) {
+      std::snprintf(line, sizeof line, "  cache lookups  %llu (volume radiance cache)\n", (unsigned long long)s.cacheLookups);
+      o << line;
+    }
     for (const auto& [k, v] : res.integratorStats) o << "  " << k << " = " << v << "\n";
     o << "  peak memory    " << humanBytes(double(s.peakRssBytes)) << " (media " << humanBytes(double(scene->media.memoryBytes())) << ")\n";
     if (s.nanSamples) o << "  WARNING        " << s.nanSamples << " samples were NaN/Inf and were dropped\n";

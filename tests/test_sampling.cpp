@@ -10,6 +10,7 @@
 #include "core/math.h"
 #include "core/rng.h"
 #include "core/sampling.h"
+#include "materials/bsdf.h"
 
 namespace murk {
 namespace {
@@ -343,4 +344,35 @@ TEST(Chi2Toolkit, OneDimensionalFreeFlight) {
 }
 
 }  // namespace
+}  // namespace murk
+
+namespace murk {
+// A refraction's radiance weight is 1/eta^2 and it reports eta^2, so the
+// path tracer's roulette sees the throughput without the radiance scale;
+// entering and leaving glass restores both (Veach 1997, 5.2).
+TEST(GlassBSDF, RefractionReportsEtaSquared) {
+  MaterialDesc glass;
+  glass.type = MaterialDesc::Type::Glass;
+  glass.ior = 1.5;
+  const Vec3 n(0, 0, 1);
+  const Vec3 woOut = normalize(Vec3(0.3, 0, 1));  // outside, above the surface
+  int refractions = 0;
+  for (int i = 0; i < 64; ++i) {
+    BSDFSample in;
+    ASSERT_TRUE(sampleBSDF(glass, woOut, n, n, (i + 0.5) / 64, 0.5, 0.5, TransportMode::Radiance, &in));
+    if (in.wi.z > 0) {  // reflected
+      EXPECT_EQ(in.etaSq, 1.0);
+      continue;
+    }
+    ++refractions;
+    EXPECT_NEAR(in.weight.r * in.etaSq, 1.0, 1e-12);
+    EXPECT_NEAR(in.etaSq, 2.25, 1e-12);
+    // Leaving again through the same face, from inside.
+    BSDFSample out;
+    const Vec3 woIn = -in.wi;
+    if (!sampleBSDF(glass, woIn, n, n, 0.999, 0.5, 0.5, TransportMode::Radiance, &out)) continue;
+    if (out.wi.z > 0) EXPECT_NEAR(in.weight.r * out.weight.r * in.etaSq * out.etaSq, 1.0, 1e-12);
+  }
+  EXPECT_GT(refractions, 32);
+}
 }  // namespace murk

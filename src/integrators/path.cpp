@@ -42,11 +42,15 @@ RGB PathIntegrator::directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns,
 }
 
 // Survival probability follows the throughput, so it never cuts paths of
-// weight 1 (albedo-1 media stay exact; no 0.95 cap as in Mitsuba).
-static bool russianRoulette(int depth, RGB& beta, RNG& rng) {
+// weight 1 (albedo-1 media stay exact; no 0.95 cap as in Mitsuba). The
+// throughput is taken without the 1/eta^2 radiance scale of refractions
+// (etaScale, as pbrt-v4 and Mitsuba do): inside glass beta drops to 0.44
+// and is restored on the way out, and rouletting on that alone turned
+// paths through a glass sphere into fireflies.
+static bool russianRoulette(int depth, RGB& beta, double etaScale, RNG& rng) {
   if (beta.isBlack()) return false;
   if (depth <= 2) return true;
-  const double m = beta.maxComponent();
+  const double m = beta.maxComponent() * etaScale;
   if (m >= 1) return true;
   if (rng.uniform() >= m) return false;
   beta *= 1.0 / m;
@@ -58,6 +62,7 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, RNG& rng, ThreadState& t
   const MediaSystem& media = scene_.media;
   RadianceSample out;
   RGB beta(1.0);
+  double etaScale = 1;  // product of eta^2 over refractions
   // Pass routing: count non-specular events; which kind came first; whether
   // specular bounces followed the first one (then light is a caustic there).
   int nonSpecular = 0;
@@ -106,7 +111,7 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, RNG& rng, ThreadState& t
         prevPdf = pdf;
         prevP = p;
         ray = Ray{p, wi};
-        if (!russianRoulette(depth, beta, rng)) break;
+        if (!russianRoulette(depth, beta, etaScale, rng)) break;
         continue;
       }
     }
@@ -140,12 +145,13 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, RNG& rng, ThreadState& t
       const double uc = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
       if (!sampleBSDF(m, wo, hit.ns, hit.ng, uc, u1, u2, TransportMode::Radiance, &bs)) break;
       beta *= bs.weight;
+      etaScale *= bs.etaSq;
       specularBounce = bs.specular;
       prevPdf = bs.pdf;
       prevP = hit.p;
       ray = Ray{offsetRayOrigin(hit.p, hit.ng, bs.wi), bs.wi};
     }
-    if (!russianRoulette(depth, beta, rng)) break;
+    if (!russianRoulette(depth, beta, etaScale, rng)) break;
   }
   return out;
 }

@@ -66,6 +66,7 @@ bool sampleBSDF(const MaterialDesc& m, const Vec3& wo, const Vec3& ns, const Vec
       s->pdf = 1 - F;
       // Radiance is compressed entering a denser medium (Veach 1997, 5.2).
       s->weight = RGB(mode == TransportMode::Radiance ? 1.0 / (eta * eta) : 1.0);
+      s->etaSq = eta * eta;
       return true;
     }
   }

@@ -15,6 +15,7 @@ struct BSDFSample {
   RGB weight;   // f * |cos| / pdf
   double pdf = 0;
   bool specular = false;
+  double etaSq = 1;  // eta^2 of a refraction (1 otherwise): undoes the 1/eta^2 radiance scale for roulette
 };
 
 inline bool isSpecular(const MaterialDesc& m) { return m.type != MaterialDesc::Type::Diffuse; }

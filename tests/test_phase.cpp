@@ -121,6 +121,7 @@ TEST_P(PhaseTest, MeanCosineMatchesQuadrature) {
   const PhaseFunction ph = GetParam().phase;
   const double expectedMean = cosMoment(ph, 1);
   EXPECT_NEAR(ph.meanCosine(), expectedMean, 1e-6) << GetParam().name;
+  EXPECT_EQ(ph.g1, ph.meanCosine()) << GetParam().name;  // kept by the factories
   if (ph.type == PhaseFunction::Type::HenyeyGreenstein) {
     EXPECT_NEAR(expectedMean, ph.g, 1e-6);
   } else if (ph.type == PhaseFunction::Type::Isotropic) {

@@ -262,17 +262,21 @@ TEST(PhotonCaustics, TargetedCausticMatchesPathTracer) {
   EXPECT_GT(b - c, 0.02 * a);
 }
 
+// A tiny camera and one light of each type, for the emission-power tests.
+constexpr const char* kAllLightTypes =
+    "{\"camera\": {\"position\": [0, 3, 3], \"look_at\": [0, 0, 0], \"resolution\": [8, 8]},"
+    "\"lights\": [{\"type\": \"point\", \"position\": [0.5, 2, 0], \"intensity\": 5},"
+    "  {\"type\": \"quad\", \"corner\": [-1, 2.5, -1], \"u\": [0.5, 0, 0], \"v\": [0, 0, 0.5], \"radiance\": 10},"
+    "  {\"type\": \"directional\", \"direction\": [0.2, -1, 0.1], \"irradiance\": 1},"
+    "  {\"type\": \"environment\", \"radiance\": 0.1}],";
+
 // The caustic map's total flux is the same whether caustic photons are shot
 // at the specular shapes or found by chance (point, quad, directional and
 // environment lights; a glass sphere and a mirror box).
 TEST(PhotonCaustics, TargetingKeepsCausticPower) {
   const std::string dir = tempDir();
   const std::string json =
-      "{\"camera\": {\"position\": [0, 3, 3], \"look_at\": [0, 0, 0], \"resolution\": [8, 8]},"
-      "\"lights\": [{\"type\": \"point\", \"position\": [0.5, 2, 0], \"intensity\": 5},"
-      "  {\"type\": \"quad\", \"corner\": [-1, 2.5, -1], \"u\": [0.5, 0, 0], \"v\": [0, 0, 0.5], \"radiance\": 10},"
-      "  {\"type\": \"directional\", \"direction\": [0.2, -1, 0.1], \"irradiance\": 1},"
-      "  {\"type\": \"environment\", \"radiance\": 0.1}],"
+      std::string(kAllLightTypes) +
       "\"materials\": {\"g\": {\"type\": \"glass\"}, \"m\": {\"type\": \"mirror\"}},"
       "\"shapes\": [{\"type\": \"quad\", \"corner\": [-3, 0, 3], \"u\": [6, 0, 0], \"v\": [0, 0, -6]},"
       "  {\"type\": \"sphere\", \"center\": [0, 0.6, 0], \"radius\": 0.4, \"material\": \"g\"},"
@@ -304,11 +308,7 @@ TEST(PhotonCaustics, TargetingKeepsCausticPower) {
 TEST(PhotonMediaPass, TargetingKeepsPower) {
   const std::string dir = tempDir();
   const std::string json =
-      "{\"camera\": {\"position\": [0, 3, 3], \"look_at\": [0, 0, 0], \"resolution\": [8, 8]},"
-      "\"lights\": [{\"type\": \"point\", \"position\": [0.5, 2, 0], \"intensity\": 5},"
-      "  {\"type\": \"quad\", \"corner\": [-1, 2.5, -1], \"u\": [0.5, 0, 0], \"v\": [0, 0, 0.5], \"radiance\": 10},"
-      "  {\"type\": \"directional\", \"direction\": [0.2, -1, 0.1], \"irradiance\": 1},"
-      "  {\"type\": \"environment\", \"radiance\": 0.1}],"
+      std::string(kAllLightTypes) +
       "\"materials\": {\"d\": {\"type\": \"diffuse\", \"albedo\": 0.7}},"
       "\"shapes\": [{\"type\": \"quad\", \"corner\": [-3, 0, 3], \"u\": [6, 0, 0], \"v\": [0, 0, -6], \"material\": \"d\"}],"
       "\"media\": [{\"type\": \"homogeneous\", \"min\": [-0.4, 0.3, -0.4], \"max\": [0.4, 1.0, 0.3], \"sigma_s\": 3, \"sigma_a\": 0.5}],"

@@ -48,6 +48,8 @@ import time
 
 import numpy as np
 
+from docsection import write_section
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 HERE = ROOT / "bench" / "peers"
 OUT = HERE / "out"
@@ -731,13 +733,7 @@ def write_docs(R):
     img = ROOT / "docs" / "images" / "peers-error-vs-time.png"
     img.parent.mkdir(exist_ok=True)
     chart(R, img)
-    section = "<!-- peers:begin -->\n## Against the peers: Mitsuba 3 and vdb_render\n\n" + report(R) + "\n<!-- peers:end -->"
-    text = doc.read_text()
-    if "<!-- peers:begin -->" in text:
-        text = re.sub(r"<!-- peers:begin -->.*?<!-- peers:end -->", lambda _: section, text, flags=re.S)
-    else:
-        text = text.rstrip("\n") + "\n\n" + section + "\n"
-    doc.write_text(text)
+    write_section(doc, "peers", "## Against the peers: Mitsuba 3 and vdb_render\n\n" + report(R))
     print(f"wrote {doc} and {img} ({img.stat().st_size // 1024} KB)")
 
 

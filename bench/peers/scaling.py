@@ -25,6 +25,8 @@ import subprocess
 import sys
 import time
 
+from docsection import write_section
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 OUT = ROOT / "bench" / "peers" / "out" / "scaling"
 CLOUD = ROOT / "scenes" / "cloud.json"
@@ -227,13 +229,7 @@ def report(R):
 
 def write_docs(R):
     doc = ROOT / "docs" / "performance.md"
-    section = "<!-- scaling:begin -->\n## Scaling\n\n" + report(R) + "\n<!-- scaling:end -->"
-    text = doc.read_text()
-    if "<!-- scaling:begin -->" in text:
-        text = re.sub(r"<!-- scaling:begin -->.*?<!-- scaling:end -->", lambda _: section, text, flags=re.S)
-    else:
-        text = text.rstrip("\n") + "\n\n" + section + "\n"
-    doc.write_text(text)
+    write_section(doc, "scaling", "## Scaling\n\n" + report(R))
     print(f"wrote {doc}")
 
 

@@ -30,6 +30,10 @@ class RunError(Exception):
     """A run or a configuration failed; the message names the file and place."""
 
 
+class ConfigError(RunError):
+    """A sweep config or stability suite is invalid or missing."""
+
+
 # --------------------------------------------------------------------------
 # Locations
 
@@ -68,7 +72,7 @@ def source_file(rel: str, what: str, flag: str) -> str:
     root = source_root()
     cand = root / rel if root else None
     if cand is None or not cand.is_file():
-        raise RunError(f"no {what} found ({rel} in the murk source tree; set MURK_SOURCE_DIR or give {flag})")
+        raise ConfigError(f"no {what} found ({rel} in the murk source tree; set MURK_SOURCE_DIR or give {flag})")
     return str(cand)
 
 

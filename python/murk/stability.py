@@ -107,10 +107,7 @@ def load_suite(path: str) -> Dict[str, Any]:
 
 
 def default_suite_path() -> str:
-    try:
-        return source_file("scenes/stability/suite.json", "stability suite", "--suite")
-    except RunError as e:
-        raise ConfigError(str(e)) from None
+    return source_file("scenes/stability/suite.json", "stability suite", "--suite")
 
 
 def ensure_data(suite_dir: pathlib.Path) -> None:

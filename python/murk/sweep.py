@@ -25,7 +25,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from . import report as rp
-from .runs import (RunError, source_file, atomic_write_csv, atomic_write_json, compare, finite_or_none, machine_info, reference,
+from .runs import (ConfigError, RunError, source_file, atomic_write_csv, atomic_write_json, compare, finite_or_none, machine_info, reference,
                    reference_seeds, render, run_seeds, set_args, source_root)
 
 METRICS = ("rmse", "relmse", "relmse_trim", "mae", "dssim", "flip")
@@ -48,10 +48,6 @@ SUMMARY_COLUMNS = ["family", "group", "step", "budget_key", "budget", "runs", "w
 
 # --------------------------------------------------------------------------
 # Config
-
-
-class ConfigError(RunError):
-    pass
 
 
 def _where(path: str) -> str:
@@ -184,10 +180,7 @@ def load_config(path: str) -> Dict[str, Any]:
 
 
 def default_config_path() -> str:
-    try:
-        return source_file("scenes/sweeps/default.json", "default sweep config", "--config")
-    except RunError as e:
-        raise ConfigError(str(e)) from None
+    return source_file("scenes/sweeps/default.json", "default sweep config", "--config")
 
 
 # --------------------------------------------------------------------------

@@ -240,7 +240,7 @@ const Neighbors* PhotonIntegrator::gather(int kind, const Vec3& x, ThreadState& 
 RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, const PhaseFunction& ph,
                                      const RGB& sigmaS, ThreadState& ts) const {
   RGB cached;
-  if (!caches_[kind].empty() && caches_[kind].eval(x, -d, ph.meanCosine(), &cached)) {
+  if (!caches_[kind].empty() && caches_[kind].eval(x, -d, ph.g1, &cached)) {
     ++ts.cacheLookups;
     return sigmaS * cached;
   }

@@ -63,7 +63,6 @@ bool Lights::sample(const Vec3& p, double uSelect, double u1, double u2, LightSa
 
 bool Lights::sampleLight(int li, const Vec3& p, double u1, double u2, LightSample* s) const {
   const LightDesc& l = lights_[li];
-  const double sel = 1.0;
   s->light = li;
   switch (l.type) {
     case LightDesc::Type::Point: {
@@ -72,7 +71,7 @@ bool Lights::sampleLight(int li, const Vec3& p, double u1, double u2, LightSampl
       s->dist = std::sqrt(d2);
       s->wi = d / s->dist;
       s->Li = l.intensity / d2;
-      s->pdf = sel;
+      s->pdf = 1;  // delta: no density
       s->isDelta = true;
       return true;
     }
@@ -80,14 +79,14 @@ bool Lights::sampleLight(int li, const Vec3& p, double u1, double u2, LightSampl
       s->wi = -l.direction;
       s->dist = kInfinity;
       s->Li = l.irradiance;
-      s->pdf = sel;
+      s->pdf = 1;  // delta: no density
       s->isDelta = true;
       return true;
     case LightDesc::Type::Environment:
       s->wi = sampleUniformSphere(u1, u2);
       s->dist = kInfinity;
       s->Li = l.radiance;
-      s->pdf = sel * uniformSpherePdf();
+      s->pdf = uniformSpherePdf();
       s->isDelta = false;
       return true;
     case LightDesc::Type::Quad: {
@@ -102,7 +101,7 @@ bool Lights::sampleLight(int li, const Vec3& p, double u1, double u2, LightSampl
       const double cosL = -dot(n, s->wi);
       if (cosL <= 0 || d2 == 0) return false;  // back side is black
       s->Li = l.radiance;
-      s->pdf = sel * d2 / (cosL * area);
+      s->pdf = d2 / (cosL * area);
       s->isDelta = false;
       return true;
     }

@@ -14,10 +14,15 @@ struct PhaseFunction {
   enum class Type { Isotropic, HenyeyGreenstein, Schlick };
   Type type = Type::Isotropic;
   double g = 0;  // HG asymmetry g, or Schlick's k; both in (-1, 1), > 0 forward
+  double g1 = 0;  // meanCosine(), kept so that per-step users need no log
 
   static PhaseFunction isotropic() { return {}; }
-  static PhaseFunction hg(double g) { return {Type::HenyeyGreenstein, g}; }
-  static PhaseFunction schlick(double k) { return {Type::Schlick, k}; }
+  static PhaseFunction hg(double g) { return withMeanCosine({Type::HenyeyGreenstein, g}); }
+  static PhaseFunction schlick(double k) { return withMeanCosine({Type::Schlick, k}); }
+  static PhaseFunction withMeanCosine(PhaseFunction p) {
+    p.g1 = p.meanCosine();
+    return p;
+  }
 
   // p(cos t), per steradian.
   double eval(double cosT) const {

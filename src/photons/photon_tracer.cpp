@@ -326,7 +326,7 @@ std::vector<BoundingSphere> mediaTargets(const Scene& scene) {
   for (size_t i = 0; i < scene.media.size(); ++i) {
     const MediumDesc& m = scene.desc.media[i];
     if (!(m.sigmaS.maxComponent() > 0 && m.densityScale > 0)) continue;
-    const BBox b = scene.media.medium(int(i)).bounds();
+    const BBox b = scene.media.medium(i).bounds();
     if (b.empty()) continue;
     const Vec3 ext = b.hi - b.lo;
     if (!std::isfinite(ext.x) || !std::isfinite(ext.y) || !std::isfinite(ext.z)) return {};

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "integrators/photon.h"
+#include "photons/irradiance_cache.h"
 #include "photons/radiance_cache.h"
 #include "lights/lights.h"
 #include "test_util.h"
@@ -385,19 +386,20 @@ TEST(RadianceCache, LatticePointsEqualTheEstimateAndFineKernelsDecline) {
         expect += map[nb.index[i]].flux() * (1 + 3 * g * dot(map[nb.index[i]].direction(), wo));
       expect *= (k - 1.0) / k / V * kInv4Pi;
       RGB got;
-      ASSERT_TRUE(cache.eval(x, wo, g, &got));
+      ASSERT_TRUE(cache.eval(x, wo, g == 0 ? PhaseFunction::isotropic() : PhaseFunction::hg(g), &got));
       for (int c = 0; c < 3; ++c) EXPECT_NEAR(got[c], expect[c], 1e-4 * expect[c]) << "x " << x.x << " " << x.y << " " << x.z;
     }
   }
   // Midway between lattice points: within the interpolated range.
   RGB mid, a, b;
   const Vec3 x0(0, 0, 0), x1(h, 0, 0);
-  ASSERT_TRUE(cache.eval(x0, wo, 0, &a) && cache.eval(x1, wo, 0, &b) && cache.eval((x0 + x1) * 0.5, wo, 0, &mid));
+  const PhaseFunction iso = PhaseFunction::isotropic();
+  ASSERT_TRUE(cache.eval(x0, wo, iso, &a) && cache.eval(x1, wo, iso, &b) && cache.eval((x0 + x1) * 0.5, wo, iso, &mid));
   EXPECT_NEAR(mid.g, 0.5 * (a.g + b.g), 1e-9 * a.g);
   RGB knot;
-  EXPECT_FALSE(cache.eval(Vec3(1, 1, 1), wo, 0, &knot)) << "the dense knot's kernels are finer than the lattice";
+  EXPECT_FALSE(cache.eval(Vec3(1, 1, 1), wo, iso, &knot)) << "the dense knot's kernels are finer than the lattice";
   RGB far;
-  EXPECT_TRUE(cache.eval(Vec3(50, 50, 50), wo, 0, &far));
+  EXPECT_TRUE(cache.eval(Vec3(50, 50, 50), wo, iso, &far));
   EXPECT_EQ(far.g, 0.0);
 }
 
@@ -477,4 +479,124 @@ TEST(RadianceCache, UsedByDefaultAndMatchesExactGathers) {
   const ImageStats a = imageStats(on.image), b = imageStats(off.image);
   EXPECT_NEAR(a.mean[1], b.mean[1], 0.03 * b.mean[1]);
   EXPECT_LT(rmse(on.image, off.image), 0.1 * b.mean[1]);
+}
+
+// A map of parallel photons (a beam): the beam-mode cache equals the exact
+// phase-weighted sum at lattice points for any view angle, where two SH
+// bands are far off at 90 degrees.
+TEST(RadianceCache, BeamModeIsExactForABeam) {
+  RNG rng(11);
+  std::vector<Photon> photons;
+  const Vec3 d0 = normalize(Vec3(0.2, -1, 0.1));
+  for (int i = 0; i < 40000; ++i) {
+    Photon p;
+    for (int a = 0; a < 3; ++a) p.p[a] = float(rng.uniform() * 2 - 1), p.dir[a] = float(d0[a]);
+    p.power[0] = 1, p.power[1] = 0.5f, p.power[2] = 0.25f;
+    photons.push_back(p);
+  }
+  PhotonMap map;
+  map.build(photons, 0.2);
+  const int k = 40;
+  const double maxR = 0.5, h = VolumeRadianceCache::suggestSpacing(map, k, maxR);
+  VolumeRadianceCache beams, bands;
+  beams.build(map, k, maxR, h, nullptr, true);
+  bands.build(map, k, maxR, h, nullptr, false);
+  const PhaseFunction ph = PhaseFunction::hg(0.6);
+  const Vec3 side = normalize(cross(d0, Vec3(1, 0, 0)));
+  Neighbors nb;
+  for (const Vec3& wo : {d0, side, -d0}) {
+    const Vec3 x(std::round(0.3 / h) * h, 0, std::round(-0.2 / h) * h);
+    map.knn(x, k, maxR, &nb);
+    ASSERT_EQ(int(nb.size()), k);
+    const double r2 = nb.dist2.back(), V = 4.0 / 3.0 * kPi * r2 * std::sqrt(r2);
+    RGB expect(0.0);
+    for (size_t i = 0; i < nb.size(); ++i) expect += map[nb.index[i]].flux() * ph.eval(dot(map[nb.index[i]].direction(), wo));
+    expect *= (k - 1.0) / k / V;
+    RGB a, b;
+    ASSERT_TRUE(beams.eval(x, wo, ph, &a));
+    ASSERT_TRUE(bands.eval(x, wo, ph, &b));
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(a[c], expect[c], 1e-4 * expect[c]) << "wo . d0 = " << dot(wo, d0);
+    if (dot(wo, side) > 0.99) {
+      EXPECT_GT(b.r, 1.5 * expect.r) << "two bands overestimate a beam seen from the side";
+    }
+  }
+}
+
+TEST(Octahedral, RoundTripsUnitVectors) {
+  RNG rng(3);
+  std::vector<Vec3> dirs = {{0, 0, 1}, {0, 0, -1}, {1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}};
+  for (int i = 0; i < 20000; ++i) dirs.push_back(sampleUniformSphere(rng.uniform(), rng.uniform()));
+  double worst = 0;
+  for (const Vec3& d : dirs) worst = std::max(worst, length(decodeOctahedral(encodeOctahedral(d)) - d));
+  EXPECT_LT(worst, 1e-4);
+}
+
+// Precomputed irradiance (Christensen 1999) on a plane lit from both sides
+// with different power: lookups return the side the normal faces, agree with
+// the exact estimate, and decline for a normal no point shares.
+TEST(IrradianceCache, KeepsSidesApartAndMatchesTheExactEstimate) {
+  RNG rng(5);
+  std::vector<Photon> photons;
+  const int n = 60000;
+  const double area = 4.0;  // [-1, 1]^2 in the plane z = 0
+  for (int i = 0; i < n; ++i) {
+    const bool top = i % 3 != 0;  // 2/3 of the photons from above, at power 1; 1/3 from below, at power 0.5
+    Photon p;
+    p.p[0] = float(rng.uniform() * 2 - 1), p.p[1] = float(rng.uniform() * 2 - 1), p.p[2] = 0;
+    const Vec3 d = normalize(Vec3(rng.uniform() - 0.5, rng.uniform() - 0.5, top ? -1 : 1));
+    for (int a = 0; a < 3; ++a) p.dir[a] = float(d[a]), p.power[a] = top ? 1.0f : 0.5f;
+    p.normal = encodeOctahedral(Vec3(0, 0, 1));
+    photons.push_back(p);
+  }
+  const double Etop = (2.0 / 3.0) * n * 1.0 / area, Ebottom = (1.0 / 3.0) * n * 0.5 / area;
+  PhotonMap map;
+  map.build(photons, 0.05);
+  SurfaceIrradianceCache cache;
+  cache.build(map, 64, 0.3);
+  EXPECT_NEAR(double(cache.points()), n / 4.0, 1.0);
+  RGB E;
+  double sumTop = 0, sumBottom = 0;
+  int top = 0, bottom = 0;
+  const int queries = 400;
+  for (int q = 0; q < queries; ++q) {
+    const Vec3 x(rng.uniform() * 1.2 - 0.6, rng.uniform() * 1.2 - 0.6, 0);
+    ASSERT_TRUE(cache.eval(x, Vec3(0, 0, 1), &E));
+    sumTop += E.g, ++top;
+    // The 8 nearest points can all face up (the caller then gathers exactly).
+    if (cache.eval(x, Vec3(0, 0, -1), &E)) {
+      EXPECT_LT(E.g, 0.5 * Etop) << "a lookup from below must not see the top";
+      sumBottom += E.g, ++bottom;
+    }
+  }
+  EXPECT_GT(bottom, queries * 9 / 10);
+  // Each estimate has ~1/sqrt(64) noise; the mean over 400 lookups is tight.
+  EXPECT_NEAR(sumTop / top, Etop, 0.03 * Etop);
+  EXPECT_NEAR(sumBottom / bottom, Ebottom, 0.03 * Ebottom);
+  EXPECT_FALSE(cache.eval(Vec3(0, 0, 0), Vec3(1, 0, 0), &E)) << "no point faces +x";
+  EXPECT_FALSE(cache.eval(Vec3(5, 5, 0), Vec3(0, 0, 1), &E)) << "no point within the gather radius";
+}
+
+// In a closed room with smoke the surface cache changes the image by less
+// than its own noise and replaces most exact surface gathers.
+TEST(IrradianceCache, RoomImageMatchesExactGathers) {
+  const std::string dir = tempDir();
+  auto json = [&](const char* cache) {
+    return std::string(
+               "{\"camera\": {\"position\": [0, 1, 3.4], \"look_at\": [0, 1, 0], \"fov\": 40, \"resolution\": [24, 24]},"
+               "\"lights\": [{\"type\": \"quad\", \"corner\": [-0.3, 1.99, -0.3], \"u\": [0.6, 0, 0], \"v\": [0, 0, 0.6], \"radiance\": 12}],"
+               "\"materials\": {\"white\": {\"type\": \"diffuse\", \"albedo\": 0.7}, \"red\": {\"type\": \"diffuse\", \"albedo\": [0.6, 0.1, 0.1]}},"
+               "\"shapes\": [{\"type\": \"quad\", \"corner\": [-1, 0, 1], \"u\": [2, 0, 0], \"v\": [0, 0, -2], \"material\": \"white\"},"
+               "  {\"type\": \"quad\", \"corner\": [-1, 2, -1], \"u\": [2, 0, 0], \"v\": [0, 0, 2], \"material\": \"white\"},"
+               "  {\"type\": \"quad\", \"corner\": [-1, 0, -1], \"u\": [2, 0, 0], \"v\": [0, 2, 0], \"material\": \"white\"},"
+               "  {\"type\": \"quad\", \"corner\": [-1, 0, 1], \"u\": [0, 0, -2], \"v\": [0, 2, 0], \"material\": \"red\"},"
+               "  {\"type\": \"quad\", \"corner\": [1, 0, -1], \"u\": [0, 0, 2], \"v\": [0, 2, 0], \"material\": \"white\"}],"
+               "\"render\": {\"integrator\": \"photon\", \"spp\": 16, \"photons\": {\"indirect\": 40000},"
+               "\"gather\": {\"cache\": ") + cache + "}}}";
+  };
+  const RenderResult on = renderJson(json("true"), dir), off = renderJson(json("false"), dir);
+  EXPECT_GT(on.stats.cacheLookups, 0u);
+  EXPECT_GT(off.stats.lookups, 5 * on.stats.lookups);
+  const ImageStats a = imageStats(on.image), b = imageStats(off.image);
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(a.mean[c], b.mean[c], 0.02 * b.mean[c]) << "channel " << c;
+  EXPECT_LT(rmse(on.image, off.image), 0.05 * b.mean[1]);
 }

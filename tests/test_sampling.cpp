@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "chi2.h"
+#include "core/lowdiscrepancy.h"
 #include "core/math.h"
 #include "core/rng.h"
 #include "core/sampling.h"
@@ -375,4 +376,68 @@ TEST(GlassBSDF, RefractionReportsEtaSquared) {
   }
   EXPECT_GT(refractions, 32);
 }
+}  // namespace murk
+
+namespace murk {
+
+// ---------------------------------------------------------------------------
+// Owen-scrambled Sobol pixel samples (core/lowdiscrepancy.h)
+// ---------------------------------------------------------------------------
+
+// The first 2^m samples of a pixel's set put one point in every elementary
+// interval of area 2^-m (a (0, m, 2)-net), in every padded set.
+TEST(PixelSamples, PowerOfTwoPrefixesAreNets) {
+  for (uint64_t pixel : {1ull, 77ull, 123456789ull}) {
+    for (uint32_t dim : {0u, 1u, 5u}) {
+      for (int m : {2, 4, 6}) {
+        const uint32_t n = 1u << m;
+        for (int a = 0; a <= m; ++a) {  // intervals 2^a x 2^(m-a)
+          std::vector<int> count(n, 0);
+          for (uint32_t i = 0; i < n; ++i) {
+            PixelSample ps{pixel, i, n};
+            double u0, u1;
+            ps.get2D(dim, &u0, &u1);
+            ASSERT_GE(u0, 0.0);
+            ASSERT_LT(u0, 1.0);
+            ASSERT_GE(u1, 0.0);
+            ASSERT_LT(u1, 1.0);
+            const int cx = int(u0 * (1 << a)), cy = int(u1 * (1 << (m - a)));
+            ++count[size_t(cx) * (1u << (m - a)) + size_t(cy)];
+          }
+          for (int c : count) ASSERT_EQ(c, 1) << "pixel " << pixel << " dim " << dim << " n " << n << " a " << a;
+        }
+      }
+    }
+  }
+}
+
+// Over pixels, any one sample is uniform on the square (scrambling keeps the
+// estimator unbiased), and two padded sets of one sample are independent.
+TEST(PixelSamples, UniformOverPixelsChi2) {
+  const int bins = 8;
+  const int64_t pixels = 64000;
+  for (uint32_t index : {0u, 3u, 12u}) {
+    std::vector<double> obs(bins * bins, 0), pair(bins * bins, 0);
+    for (int64_t p = 0; p < pixels; ++p) {
+      PixelSample ps{hashValues(uint64_t(p), 99), index, 16};
+      double u0, u1, v0, v1;
+      ps.get2D(0, &u0, &u1);
+      ps.get2D(2, &v0, &v1);
+      obs[size_t(int(u0 * bins) * bins + int(u1 * bins))] += 1;
+      pair[size_t(int(u0 * bins) * bins + int(v0 * bins))] += 1;
+    }
+    const std::vector<double> expect(bins * bins, double(pixels) / (bins * bins));
+    EXPECT_TRUE(test::chi2Test(obs, expect).passes(1e-3)) << "sample " << index;
+    EXPECT_TRUE(test::chi2Test(pair, expect).passes(1e-3)) << "sets 0 and 2, sample " << index;
+  }
+}
+
+TEST(PixelSamples, PermutationIsABijection) {
+  for (uint32_t n : {1u, 2u, 7u, 16u, 100u}) {
+    std::vector<int> seen(n, 0);
+    for (uint32_t i = 0; i < n; ++i) ++seen[permutationElement(i, n, 0x1234567u)];
+    for (int s : seen) EXPECT_EQ(s, 1) << "n " << n;
+  }
+}
+
 }  // namespace murk

@@ -6,6 +6,7 @@
 #include <memory>
 #include <string>
 
+#include "core/lowdiscrepancy.h"
 #include "core/math.h"
 #include "core/rng.h"
 #include "media/media.h"
@@ -47,13 +48,35 @@ struct RadianceSample {
   void add(int p, const RGB& v) { pass[p] += v; L += v; }
 };
 
+// The 2D samples of one camera path's first events (light and direction
+// samples, in the order the integrator asks): sets 1.. of the pixel's padded
+// Sobol points, stratified across its samples; past kSets, the path's RNG.
+class PathSamples {
+ public:
+  static constexpr uint32_t kSets = 9;  // set 0 is the position in the pixel
+  PathSamples(const PixelSample& px, RNG& rng) : px_(px), rng_(rng) {}
+  void get2D(double* u0, double* u1) {
+    if (next_ < kSets) {
+      px_.get2D(next_++, u0, u1);
+    } else {
+      *u0 = rng_.uniform();
+      *u1 = rng_.uniform();
+    }
+  }
+
+ private:
+  const PixelSample& px_;
+  RNG& rng_;
+  uint32_t next_ = 1;
+};
+
 class Integrator {
  public:
   virtual ~Integrator() = default;
   virtual std::string name() const = 0;
   // Work before the camera pass (photon maps); threads as for the render.
   virtual void preprocess(int threads, bool progress) {}
-  virtual RadianceSample Li(const Ray& cameraRay, RNG& rng, ThreadState& ts) const = 0;
+  virtual RadianceSample Li(const Ray& cameraRay, PathSamples& samples, RNG& rng, ThreadState& ts) const = 0;
   // Settings the integrator actually used, for the summary and EXR header.
   virtual std::map<std::string, std::string> effectiveSettings() const { return {}; }
   virtual std::map<std::string, std::string> statistics() const { return {}; }

@@ -14,10 +14,12 @@ std::map<std::string, std::string> PathIntegrator::effectiveSettings() const {
   return {{"integrator", "path"}, {"max_depth", std::to_string(maxDepth_)}};
 }
 
-RGB PathIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, RNG& rng,
-                                 ThreadState& ts) const {
+RGB PathIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, PathSamples& samples,
+                                 RNG& rng, ThreadState& ts) const {
   LightSample ls;
-  const double uSel = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
+  const double uSel = rng.uniform();
+  double u1, u2;
+  samples.get2D(&u1, &u2);
   if (!scene_.lights->sample(p, uSel, u1, u2, &ls)) return RGB(0.0);
   const double f = ph.eval(dot(ls.wi, d));  // cos t between light's travel directions
   if (f <= 0 || ls.Li.isBlack()) return RGB(0.0);
@@ -28,9 +30,11 @@ RGB PathIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFuncti
 }
 
 RGB PathIntegrator::directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng, int material,
-                                  RNG& rng, ThreadState& ts) const {
+                                  PathSamples& samples, RNG& rng, ThreadState& ts) const {
   LightSample ls;
-  const double uSel = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
+  const double uSel = rng.uniform();
+  double u1, u2;
+  samples.get2D(&u1, &u2);
   if (!scene_.lights->sample(p, uSel, u1, u2, &ls)) return RGB(0.0);
   const MaterialDesc& m = scene_.material(material);
   const RGB f = evalDiffuse(m, wo, ls.wi, ns, ng);
@@ -57,7 +61,7 @@ static bool russianRoulette(int depth, RGB& beta, double etaScale, RNG& rng) {
   return true;
 }
 
-RadianceSample PathIntegrator::Li(const Ray& cameraRay, RNG& rng, ThreadState& ts) const {
+RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RNG& rng, ThreadState& ts) const {
   const Lights& lights = *scene_.lights;
   const MediaSystem& media = scene_.media;
   RadianceSample out;
@@ -102,9 +106,10 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, RNG& rng, ThreadState& t
         if (++depth > maxDepth_) break;
         if (++nonSpecular == 1) firstInVolume = true;
         const Vec3 p = ray.at(ff.t);
-        out.add(passOf(true), beta * directMedium(p, ray.d, *ff.phase, rng, ts));
+        out.add(passOf(true), beta * directMedium(p, ray.d, *ff.phase, samples, rng, ts));
         double pdf = 0;
-        const double u1 = rng.uniform(), u2 = rng.uniform();
+        double u1, u2;
+        samples.get2D(&u1, &u2);
         const Vec3 wi = ff.phase->sample(ray.d, u1, u2, &pdf);
         // Exact sampling: phase / pdf == 1, beta unchanged.
         specularBounce = false;
@@ -137,12 +142,14 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, RNG& rng, ThreadState& t
       const Vec3 wo = -ray.d;
       if (m.type == MaterialDesc::Type::Diffuse) {
         if (++nonSpecular == 1) firstInVolume = false;
-        out.add(passOf(true), beta * directSurface(hit.p, wo, hit.ns, hit.ng, hit.material, rng, ts));
+        out.add(passOf(true), beta * directSurface(hit.p, wo, hit.ns, hit.ng, hit.material, samples, rng, ts));
       } else if (nonSpecular > 0) {
         specularSinceFirst = true;
       }
       BSDFSample bs;
-      const double uc = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
+      const double uc = rng.uniform();
+      double u1, u2;
+      samples.get2D(&u1, &u2);
       if (!sampleBSDF(m, wo, hit.ns, hit.ng, uc, u1, u2, TransportMode::Radiance, &bs)) break;
       beta *= bs.weight;
       etaScale *= bs.etaSq;

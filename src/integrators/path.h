@@ -13,13 +13,14 @@ class PathIntegrator final : public Integrator {
  public:
   explicit PathIntegrator(const Scene& scene);
   std::string name() const override { return "path"; }
-  RadianceSample Li(const Ray& cameraRay, RNG& rng, ThreadState& ts) const override;
+  RadianceSample Li(const Ray& cameraRay, PathSamples& samples, RNG& rng, ThreadState& ts) const override;
   std::map<std::string, std::string> effectiveSettings() const override;
 
  private:
-  RGB directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, RNG& rng, ThreadState& ts) const;
-  RGB directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng, int material, RNG& rng,
-                    ThreadState& ts) const;
+  RGB directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, PathSamples& samples, RNG& rng,
+                   ThreadState& ts) const;
+  RGB directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng, int material,
+                    PathSamples& samples, RNG& rng, ThreadState& ts) const;
 
   const Scene& scene_;
   int maxDepth_;

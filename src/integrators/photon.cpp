@@ -130,11 +130,15 @@ void PhotonIntegrator::preprocess(int threads, bool progress) {
   // whose direction dependence (anisotropic phase functions) and shadow
   // edges two bands cannot carry: gather exactly then. The volume-direct map
   // only serves final-gather rays, which average it anyway.
-  for (int k : {int(kVolume), int(kVolumeDirect)}) {
+  for (int k : {int(kVolume), int(kVolumeDirect), int(kVolumeCaustic)}) {
     if (!s_.cache || maps_[k].empty() || (k == kVolume && !s_.volumeDirectExplicit)) continue;
     caches_[k].build(maps_[k], s_.k, s_.maxRadius, VolumeRadianceCache::suggestSpacing(maps_[k], s_.k, s_.maxRadius),
-                     support);
+                     k == kVolumeCaustic ? VolumeRadianceCache::SupportFn() : support, k == kVolumeCaustic);
   }
+  // The global surface maps are smooth too; the caustic map keeps exact
+  // lookups.
+  for (int k : {int(kIndirect), int(kDirect)})
+    if (s_.cache && !maps_[k].empty()) irradiance_[k].build(maps_[k], s_.k, s_.maxRadius);
   cacheSeconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
 }
 
@@ -177,6 +181,10 @@ std::map<std::string, std::string> PhotonIntegrator::statistics() const {
       m["photons." + n + ".cache_points"] = std::to_string(caches_[k].points());
       m["photons." + n + ".cache_spacing"] = strCat(caches_[k].spacing());
       mem += caches_[k].memoryBytes();
+    }
+    if (!irradiance_[k].empty()) {
+      m["photons." + n + ".cache_points"] = std::to_string(irradiance_[k].points());
+      mem += irradiance_[k].memoryBytes();
     }
   }
   m["photons.memory_bytes"] = std::to_string(mem);
@@ -240,7 +248,7 @@ const Neighbors* PhotonIntegrator::gather(int kind, const Vec3& x, ThreadState& 
 RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, const PhaseFunction& ph,
                                      const RGB& sigmaS, ThreadState& ts) const {
   RGB cached;
-  if (!caches_[kind].empty() && caches_[kind].eval(x, -d, ph.g1, &cached)) {
+  if (!caches_[kind].empty() && caches_[kind].eval(x, -d, ph, &cached)) {
     ++ts.cacheLookups;
     return sigmaS * cached;
   }
@@ -262,18 +270,32 @@ RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, con
 
 RGB PhotonIntegrator::surfaceEstimate(int kind, const Vec3& x, const Vec3& ng, const Vec3& wo,
                                       const RGB& albedo, ThreadState& ts) const {
+  const double side = dot(wo, ng);
+  RGB E;
+  if (!irradiance_[kind].empty() && irradiance_[kind].eval(x, side < 0 ? -ng : ng, &E)) {
+    ++ts.cacheLookups;
+    return albedo * E * kInvPi;
+  }
   const PhotonMap& map = maps_[kind];
   double r2 = 0;
   const Neighbors* found = gather(kind, x, ts, &r2);
   if (!found) return RGB(0.0);
   const Neighbors& nb = *found;
-  const double side = dot(wo, ng);
   RGB sum(0.0);
   for (size_t i = 0; i < nb.size(); ++i) {
     const Photon& p = map[nb.index[i]];
     if (dot(p.direction(), ng) * side < 0) sum += p.flux();  // arrived on the viewer's side
   }
   return albedo * sum * (kernelScale(nb.size()) * kInvPi / (kPi * r2));
+}
+
+static void draw2D(RNG& rng, PathSamples* samples, double* u1, double* u2) {
+  if (samples) {
+    samples->get2D(u1, u2);
+  } else {
+    *u1 = rng.uniform();
+    *u2 = rng.uniform();
+  }
 }
 
 // Direct light: with few lights, one sample of each (no selection noise);
@@ -295,10 +317,11 @@ RGB overLights(const Lights& lights, RNG& rng, const F& one) {
 }
 
 RGB PhotonIntegrator::directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng,
-                                    const MaterialDesc& m, RNG& rng, ThreadState& ts) const {
+                                    const MaterialDesc& m, RNG& rng, ThreadState& ts, PathSamples* samples) const {
   const Lights& lights = *scene_.lights;
   auto one = [&](int li, double scale) -> RGB {
-    const double u1 = rng.uniform(), u2 = rng.uniform();
+    double u1, u2;
+    draw2D(rng, samples, &u1, &u2);
     LightSample ls;
     if (lights.desc(size_t(li)).type == LightDesc::Type::Environment) {
       BSDFSample bs;
@@ -319,10 +342,11 @@ RGB PhotonIntegrator::directSurface(const Vec3& p, const Vec3& wo, const Vec3& n
 }
 
 RGB PhotonIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, const RGB& sigmaS,
-                                   RNG& rng, ThreadState& ts) const {
+                                   RNG& rng, ThreadState& ts, PathSamples* samples) const {
   const Lights& lights = *scene_.lights;
   auto one = [&](int li, double scale) -> RGB {
-    const double u1 = rng.uniform(), u2 = rng.uniform();
+    double u1, u2;
+    draw2D(rng, samples, &u1, &u2);
     LightSample ls;
     if (lights.desc(size_t(li)).type == LightDesc::Type::Environment) {
       // p(cos t) with cos t = dot(wi, d): sampling it as the scattered
@@ -341,7 +365,7 @@ RGB PhotonIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFunc
 }
 
 RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool gatherRay, RNG& rng,
-                            ThreadState& ts, RGB* Tout, MarchParts* parts) const {
+                            ThreadState& ts, RGB* Tout, MarchParts* parts, PathSamples* samples) const {
   const MediaSystem& media = scene_.media;
   RGB T(1.0), L(0.0);
   *Tout = T;
@@ -474,7 +498,7 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
       const DirectStep& ds = directSteps[i];
       const double p = pdf(ds);
       if (!(p > 0)) continue;
-      const RGB Ld = ds.Tw * directMedium(ds.x, r.d, *ds.ph, ds.sigmaS, rng, ts) / (M * p);
+      const RGB Ld = ds.Tw * directMedium(ds.x, r.d, *ds.ph, ds.sigmaS, rng, ts, samples) / (M * p);
       L += Ld;
       if (parts) parts->direct += Ld;
     }
@@ -525,7 +549,7 @@ RGB PhotonIntegrator::finalGather(const Vec3& p, const Vec3& ns, const Vec3& ng,
   return n > 0 ? sum / double(n) : sum;
 }
 
-RadianceSample PhotonIntegrator::Li(const Ray& cameraRay, RNG& rng, ThreadState& ts) const {
+RadianceSample PhotonIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RNG& rng, ThreadState& ts) const {
   const Lights& lights = *scene_.lights;
   RadianceSample out;
   RGB beta(1.0);
@@ -539,7 +563,7 @@ RadianceSample PhotonIntegrator::Li(const Ray& cameraRay, RNG& rng, ThreadState&
     const bool hitSurface = scene_.geometry->intersect(ray, kInfinity, &hit);
     RGB T;
     MarchParts mp;
-    march(ray, hitSurface ? hit.t : kInfinity, s_.volumeDirectExplicit, false, rng, ts, &T, &mp);
+    march(ray, hitSurface ? hit.t : kInfinity, s_.volumeDirectExplicit, false, rng, ts, &T, &mp, &samples);
     out.add(kPassVolumeDirect, beta * mp.direct);
     out.add(kPassVolumeIndirect, beta * mp.indirect);
     out.add(kPassCaustics, beta * mp.caustic);
@@ -563,7 +587,7 @@ RadianceSample PhotonIntegrator::Li(const Ray& cameraRay, RNG& rng, ThreadState&
     const MaterialDesc& m = scene_.material(hit.material);
     const Vec3 wo = -ray.d;
     if (m.type == MaterialDesc::Type::Diffuse) {
-      out.add(kPassSurfaceDirect, beta * directSurface(hit.p, wo, hit.ns, hit.ng, m, rng, ts));
+      out.add(kPassSurfaceDirect, beta * directSurface(hit.p, wo, hit.ns, hit.ng, m, rng, ts, &samples));
       out.add(kPassCaustics, beta * surfaceEstimate(kCaustic, hit.p, hit.ng, wo, m.albedo, ts));
       out.add(kPassSurfaceIndirect, beta * (s_.finalGatherRays > 0 ? finalGather(hit.p, hit.ns, hit.ng, wo, m, rng, ts)
                                                                   : surfaceEstimate(kIndirect, hit.p, hit.ng, wo, m.albedo, ts)));

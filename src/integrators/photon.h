@@ -11,6 +11,7 @@
 
 #include "integrators/integrator.h"
 #include "lights/lights.h"
+#include "photons/irradiance_cache.h"
 #include "photons/photon_map.h"
 #include "photons/photon_tracer.h"
 #include "photons/radiance_cache.h"
@@ -27,7 +28,7 @@ struct PhotonSettings {
   double step = 0, minStep = 0, maxStep = 0, tolerance = 0.05;
   int shadowRays = 0;  // explicit single scattering: shadow rays per camera ray, 0 = one per step
   bool volumeDirectExplicit = true;
-  bool cache = true;  // volume radiance cache for the global volume maps
+  bool cache = true;  // radiance caches: volume (global volume maps) and surface irradiance (global surface maps)
   int maxDepth = 64;
 };
 
@@ -45,7 +46,7 @@ class PhotonIntegrator final : public Integrator {
   explicit PhotonIntegrator(const Scene& scene);
   std::string name() const override { return "photon"; }
   void preprocess(int threads, bool progress) override;
-  RadianceSample Li(const Ray& cameraRay, RNG& rng, ThreadState& ts) const override;
+  RadianceSample Li(const Ray& cameraRay, PathSamples& samples, RNG& rng, ThreadState& ts) const override;
   std::map<std::string, std::string> effectiveSettings() const override;
   std::map<std::string, std::string> statistics() const override;
 
@@ -61,8 +62,9 @@ class PhotonIntegrator final : public Integrator {
     RGB direct, indirect, caustic;  // shadow rays, volume (+direct) map, volume caustic map
     double depthSum = 0;            // sum of t * (T before - T after): for the depth pass
   };
+  // samples: the camera path's stratified sets, for the shadow rays.
   RGB march(const Ray& r, double tMax, bool explicitDirect, bool gatherRay, RNG& rng, ThreadState& ts,
-            RGB* T, MarchParts* parts = nullptr) const;
+            RGB* T, MarchParts* parts = nullptr, PathSamples* samples = nullptr) const;
   // Volume radiance estimate of the in-scattered radiance
   // sigma_s(x) * integral(p L_i) at x towards -d: sigma_s(x) sum_p p(cos)
   // (dPhi_p / sigma_s(x_p)) / (4/3 pi r^3) (Jensen & Christensen 1998, eq. 10;
@@ -74,10 +76,11 @@ class PhotonIntegrator final : public Integrator {
                       ThreadState& ts) const;
 
  private:
+  // One light sample per light; from `samples` where given (camera paths).
   RGB directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng, const MaterialDesc& m,
-                    RNG& rng, ThreadState& ts) const;
+                    RNG& rng, ThreadState& ts, PathSamples* samples = nullptr) const;
   RGB directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, const RGB& sigmaS, RNG& rng,
-                   ThreadState& ts) const;
+                   ThreadState& ts, PathSamples* samples = nullptr) const;
   // k nearest photons of map `kind` around x and the kernel radius^2; null
   // when none. The buffer is thread-local, valid until the next call.
   const Neighbors* gather(int kind, const Vec3& x, ThreadState& ts, double* r2) const;
@@ -93,6 +96,7 @@ class PhotonIntegrator final : public Integrator {
   std::array<size_t, kNumMaps> resampledAway_{};
   std::array<double, kNumMaps> cellSize_{};
   std::array<VolumeRadianceCache, kNumMaps> caches_;
+  std::array<SurfaceIrradianceCache, kNumMaps> irradiance_;  // indirect and direct maps
   int64_t totalEmitted_ = 0;
   std::array<int64_t, 3> passEmitted_{};  // main, media, caustic pass
   double traceSeconds_ = 0, buildSeconds_ = 0, cacheSeconds_ = 0;

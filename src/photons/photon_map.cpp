@@ -144,6 +144,28 @@ using Candidate = std::pair<double, uint32_t>;  // (squared distance, photon ind
 
 }  // namespace
 
+uint32_t encodeOctahedral(const Vec3& n) {
+  const double l1 = std::abs(n.x) + std::abs(n.y) + std::abs(n.z);
+  if (!(l1 > 0) || !std::isfinite(l1)) return 0;
+  double x = n.x / l1, y = n.y / l1;
+  if (n.z < 0) {  // fold the lower hemisphere over the diagonals
+    const double fx = (1 - std::abs(y)) * (x >= 0 ? 1 : -1), fy = (1 - std::abs(x)) * (y >= 0 ? 1 : -1);
+    x = fx, y = fy;
+  }
+  auto q = [](double v) { return uint32_t(std::lround(clamp((v + 1) / 2, 0.0, 1.0) * 65535)); };
+  return (q(x) << 16) | q(y);
+}
+
+Vec3 decodeOctahedral(uint32_t v) {
+  const double x = -1 + 2 * double(v >> 16) / 65535, y = -1 + 2 * double(v & 0xffff) / 65535;
+  Vec3 n(x, y, 1 - std::abs(x) - std::abs(y));
+  if (n.z < 0) {
+    const double fx = (1 - std::abs(y)) * (x >= 0 ? 1 : -1), fy = (1 - std::abs(x)) * (y >= 0 ? 1 : -1);
+    n.x = fx, n.y = fy;
+  }
+  return normalize(n);
+}
+
 struct PhotonMap::Index {
   CellTree tree{-1};                 // active voxel = occupied cell, value = cell id
   std::vector<uint32_t> cellStart;   // cell id -> first photon; cellStart[id + 1] ends it

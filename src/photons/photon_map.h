@@ -14,14 +14,21 @@
 
 namespace murk {
 
+// Unit vector <-> 2 x 16 bits on the octahedron (Cigolle et al. 2014, as
+// pbrt-v4's OctahedralVector): ~0.005 degrees of error, 4 bytes.
+uint32_t encodeOctahedral(const Vec3& n);
+Vec3 decodeOctahedral(uint32_t v);
+
 struct Photon {
   float p[3];      // position
   float power[3];  // flux, W (RGB)
   float dir[3];    // unit direction the photon was travelling when stored
   float sigma = 0;  // volume photons: luminance of sigma_s where stored (power is flux / sigma_s)
+  uint32_t normal = 0;  // surface photons: geometric normal, octahedral
   Vec3 position() const { return {p[0], p[1], p[2]}; }
   RGB flux() const { return {power[0], power[1], power[2]}; }
   Vec3 direction() const { return {dir[0], dir[1], dir[2]}; }
+  Vec3 surfaceNormal() const { return decodeOctahedral(normal); }
 };
 
 // Query results: photon indices with squared distances, nearest first.

@@ -34,6 +34,12 @@ Photon makePhoton(const Vec3& p, const RGB& flux, const Vec3& d, double sigma = 
   return ph;
 }
 
+Photon surfacePhoton(const SurfaceHit& hit, const RGB& flux, const Vec3& d) {
+  Photon ph = makePhoton(hit.p, flux, d);
+  ph.normal = encodeOctahedral(hit.ng);
+  return ph;
+}
+
 // Direction pdf of the mixture "pick a target uniformly, then a direction in
 // the cone it subtends from x" (solid angle).
 double coneMixturePdf(const std::vector<BoundingSphere>& targets, const Vec3& x, const Vec3& w) {
@@ -211,10 +217,10 @@ void tracePath(const Scene& scene, const PhotonTraceSettings& s, const Pass& pas
     if (m.type == MaterialDesc::Type::Diffuse) {
       const int map = !diffuseOrVolume ? (specular ? kCaustic : kDirect) : kIndirect;
       if (causticPass) {
-        if (specular && pass.store[kCaustic]) out.push_back({kCaustic, makePhoton(hit.p, flux, ray.d)});
+        if (specular && pass.store[kCaustic]) out.push_back({kCaustic, surfacePhoton(hit, flux, ray.d)});
         return;
       }
-      if (pass.store[map]) out.push_back({map, makePhoton(hit.p, flux, ray.d)});
+      if (pass.store[map]) out.push_back({map, surfacePhoton(hit, flux, ray.d)});
       // Russian roulette on the albedo keeps photon powers even.
       const double pSurvive = std::min(1.0, m.albedo.maxComponent());
       if (rng.uniform() >= pSurvive) return;

@@ -64,11 +64,13 @@ double VolumeRadianceCache::suggestSpacing(const PhotonMap& map, int k, double m
   return std::max(1.5 * radii[samples / 2], 1e-6 * maxRadius);
 }
 
-void VolumeRadianceCache::build(const PhotonMap& map, int k, double maxRadius, double h, const SupportFn& support) {
+void VolumeRadianceCache::build(const PhotonMap& map, int k, double maxRadius, double h, const SupportFn& support,
+                                bool beams) {
   if (!(h > 0) || !std::isfinite(h)) fail("VolumeRadianceCache: the spacing must be positive, got ", h);
   impl_ = std::make_unique<Impl>();
   points_ = 0;
   h_ = h;
+  beams_ = beams;
   if (map.empty()) return;
   // Lattice points around every photon's cell, dilated so that any x within
   // a cell of the photons has all eight corners.
@@ -133,7 +135,7 @@ size_t VolumeRadianceCache::memoryBytes() const {
   return impl_ ? impl_->records.capacity() * sizeof(Record) + impl_->tree.memUsage() : 0;
 }
 
-bool VolumeRadianceCache::eval(const Vec3& x, const Vec3& wo, double g, RGB* result) const {
+bool VolumeRadianceCache::eval(const Vec3& x, const Vec3& wo, const PhaseFunction& ph, RGB* result) const {
   *result = RGB(0.0);
   if (points_ == 0) return true;
   const double u[3] = {x.x / h_, x.y / h_, x.z / h_};
@@ -145,8 +147,9 @@ bool VolumeRadianceCache::eval(const Vec3& x, const Vec3& wo, double g, RGB* res
     i0[a] = int(fl);
     f[a] = u[a] - fl;
   }
-  openvdb::tree::ValueAccessor<const IndexTree> acc(impl_->tree);
-  double f0[3] = {0, 0, 0}, f1w[3] = {0, 0, 0};  // F0 and F1 . wo, interpolated
+  // Unregistered: a registered accessor costs a hash-map insert and erase.
+  openvdb::tree::ValueAccessor<const IndexTree, false> acc(impl_->tree);
+  double f0[3] = {0, 0, 0}, f1[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};  // interpolated
   for (int corner = 0; corner < 8; ++corner) {
     const int dx = corner & 1, dy = (corner >> 1) & 1, dz = corner >> 2;
     const int32_t idx = acc.getValue(openvdb::Coord(i0[0] + dx, i0[1] + dy, i0[2] + dz));
@@ -156,10 +159,21 @@ bool VolumeRadianceCache::eval(const Vec3& x, const Vec3& wo, double g, RGB* res
     if (r.fine) return false;
     for (int c = 0; c < 3; ++c) {
       f0[c] += w * r.f0[c];
-      f1w[c] += w * (r.f1[c][0] * wo.x + r.f1[c][1] * wo.y + r.f1[c][2] * wo.z);
+      for (int a = 0; a < 3; ++a) f1[c][a] += w * r.f1[c][a];
     }
   }
-  for (int c = 0; c < 3; ++c) (*result)[c] = std::max(0.0, (f0[c] + 3 * g * f1w[c]) * kInv4Pi);
+  for (int c = 0; c < 3; ++c) {
+    const Vec3 F1(f1[c][0], f1[c][1], f1[c][2]);
+    double v = 0;
+    if (beams_) {
+      const double len = length(F1);
+      const double a = f0[c] > 0 ? std::min(1.0, len / f0[c]) : 0.0;
+      v = f0[c] * ((1 - a) * kInv4Pi + (len > 0 ? a * ph.eval(dot(F1, wo) / len) : 0.0));
+    } else {
+      v = (f0[c] + 3 * ph.g1 * dot(F1, wo)) * kInv4Pi;
+    }
+    (*result)[c] = std::max(0.0, v);
+  }
   return true;
 }
 

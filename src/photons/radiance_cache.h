@@ -12,6 +12,14 @@
 // (which is what the map holds when single scattering is explicit).
 // Christensen (1999, "Faster photon map global illumination") precomputes
 // surface irradiance at photon positions the same way.
+//
+// A map of beams (the volume caustic map: light that left a specular surface
+// and scattered once) is direction-peaked, where two bands are far off (a
+// beam seen at 90 degrees through HG g = 0.4 comes out 86% too bright). Such
+// a cache evaluates the mixture that has the same first moment, a beam along
+// F1/|F1| with weight a = |F1|/F0 plus an isotropic rest:
+// F0 (a p(w . wo) + (1 - a) / (4 pi)), exact for one beam and for isotropic
+// light.
 #pragma once
 
 #include <cstddef>
@@ -20,6 +28,7 @@
 #include <vector>
 
 #include "core/math.h"
+#include "media/phase.h"
 
 namespace murk {
 
@@ -54,7 +63,8 @@ class VolumeRadianceCache {
 
   // Lattice spacing h; points within two cells of any photon get the k-NN
   // estimate (k photons within maxRadius; (k-1)/k when the k-th sets r).
-  void build(const PhotonMap& map, int k, double maxRadius, double h, const SupportFn& support);
+  void build(const PhotonMap& map, int k, double maxRadius, double h, const SupportFn& support,
+             bool beams = false);
   // A spacing from the map: the median k-NN radius at a deterministic
   // sample of photon positions (the estimate varies on that scale).
   static double suggestSpacing(const PhotonMap& map, int k, double maxRadius);
@@ -64,19 +74,20 @@ class VolumeRadianceCache {
   double spacing() const { return h_; }
   size_t memoryBytes() const;
 
-  // sum_p p(w_p . wo) dPhi_p / V at x, for a phase of mean cosine g; wo is
+  // sum_p p(w_p . wo) dPhi_p / V at x for the phase function ph; wo is
   // the direction light leaves in (towards the viewer). False where the
   // lattice cannot represent the estimate: next to a lattice point whose
   // kernel is smaller than half the spacing (the estimate varies faster
   // than the lattice, as near a light inside a medium); the caller then
   // gathers exactly. Thread-safe.
-  bool eval(const Vec3& x, const Vec3& wo, double g, RGB* out) const;
+  bool eval(const Vec3& x, const Vec3& wo, const PhaseFunction& ph, RGB* out) const;
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
   size_t points_ = 0;
   double h_ = 1;
+  bool beams_ = false;
 };
 
 }  // namespace murk

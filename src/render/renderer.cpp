@@ -8,6 +8,7 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include "core/lowdiscrepancy.h"
 #include "core/progress.h"
 #include "integrators/integrator.h"
 #include "render/scene.h"
@@ -66,13 +67,17 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
         for (int y = std::max(y0, cy0); y < std::min({H, y0 + kTile, cy1}); ++y)
           for (int x = std::max(x0, cx0); x < std::min({W, x0 + kTile, cx1}); ++x) {
             if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) return;
+            const uint64_t pixelHash = hashValues(seed, uint64_t(y) * W + x, 0x70697865ULL);
             double sum[3] = {0, 0, 0}, alpha = 0, depthSum = 0;
             int depthCount = 0;
             RGB passSum[kPassCount];
             for (int s = 0; s < spp; ++s) {
               RNG rng(hashValues(seed, uint64_t(y) * W + x, uint64_t(s)));
-              const double jx = rng.uniform(), jy = rng.uniform();
-              const RadianceSample r = integrator.Li(cam.generate(x + jx, y + jy), rng, ts);
+              PixelSample ps{pixelHash, uint32_t(s), uint32_t(spp)};
+              double jx, jy;
+              ps.get2D(0, &jx, &jy);
+              PathSamples samples(ps, rng);
+              const RadianceSample r = integrator.Li(cam.generate(x + jx, y + jy), samples, rng, ts);
               if (!r.L.isFinite()) { ++ts.nanSamples; continue; }
               for (int c = 0; c < 3; ++c) sum[c] += r.L[c];
               alpha += r.alpha;

@@ -43,7 +43,10 @@ def test_fast_suite_path_error_falls_with_budget(fast):
     for c in path:
         errs = c["rmse_steps"]
         assert len(errs) == 3 and c["trend"].startswith("falls"), (c["scene"], c["rmse_by_step"])
-        assert errs[2] < errs[0], (c["scene"], errs)
+        # Below twice the reference's own noise the curve is flat (the
+        # volume-caustic reference, 256 spp of caustics the path tracer finds
+        # only by chance, is noisier than the stratified renders it judges).
+        assert errs[2] < errs[0] or errs[2] <= 2 * c["reference_noise_rmse"], (c["scene"], errs)
 
 
 def test_fast_suite_report(fast):

@@ -1,0 +1,70 @@
+#include "photons/irradiance_cache.h"
+
+#include <tbb/parallel_for.h>
+
+#include <cmath>
+#include <vector>
+
+#include "core/error.h"
+
+namespace murk {
+
+void SurfaceIrradianceCache::build(const PhotonMap& map, int k, double maxRadius, int stride) {
+  if (stride < 1) fail("SurfaceIrradianceCache: the stride must be at least 1, got ", stride);
+  points_ = PhotonMap();
+  radius_ = maxRadius;
+  if (map.empty() || k < 1 || !(maxRadius > 0)) return;
+  // Map order is cell order, so every stride-th photon samples the surfaces
+  // in proportion to photon density (as Christensen's every fourth photon).
+  const size_t n = (map.size() + size_t(stride) - 1) / size_t(stride);
+  std::vector<Photon> pts(n);
+  tbb::parallel_for(size_t(0), n, [&](size_t j) {
+    thread_local Neighbors nb;
+    const Photon& src = map[j * size_t(stride)];
+    Vec3 nrm = src.surfaceNormal();
+    if (dot(src.direction(), nrm) > 0) nrm = -nrm;  // the side the photon arrived on
+    map.knn(src.position(), k, maxRadius, &nb);
+    RGB sum(0.0);
+    for (size_t i = 0; i < nb.size(); ++i) {
+      const Photon& p = map[nb.index[i]];
+      if (dot(p.direction(), nrm) < 0) sum += p.flux();
+    }
+    const bool full = int(nb.size()) >= k;
+    const double r2 = full ? double(nb.dist2.back()) : maxRadius * maxRadius;
+    const double scale = r2 > 0 ? (full && k > 1 ? double(k - 1) / k : 1.0) / (kPi * r2) : 0.0;
+    Photon& q = pts[j];
+    for (int c = 0; c < 3; ++c) {
+      q.p[c] = src.p[c];
+      q.power[c] = float(sum[c] * scale);
+      q.dir[c] = float(nrm[c]);
+    }
+  });
+  // Cells sized so a cell holds about kLookup points: the map's cell size
+  // scaled by the thinning, clamped to the search radius.
+  const double h = std::min(maxRadius, map.cellSize() * std::sqrt(double(stride)));
+  points_.build(std::move(pts), h);
+}
+
+bool SurfaceIrradianceCache::eval(const Vec3& x, const Vec3& n, RGB* E) const {
+  *E = RGB(0.0);
+  if (points_.empty()) return false;
+  thread_local Neighbors nb;
+  points_.knn(x, kLookup, radius_, &nb);
+  if (nb.size() == 0) return false;
+  const double R2 = (int(nb.size()) >= kLookup ? double(nb.dist2.back()) : radius_ * radius_) * (1 + 1e-6);
+  RGB sum(0.0);
+  double wsum = 0;
+  for (size_t i = 0; i < nb.size(); ++i) {
+    const Photon& q = points_[nb.index[i]];
+    if (dot(q.direction(), n) < kMinCos) continue;
+    const double w = 1 - double(nb.dist2[i]) / R2;
+    if (!(w > 0)) continue;
+    sum += q.flux() * w;
+    wsum += w;
+  }
+  if (!(wsum > 0)) return false;
+  *E = sum / wsum;
+  return true;
+}
+
+}  // namespace murk

@@ -36,7 +36,9 @@ def machine():
 
 def run_once(scene, spp, threads, out):
     t0 = time.perf_counter()
-    r = subprocess.run([MURK, "render", str(scene), "-o", str(out), "--spp", str(spp), "--threads", str(threads)],
+    # The path tracer, whatever the scene picks: the baseline is its speed.
+    r = subprocess.run([MURK, "render", str(scene), "-o", str(out), "--spp", str(spp), "--threads", str(threads),
+                        "--set", "render.integrator=path"],
                        capture_output=True, text=True, check=True)
     wall = time.perf_counter() - t0
     m = re.search(r"render ([0-9.]+) s\)", r.stderr)

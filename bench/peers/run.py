@@ -68,8 +68,8 @@ SPS_SPP = 16        # equal-spp comparison at most this spp ...
 SPS_SECONDS = 12    # ... and at most about this long for the slowest renderer
 LEVELS = [1 / 64, 1 / 16, 1 / 4, 1]
 # Photon ladder per level: (multiple of murk's default photon budgets, spp).
-PHOTON_LADDER = [[(0.25, 1)], [(1, 1)], [(4, 2)], [(16, 4), (16, 16)]]
-PHOTON_MAPS = {"volume": 400000, "indirect": 200000, "caustic": 100000, "volume_caustic": 100000}
+PHOTON_LADDER = [[(0.5, 1)], [(1, 4)], [(1, 16)], [(2, 32), (4, 64)]]
+PHOTON_MAPS = {"volume": 200000, "indirect": 100000, "caustic": 100000, "volume_caustic": 100000}  # murk's defaults
 # vdb_render ladder: (primary step, shadow step) in voxels, supersampling factor.
 VDB_LADDER = [(2, 6, 1), (1, 3, 1), (0.5, 1.5, 1), (0.5, 1.5, 2), (0.25, 0.75, 1)]
 LLVM_CANDIDATES = ["/usr/lib/x86_64-linux-gnu/libLLVM-19.so", "/usr/lib/x86_64-linux-gnu/libLLVM.so.19.1",
@@ -364,8 +364,8 @@ def bench_scene(name, scene, args, murk, peers, log, sps_only=False):
     if sps_only:
         return res
 
-    # ---- time to first pixel, path at the scene's spp (photon: from its ladder below)
-    spp0 = int(sdesc.get("render", {}).get("spp", 16))
+    # ---- time to first pixel, path at the scene's spp but at least 16 (photon: from its ladder below)
+    spp0 = max(16, int(sdesc.get("render", {}).get("spp", 16)))
     r = murk.render(scene, odir / "ttfp-path.exr", spp0, 5, path_sets)
     res["first_pixel"] = {"path": {"spp": spp0, **{kk: r[kk] for kk in ("load", "preprocess", "render", "wall")}}}
 
@@ -633,7 +633,7 @@ def report(R):
     L.append("### Time to first pixel (murk)")
     L.append("")
     L.append("`load` is everything before rendering starts (VDB read, majorant build, Embree BVH, lights: murk reports "
-             "them as one number), `preprocess` the photon maps. Path: at the scene's own spp; photon: the ladder's "
+             "them as one number), `preprocess` the photon maps. Path: at the scene's own spp, at least 16; photon: the ladder's "
              "render with murk's default photon budgets.")
     L.append("")
     L.append("| scene | integrator | spp | load s | preprocess s | render s | (load + preprocess) / total |")

@@ -85,6 +85,11 @@ def bench_scene(name, res, args, out):
         t = render(scene, img, [sres, "render.integrator=\"photon\"", f"render.spp={spp}", "render.seed=1"] + args.set,
                    args.threads)
         rows.append((f"photon {spp} spp", t, compare(img, ref)))
+    for spp in args.adaptive_spp:  # adaptive sampling up to 16x
+        img = out / f"{name}-photon-{spp}-adaptive.exr"
+        t = render(scene, img, [sres, "render.integrator=\"photon\"", f"render.spp={spp}", "render.seed=1",
+                                f"render.adaptive.max_spp={16 * spp}"] + args.set, args.threads)
+        rows.append((f"photon {spp} spp, adaptive to {16 * spp}", t, compare(img, ref)))
     print(f"\n### {name} ({res[0]}x{res[1]}; reference path {args.ref_spp} spp, its noise RMSE {noise:.3g}; "
           f"path fit: t = {a_mse:.2f} s + {b_mse:.3g} / MSE)\n")
     print("| render | CPU s | RMSE | relMSE | SSIM | mean / ref | path s at this RMSE | photon / path | "
@@ -107,6 +112,8 @@ def main():
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--path-spp", type=int, nargs="+", default=[4, 16, 64])
     ap.add_argument("--photon-spp", type=int, nargs="+", default=[1, 4])
+    ap.add_argument("--adaptive-spp", type=int, nargs="*", default=[4],
+                    help="photon renders with adaptive sampling from this spp to 16x it")
     ap.add_argument("--set", action="append", default=[], help="extra K=V for the photon renders")
     args = ap.parse_args()
     out = ROOT / "out" / "pvp"

@@ -18,12 +18,6 @@ std::unique_ptr<Scene> sceneFromJson(const std::string& json, const std::string&
   return buildScene(parseSceneText(json, "test.json", dir));
 }
 
-double rmse(const Image& a, const Image& b) {
-  double s = 0;
-  for (size_t i = 0; i < a.rgb.size(); ++i) s += sqr(double(a.rgb[i]) - b.rgb[i]);
-  return std::sqrt(s / a.rgb.size());
-}
-
 }  // namespace
 
 // The mean flux of emitted photons equals the total power of the lights.

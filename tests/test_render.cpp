@@ -338,3 +338,41 @@ TEST(Passes, AddUpToBeautyAndRoundTrip) {
     }
   }
 }
+
+// Adaptive sampling (render.adaptive): a small bright light seen directly
+// takes extra samples at its edge and nowhere else; the image keeps the
+// expected value, converges faster at the edge, and stays a function of the
+// scene and seed (threads, crops).
+TEST(Adaptive, EdgePixelsGetTheSamplesAndTheImageStaysDeterministic) {
+  const std::string dir = tempDir();
+  auto json = [](int spp, const std::string& extra) {
+    return std::string("{") + camera("[0, 0, 3]", "[0, 0, 0]", 24, 24, 30) +
+           ", \"lights\": [{\"type\": \"quad\", \"corner\": [-0.13, -0.11, 0], \"u\": [0.27, 0, 0], \"v\": [0, 0.23, 0],"
+           " \"radiance\": 50}, {\"type\": \"environment\", \"radiance\": 0.2}]"
+           ", \"render\": {\"integrator\": \"path\", \"spp\": " + std::to_string(spp) + extra + "}}";
+  };
+  const std::string adaptive = ", \"adaptive\": {\"max_spp\": 256, \"threshold\": 0.02}";
+  const RenderResult plain = renderJson(json(8, ""), dir);
+  const RenderResult ad = renderJson(json(8, adaptive), dir);
+  const RenderResult ref = renderJson(json(1024, ""), dir);
+  const size_t pixels = 24 * 24;
+  EXPECT_EQ(plain.stats.samples, pixels * 8);
+  EXPECT_EQ(plain.stats.maxPixelSamples, 8u);
+  EXPECT_EQ(ad.stats.maxPixelSamples, 256u) << "edge pixels go to max_spp";
+  EXPECT_LT(ad.stats.samples, pixels * 256 / 4) << "flat pixels (sky, the light's inside) stop at spp";
+  EXPECT_EQ(ad.settings.at("adaptive.max_spp"), "256");
+  EXPECT_LT(rmse(ad.image, ref.image), 0.5 * rmse(plain.image, ref.image));
+  const ImageStats a = imageStats(ad.image), r = imageStats(ref.image);
+  EXPECT_NEAR(a.mean[0], r.mean[0], 0.01 * r.mean[0]);
+  const RenderResult one = renderJson(json(8, adaptive), dir, 1);
+  EXPECT_TRUE(one.image.rgb == ad.image.rgb) << "adaptive decisions depend on the pixel only";
+  // A crop through the light's edge renders its pixels exactly as the whole image.
+  const int crop[4] = {5, 7, 13, 19};
+  const RenderResult part = renderJson(json(8, adaptive), dir, 2, crop);
+  for (int y = 0; y < 24; ++y)
+    for (int x = 0; x < 24; ++x) {
+      const bool inside = x >= crop[0] && x < crop[2] && y >= crop[1] && y < crop[3];
+      for (int c = 0; c < 3; ++c)
+        ASSERT_EQ(part.image.pixel(x, y)[c], inside ? ad.image.pixel(x, y)[c] : 0.0f) << x << " " << y;
+    }
+}

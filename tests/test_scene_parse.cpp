@@ -213,6 +213,10 @@ TEST(SceneParseErrors, RenderRanges) {
   EXPECT_ERROR(scene(R"("render": {"march": {"step": 0}})"), "render.march.step", "> 0");
   EXPECT_ERROR(scene(R"("render": {"march": {"shadow_rays": -1}})"), "render.march.shadow_rays", "integer >= 0");
   EXPECT_ERROR(scene(R"("render": {"march": {"tolerance": -1}})"), "render.march.tolerance", "> 0");
+  EXPECT_ERROR(scene(R"("render": {"adaptive": {"max_spp": 0}})"), "render.adaptive.max_spp", "integer >= 1");
+  EXPECT_ERROR(scene(R"("render": {"adaptive": {"threshold": 0}})"), "render.adaptive.threshold", "> 0");
+  EXPECT_ERROR(scene(R"("render": {"adaptive": {"min_spp": 4}})"), "render.adaptive", "min_spp");
+  EXPECT_ERROR(scene(R"("render": {"adaptive": true})"), "render.adaptive", "object");
   EXPECT_ERROR(scene(R"("render": {"march": {"min_step": 0.5, "max_step": 0.1}})"), "render.march",
                "expected min_step <= max_step");
 }

@@ -52,12 +52,15 @@ inline void writeGrids(const std::string& path, const openvdb::GridPtrVec& grids
   f.close();
 }
 
-inline RenderResult renderJson(const std::string& json, const std::string& baseDir, int threads = 2) {
+inline RenderResult renderJson(const std::string& json, const std::string& baseDir, int threads = 2,
+                               const int* crop = nullptr) {
   const SceneDesc desc = parseSceneText(json, "test.json", baseDir);
   auto scene = buildScene(desc);
   auto integrator = makeIntegrator(*scene);
   RenderOptions opt;
   opt.threads = threads;
+  if (crop)
+    for (int i = 0; i < 4; ++i) opt.crop[i] = crop[i];
   return render(*scene, *integrator, opt);
 }
 
@@ -67,6 +70,12 @@ struct ImageStats {
   double stderr_[3] = {0, 0, 0};
   double alphaMean = 0;
 };
+inline double rmse(const Image& a, const Image& b) {
+  double s = 0;
+  for (size_t i = 0; i < a.rgb.size(); ++i) s += sqr(double(a.rgb[i]) - b.rgb[i]);
+  return std::sqrt(s / a.rgb.size());
+}
+
 inline ImageStats imageStats(const Image& img) {
   ImageStats s;
   const size_t n = size_t(img.width) * img.height;

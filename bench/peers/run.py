@@ -69,12 +69,15 @@ SPS_SECONDS = 12    # ... and at most about this long for the slowest renderer
 LEVELS = [1 / 64, 1 / 16, 1 / 4, 1]
 # Photon ladder per level: (multiple of murk's default photon budgets, spp).
 PHOTON_LADDER = [[(0.5, 1)], [(1, 4)], [(1, 16)], [(2, 32), (4, 64)]]
+# The photon integrator's camera pass with adaptive sampling up to this
+# multiple of the ladder's spp (render.adaptive; a murk extension).
+PHOTON_ADAPTIVE = 16
 PHOTON_MAPS = {"volume": 200000, "indirect": 100000, "caustic": 100000, "volume_caustic": 100000}  # murk's defaults
 # vdb_render ladder: (primary step, shadow step) in voxels, supersampling factor.
 VDB_LADDER = [(2, 6, 1), (1, 3, 1), (0.5, 1.5, 1), (0.5, 1.5, 2), (0.25, 0.75, 1)]
 LLVM_CANDIDATES = ["/usr/lib/x86_64-linux-gnu/libLLVM-19.so", "/usr/lib/x86_64-linux-gnu/libLLVM.so.19.1",
                    "/usr/lib/llvm-19/lib/libLLVM.so.1", "/usr/lib/llvm-19/lib/libLLVM-19.so"]
-NAMES = {"murk-path": "murk path", "murk-photon": "murk photon", "murk-march": "murk marcher (0 photons)", "llvm": "Mitsuba llvm_ad_rgb",
+NAMES = {"murk-path": "murk path", "murk-photon": "murk photon (adaptive sampling)", "murk-march": "murk marcher (0 photons)", "llvm": "Mitsuba llvm_ad_rgb",
          "scalar": "Mitsuba scalar_rgb", "vdb_render": "vdb_render"}
 
 
@@ -399,6 +402,7 @@ def bench_scene(name, scene, args, murk, peers, log, sps_only=False):
                         if pred > 1.5 * args.budget or min(p["rmse"] for p in pts) <= (target or 0):
                             continue
                     sets = photon_sets + [f"render.photons.{mp}={int(n * f)}" for mp, n in PHOTON_MAPS.items()]
+                    sets.append(f"render.adaptive.max_spp={PHOTON_ADAPTIVE * s}")
                     r = murk.render(scene, odir / f"photon-{len(pts)}.exr", s, 1000 + len(pts), sets)
                     img = r.pop("img")
                     r.update(f=f, spp=s, rmse=err(img), relmse=relmse(img))
@@ -572,9 +576,12 @@ def report(R):
     B = meta["budget"]
     L.append(f"Produced by `bench/peers/.venv/bin/python bench/peers/run.py{' --quick' if meta['quick'] else ''} --write` "
              f"on {meta['date']}: {meta['machine']}, 1-minute load average {meta['loadavg_start'][0]:.1f} at the start "
-             f"and {meta.get('loadavg_end', [float('nan')])[0]:.1f} at the end (the machine was shared with other jobs), {meta['threads']} threads for every "
+             f"and {meta.get('loadavg_end', [float('nan')])[0]:.1f} at the end (the machine was shared with other jobs when above 1), {meta['threads']} threads for every "
              f"renderer. murk `{meta['murk_version']}` (`{meta['murk']}`), Mitsuba {meta['mitsuba']} `volpath` with its "
-             "default roulette (`rr_depth` 5). Ratios are murk time / peer time: below 1, murk is faster.")
+             "default roulette (`rr_depth` 5) and its default `independent` sampler (murk places a pixel's samples "
+             "at Owen-scrambled Sobol points, stratified; Mitsuba has stratified samplers too, not used here). "
+             f"murk photon renders use adaptive sampling up to {PHOTON_ADAPTIVE}x their spp (`render.adaptive`); "
+             "murk path renders do not. Ratios are murk time / peer time: below 1, murk is faster.")
     L.append("")
     L += targets(R)
     L.append(f"### Samples per second at equal spp")

@@ -335,6 +335,7 @@ PyRenderResult doRender(const PyScene& scene, int threads, bool progress, bool p
   st["photon_lookups"] = s.lookups;
   st["lookup_photons"] = s.lookupPhotons;
   st["cache_lookups"] = s.cacheLookups;
+  st["pixel_samples_max"] = s.maxPixelSamples;
   st["peak_rss_bytes"] = s.peakRssBytes;
   st["media_memory_bytes"] = memoryBytes;
   st["threads"] = s.threads;

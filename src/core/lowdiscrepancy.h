@@ -61,15 +61,18 @@ inline uint32_t permutationElement(uint32_t i, uint32_t n, uint32_t p) {
 
 inline double toUnit(uint32_t v) { return double(v) * 0x1.0p-32; }  // [0, 1)
 
-// Sample `index` of `count` in the 2D set `dim` of pixel `pixelHash`: each
-// set gets its own scramble and its own shuffle of the sample order, so the
-// sets are stratified but not correlated with one another ("padding").
+// Sample `index` in the 2D set `dim` of pixel `pixelHash`: each set gets its
+// own scramble and its own shuffle of the sample order, so the sets are
+// stratified but not correlated with one another ("padding"). Samples come
+// in blocks [start, start + count) (one block of spp; adaptive sampling adds
+// doubling blocks [n, 2n), each a net of its own): the shuffle stays inside
+// the block, so every block is stratified in every set.
 struct PixelSample {
   uint64_t pixelHash = 0;
-  uint32_t index = 0, count = 1;
+  uint32_t index = 0, count = 1, start = 0;
   void get2D(uint32_t dim, double* u0, double* u1) const {
-    const uint64_t h = hashValues(pixelHash, 0x736f626fULL, dim);
-    const uint32_t i = dim == 0 ? index : permutationElement(index, count, uint32_t(h >> 32));
+    const uint64_t h = hashValues(pixelHash, 0x736f626fULL, dim, start);
+    const uint32_t i = dim == 0 ? index : start + permutationElement(index - start, count, uint32_t(h >> 32));
     *u0 = toUnit(owenScramble(sobol0(i), uint32_t(h)));
     *u1 = toUnit(owenScramble(sobol1(i), uint32_t(h >> 32) ^ 0x9e3779b9u));
   }

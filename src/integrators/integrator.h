@@ -25,6 +25,7 @@ struct ThreadState {
   // Photon integrator: ray-marcher steps and photon lookups.
   uint64_t marchRays = 0, marchSteps = 0, marchMaxSteps = 0, marchRejected = 0;
   uint64_t lookups = 0, lookupPhotons = 0, cacheLookups = 0;
+  uint64_t pixelSamples = 0, maxPixelSamples = 0;  // camera samples taken (the render loop's)
 };
 
 // The split of radiance into passes (docs/pipeline.md). Every contribution

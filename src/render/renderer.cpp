@@ -8,6 +8,7 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include "core/error.h"
 #include "core/lowdiscrepancy.h"
 #include "core/progress.h"
 #include "integrators/integrator.h"
@@ -35,8 +36,25 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
 
   const Camera& cam = *scene.camera;
   const int W = cam.width(), H = cam.height();
-  const int spp = scene.desc.render.spp;
-  const uint64_t seed = scene.desc.render.seed;
+  const RenderDesc& rd = scene.desc.render;
+  const int spp = rd.spp;
+  const uint64_t seed = rd.seed;
+  // Adaptive sampling: doubling rounds from spp to maxSpp while the standard
+  // error of a pixel's mean luminance exceeds threshold x max(mean, kFloor).
+  // A pixel whose first spp samples all missed a thin feature (a small
+  // light's edge) sees no variance of its own, so a first extra round also
+  // goes to every neighbour of a pixel that needs one. Decisions depend on
+  // the pixel and its 3x3 neighbourhood's first spp samples only: images
+  // are independent of threads, and crops render a one-pixel margin.
+  // Stopping on an estimated variance is slightly biased (a pixel whose
+  // samples happen to agree stops early), as in any renderer that does it.
+  const int maxSpp = rd.adaptive ? std::max(spp, rd.adaptiveMaxSpp ? *rd.adaptiveMaxSpp : 16 * spp) : spp;
+  auto needsMore = [&](int n, double lum, double lum2) {
+    constexpr double kFloor = 0.05;
+    if (n < 2) return true;
+    const double mean = lum / n, var = std::max(0.0, (lum2 - lum * lum / n) / (n - 1));
+    return std::sqrt(var / n) > rd.adaptiveThreshold * std::max(mean, kFloor);
+  };
   Image& img = res.image;
   img.width = W;
   img.height = H;
@@ -51,62 +69,114 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
   const int cx1 = opt.crop[2] < 0 ? W : std::min(W, opt.crop[2]), cy1 = opt.crop[3] < 0 ? H : std::min(H, opt.crop[3]);
   constexpr int kTile = 16;
   const int tilesX = (W + kTile - 1) / kTile, tilesY = (H + kTile - 1) / kTile;
-  Progress progress(uint64_t(tilesX) * tilesY, opt.progress, "render");
+  Progress progress(uint64_t(tilesX) * tilesY * (rd.adaptive ? 2 : 1), opt.progress, "render");
   tbb::enumerable_thread_specific<ThreadState> states([&] {
     ThreadState ts;
     ts.media = scene.media.makeContext();
     return ts;
   });
 
-  arena.execute([&] {
-    tbb::parallel_for(tbb::blocked_range<int>(0, tilesX * tilesY, 1), [&](const tbb::blocked_range<int>& range) {
-      ThreadState& ts = states.local();
-      for (int tile = range.begin(); tile != range.end(); ++tile) {
-        if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) return;
-        const int x0 = (tile % tilesX) * kTile, y0 = (tile / tilesX) * kTile;
-        for (int y = std::max(y0, cy0); y < std::min({H, y0 + kTile, cy1}); ++y)
-          for (int x = std::max(x0, cx0); x < std::min({W, x0 + kTile, cx1}); ++x) {
-            if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) return;
-            const uint64_t pixelHash = hashValues(seed, uint64_t(y) * W + x, 0x70697865ULL);
-            double sum[3] = {0, 0, 0}, alpha = 0, depthSum = 0;
-            int depthCount = 0;
-            RGB passSum[kPassCount];
-            for (int s = 0; s < spp; ++s) {
-              RNG rng(hashValues(seed, uint64_t(y) * W + x, uint64_t(s)));
-              PixelSample ps{pixelHash, uint32_t(s), uint32_t(spp)};
-              double jx, jy;
-              ps.get2D(0, &jx, &jy);
-              PathSamples samples(ps, rng);
-              const RadianceSample r = integrator.Li(cam.generate(x + jx, y + jy), samples, rng, ts);
-              if (!r.L.isFinite()) { ++ts.nanSamples; continue; }
-              for (int c = 0; c < 3; ++c) sum[c] += r.L[c];
-              alpha += r.alpha;
-              if (opt.passes) {
-                for (int p = 0; p < kPassCount; ++p) passSum[p] += r.pass[p];
-                if (r.depth >= 0) { depthSum += r.depth; ++depthCount; }
-              }
-            }
-            float* px = img.pixel(x, y);
-            for (int c = 0; c < 3; ++c) px[c] = float(sum[c] / spp);
-            const size_t pi = size_t(y) * W + x;
-            img.alpha[pi] = float(alpha / spp);
-            if (opt.passes) {
-              for (int p = 0; p < kPassCount; ++p)
-                for (int c = 0; c < 3; ++c) img.layers[p].data[pi * 3 + c] = float(passSum[p][c] / spp);
-              // Mean over the samples that met something; 0 where none did.
-              img.layers[kPassCount].data[pi] = depthCount ? float(depthSum / depthCount) : 0.0f;
-            }
-          }
-        progress.add(1);
+  // One pixel's running sums.
+  struct PixelSums {
+    double L[3] = {0, 0, 0}, alpha = 0, depth = 0, lum = 0, lum2 = 0;
+    int depthCount = 0, n = 0;
+    RGB pass[kPassCount];
+  };
+  // Samples [s0, s0 + count) of pixel (x, y): one block of the pixel's sets.
+  auto sample = [&](int x, int y, int s0, int count, PixelSums& acc, ThreadState& ts) {
+    const uint64_t pixelHash = hashValues(seed, uint64_t(y) * W + x, 0x70697865ULL);
+    for (int s = s0; s < s0 + count; ++s) {
+      RNG rng(hashValues(seed, uint64_t(y) * W + x, uint64_t(s)));
+      PixelSample ps{pixelHash, uint32_t(s), uint32_t(count), uint32_t(s0)};
+      double jx, jy;
+      ps.get2D(0, &jx, &jy);
+      PathSamples samples(ps, rng);
+      const RadianceSample r = integrator.Li(cam.generate(x + jx, y + jy), samples, rng, ts);
+      if (!r.L.isFinite()) { ++ts.nanSamples; continue; }
+      for (int c = 0; c < 3; ++c) acc.L[c] += r.L[c];
+      const double l = r.L.luminance();
+      acc.lum += l, acc.lum2 += l * l;
+      acc.alpha += r.alpha;
+      if (opt.passes) {
+        for (int p = 0; p < kPassCount; ++p) acc.pass[p] += r.pass[p];
+        if (r.depth >= 0) { acc.depth += r.depth; ++acc.depthCount; }
       }
+    }
+    acc.n += count;
+    ts.pixelSamples += uint64_t(count);
+  };
+  auto store = [&](int x, int y, const PixelSums& acc, ThreadState& ts) {
+    const double n = std::max(1, acc.n);
+    ts.maxPixelSamples = std::max(ts.maxPixelSamples, uint64_t(acc.n));
+    float* px = img.pixel(x, y);
+    for (int c = 0; c < 3; ++c) px[c] = float(acc.L[c] / n);
+    const size_t pi = size_t(y) * W + x;
+    img.alpha[pi] = float(acc.alpha / n);
+    if (opt.passes) {
+      for (int p = 0; p < kPassCount; ++p)
+        for (int c = 0; c < 3; ++c) img.layers[p].data[pi * 3 + c] = float(acc.pass[p][c] / n);
+      // Mean over the samples that met something; 0 where none did.
+      img.layers[kPassCount].data[pi] = acc.depthCount ? float(acc.depth / acc.depthCount) : 0.0f;
+    }
+  };
+  // Calls f(x, y, ts) for every pixel of [x0, x1) x [y0, y1), tile by tile.
+  auto forPixels = [&](int x0, int y0, int x1, int y1, const auto& f) {
+    arena.execute([&] {
+      tbb::parallel_for(tbb::blocked_range<int>(0, tilesX * tilesY, 1), [&](const tbb::blocked_range<int>& range) {
+        ThreadState& ts = states.local();
+        for (int tile = range.begin(); tile != range.end(); ++tile) {
+          if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) return;
+          const int tx = (tile % tilesX) * kTile, ty = (tile / tilesX) * kTile;
+          for (int y = std::max(ty, y0); y < std::min({H, ty + kTile, y1}); ++y)
+            for (int x = std::max(tx, x0); x < std::min({W, tx + kTile, x1}); ++x) {
+              if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) return;
+              f(x, y, ts);
+            }
+          progress.add(1);
+        }
+      });
     });
-  });
+  };
+
+  if (!rd.adaptive) {
+    forPixels(cx0, cy0, cx1, cy1, [&](int x, int y, ThreadState& ts) {
+      PixelSums acc;
+      sample(x, y, 0, spp, acc, ts);
+      store(x, y, acc, ts);
+    });
+  } else {
+    // Round one over the crop and its margin, kept whole; then each pixel
+    // of the crop continues on its own.
+    const int mx0 = std::max(0, cx0 - 1), my0 = std::max(0, cy0 - 1);
+    const int mx1 = std::min(W, cx1 + 1), my1 = std::min(H, cy1 + 1);
+    const int mw = std::max(0, mx1 - mx0);
+    std::vector<PixelSums> first(size_t(mw) * std::max(0, my1 - my0));
+    auto at = [&](int x, int y) -> PixelSums& { return first[size_t(y - my0) * mw + (x - mx0)]; };
+    forPixels(mx0, my0, mx1, my1, [&](int x, int y, ThreadState& ts) { sample(x, y, 0, spp, at(x, y), ts); });
+    forPixels(cx0, cy0, cx1, cy1, [&](int x, int y, ThreadState& ts) {
+      PixelSums acc = at(x, y);
+      bool more = needsMore(acc.n, acc.lum, acc.lum2);
+      for (int dy = -1; dy <= 1 && !more; ++dy)
+        for (int dx = -1; dx <= 1 && !more; ++dx) {
+          const int nx = x + dx, ny = y + dy;
+          if (nx < mx0 || nx >= mx1 || ny < my0 || ny >= my1) continue;
+          const PixelSums& nb = at(nx, ny);
+          more = needsMore(nb.n, nb.lum, nb.lum2);
+        }
+      while (more && acc.n < maxSpp) {
+        sample(x, y, acc.n, std::min(acc.n, maxSpp - acc.n), acc, ts);  // doubles the pixel's samples
+        more = needsMore(acc.n, acc.lum, acc.lum2);
+      }
+      store(x, y, acc, ts);
+    });
+  }
   progress.finish();
   if (opt.cancel && opt.cancel->load()) throw Interrupted();
   const auto t2 = std::chrono::steady_clock::now();
   res.stats.renderSeconds = std::chrono::duration<double>(t2 - t1).count();
-  res.stats.samples = uint64_t(std::max(0, cx1 - cx0)) * std::max(0, cy1 - cy0) * spp;
   for (const ThreadState& ts : states) {
+    res.stats.samples += ts.pixelSamples;
+    res.stats.maxPixelSamples = std::max(res.stats.maxPixelSamples, ts.maxPixelSamples);
     res.stats.rays += ts.rays;
     res.stats.cameraPaths += ts.cameraPaths;
     res.stats.scatterEvents += ts.scatterEvents;
@@ -123,6 +193,10 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
   }
   res.stats.peakRssBytes = peakRssBytes();
   res.settings = integrator.effectiveSettings();
+  if (rd.adaptive) {
+    res.settings["adaptive.max_spp"] = std::to_string(maxSpp);
+    res.settings["adaptive.threshold"] = strCat(rd.adaptiveThreshold);
+  }
   res.integratorStats = integrator.statistics();
   return res;
 }

@@ -41,6 +41,7 @@ struct RenderStats {
   uint64_t trackingSteps = 0, flights = 0, nanSamples = 0;
   uint64_t marchRays = 0, marchSteps = 0, marchMaxSteps = 0, marchRejected = 0;
   uint64_t lookups = 0, lookupPhotons = 0, cacheLookups = 0;
+  uint64_t maxPixelSamples = 0;  // adaptive sampling: the most any pixel took
   size_t peakRssBytes = 0;
   int threads = 1;
 };

@@ -90,6 +90,11 @@ struct RenderDesc {
   std::optional<double> marchStep, marchMinStep, marchMaxStep, marchTolerance;
   std::optional<int> marchShadowRays;  // extension: render.march.shadow_rays
   std::string volumeDirect = "explicit";  // "explicit" | "photons"
+  // Extension: render.adaptive. Pixels whose mean is still uncertain get
+  // more samples, in doubling rounds from spp up to adaptiveMaxSpp.
+  bool adaptive = false;
+  std::optional<int> adaptiveMaxSpp;  // default 16 x spp
+  double adaptiveThreshold = 0.05;
 };
 
 struct SceneDesc {

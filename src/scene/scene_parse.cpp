@@ -814,6 +814,13 @@ RenderDesc parseRender(const Value& v) {
     fg.finish();
   }
   if (auto x = o.optional("resample")) r.resample = x->boolean();
+  if (auto x = o.optional("adaptive")) {
+    Object a = x->object();
+    r.adaptive = true;
+    if (auto n = a.optional("max_spp")) r.adaptiveMaxSpp = n->intIn(1);
+    if (auto t = a.optional("threshold")) r.adaptiveThreshold = t->number(Range::above(0));
+    a.finish();
+  }
   if (auto x = o.optional("march")) {
     Object m = x->object();
     if (auto mode = m.optional("mode")) r.marchMode = mode->oneOf({"adaptive", "fixed"});

@@ -171,6 +171,12 @@ void renderFrame(const SceneDesc& desc, const RenderJob& job, const std::string&
     std::snprintf(line, sizeof line, "  samples        %llu (%.3g samples/s on %d threads)\n",
                   (unsigned long long)s.samples, s.samples / std::max(1e-9, s.renderSeconds), s.threads);
     o << line;
+    if (scene->desc.render.adaptive) {
+      const double pixels = double(std::max<size_t>(1, res.image.rgb.size() / 3));
+      std::snprintf(line, sizeof line, "  adaptive       mean %.1f samples per pixel (image), max %llu\n",
+                    double(s.samples) / pixels, (unsigned long long)s.maxPixelSamples);
+      o << line;
+    }
     std::snprintf(line, sizeof line, "  rays traced    %llu (%.3g per sample)\n", (unsigned long long)s.rays,
                   double(s.rays) / std::max<uint64_t>(1, s.samples));
     o << line;
@@ -190,7 +196,7 @@ void renderFrame(const SceneDesc& desc, const RenderJob& job, const std::string&
       o << line;
     }
     if (s.cacheLookups) {
-      std::snprintf(line, sizeof line, "  cache lookups  %llu (volume radiance cache)\n", (unsigned long long)s.cacheLookups);
+      std::snprintf(line, sizeof line, "  cache lookups  %llu (radiance and irradiance caches)\n", (unsigned long long)s.cacheLookups);
       o << line;
     }
     for (const auto& [k, v] : res.integratorStats) o << "  " << k << " = " << v << "\n";

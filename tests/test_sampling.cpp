@@ -432,6 +432,23 @@ TEST(PixelSamples, UniformOverPixelsChi2) {
   }
 }
 
+// Adaptive rounds add blocks [n, 2n): each block is a net of its own in
+// every set, so the added samples are stratified too.
+TEST(PixelSamples, DoublingBlocksAreNets) {
+  for (uint32_t dim : {0u, 3u}) {
+    for (uint32_t n : {8u, 16u}) {
+      std::vector<int> count(n, 0);
+      for (uint32_t i = n; i < 2 * n; ++i) {
+        PixelSample ps{42, i, n, n};
+        double u0, u1;
+        ps.get2D(dim, &u0, &u1);
+        ++count[size_t(u0 * 4) * (n / 4) + size_t(u1 * (n / 4))];  // 4 x n/4 intervals
+      }
+      for (int c : count) ASSERT_EQ(c, 1) << "dim " << dim << " block [" << n << ", " << 2 * n << ")";
+    }
+  }
+}
+
 TEST(PixelSamples, PermutationIsABijection) {
   for (uint32_t n : {1u, 2u, 7u, 16u, 100u}) {
     std::vector<int> seen(n, 0);

@@ -68,7 +68,9 @@ SPS_SPP = 16        # equal-spp comparison at most this spp ...
 SPS_SECONDS = 12    # ... and at most about this long for the slowest renderer
 LEVELS = [1 / 64, 1 / 16, 1 / 4, 1]
 # Photon ladder per level: (multiple of murk's default photon budgets, spp).
-PHOTON_LADDER = [[(0.5, 1)], [(1, 4)], [(1, 16)], [(2, 32), (4, 64)]]
+# Photons and spp both: the cloud's error floor is the maps' noise (more
+# photons), the Cornell room's and the fog's the light's edge (more spp).
+PHOTON_LADDER = [[(0.5, 1)], [(1, 4)], [(2, 4), (1, 16)], [(4, 4), (4, 16), (16, 16)]]
 # The photon integrator's camera pass with adaptive sampling up to this
 # multiple of the ladder's spp (render.adaptive; a murk extension).
 PHOTON_ADAPTIVE = 16
@@ -577,11 +579,14 @@ def report(R):
     L.append(f"Produced by `bench/peers/.venv/bin/python bench/peers/run.py{' --quick' if meta['quick'] else ''} --write` "
              f"on {meta['date']}: {meta['machine']}, 1-minute load average {meta['loadavg_start'][0]:.1f} at the start "
              f"and {meta.get('loadavg_end', [float('nan')])[0]:.1f} at the end (the machine was shared with other jobs when above 1), {meta['threads']} threads for every "
-             f"renderer. murk `{meta['murk_version']}` (`{meta['murk']}`), Mitsuba {meta['mitsuba']} `volpath` with its "
+             f"renderer. murk `{meta['murk_version']}` (`{meta['murk']}`, commit {meta.get('murk_commit', '?')}), Mitsuba {meta['mitsuba']} `volpath` with its "
              "default roulette (`rr_depth` 5) and its default `independent` sampler (murk places a pixel's samples "
              "at Owen-scrambled Sobol points, stratified; Mitsuba has stratified samplers too, not used here). "
              f"murk photon renders use adaptive sampling up to {PHOTON_ADAPTIVE}x their spp (`render.adaptive`); "
-             "murk path renders do not. Ratios are murk time / peer time: below 1, murk is faster.")
+             "murk path renders do not. Ratios are murk time / peer time: below 1, murk is faster."
+             + "".join(f" Re-run separately with the same build on {rr['date']}: {rr['scenes']} (load average "
+                       f"{rr['loadavg_start'][0]:.1f} at the start, {rr.get('loadavg_end', [float('nan')])[0]:.1f} "
+                       "at the end)." for rr in meta.get("reruns", [])))
     L.append("")
     L += targets(R)
     L.append(f"### Samples per second at equal spp")
@@ -744,6 +749,18 @@ def write_docs(R):
     print(f"wrote {doc} and {img} ({img.stat().st_size // 1024} KB)")
 
 
+def git_commit():
+    """The source tree's commit (with '+changes' if it has uncommitted edits), or '?'."""
+    try:
+        h = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                           check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True).stdout.strip()
+        return h + ("+changes" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "?"
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--murk", default=str(ROOT / "build" / "tools" / "murk"), help="murk binary (default build/tools/murk)")
@@ -755,6 +772,8 @@ def main():
     ap.add_argument("--no-vdb", action="store_true", help="skip vdb_render")
     ap.add_argument("--write", action="store_true", help="update docs/performance.md and docs/images/")
     ap.add_argument("--report", action="store_true", help="only rebuild the docs from out/results.json")
+    ap.add_argument("--merge", action="store_true",
+                    help="keep the other scenes (and vdb_render) of out/results.json; re-run only --scenes")
     args = ap.parse_args()
     results_path = OUT / ("results-quick.json" if args.quick else "results.json")
     if args.report:
@@ -783,9 +802,14 @@ def main():
         logf.flush()
 
     R = {"meta": {"machine": machine(), "date": f"{datetime.date.today()}", "murk": os.path.relpath(args.murk, ROOT),
-                  "murk_version": murk.version, "mitsuba": mi.__version__, "threads": args.threads,
+                  "murk_version": murk.version, "murk_commit": git_commit(), "mitsuba": mi.__version__,
+                  "threads": args.threads,
                   "budget": args.budget, "quick": args.quick, "loadavg_start": list(os.getloadavg())},
          "scenes": {}}
+    if args.merge and results_path.exists():
+        R = json.load(open(results_path))
+        R["meta"].setdefault("reruns", []).append({"scenes": args.scenes, "date": f"{datetime.date.today()}",
+                                                    "loadavg_start": list(os.getloadavg())})
     t0 = time.time()
     for name in [n for n in args.scenes.split(",") if n]:
         if name not in SCENES:
@@ -797,11 +821,14 @@ def main():
             R["timing_only"] = {"cloud-hg": bench_scene("cloud-hg", hg, args, murk, peers, log, sps_only=True)}
     if not args.no_vdb:
         R["vdb"] = bench_vdb_render(args, murk, log)
-    R["meta"]["loadavg_end"] = list(os.getloadavg())
-    R["meta"]["seconds"] = time.time() - t0
+    if args.merge and R["meta"].get("reruns"):
+        R["meta"]["reruns"][-1]["loadavg_end"] = list(os.getloadavg())
+    else:
+        R["meta"]["loadavg_end"] = list(os.getloadavg())
+        R["meta"]["seconds"] = time.time() - t0
     analyse(R)
     json.dump(R, open(results_path, "w"), indent=1)
-    log(f"done in {R['meta']['seconds'] / 60:.1f} min; results in {results_path}")
+    log(f"done in {(time.time() - t0) / 60:.1f} min; results in {results_path}")
     print(report(R))
     if args.write:
         write_docs(R)

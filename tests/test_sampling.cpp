@@ -449,6 +449,21 @@ TEST(PixelSamples, DoublingBlocksAreNets) {
   }
 }
 
+// The fast path (scrambling in the reversed domain) equals the textbook one.
+TEST(PixelSamples, ReversedDomainMatchesTheDefinition) {
+  RNG rng(9);
+  for (uint32_t i = 0; i < 5000; ++i) {
+    ASSERT_EQ(reverseBits32(sobol1Reversed(i)), sobol1(i)) << i;
+    const uint32_t seed = rng.next(), v = rng.next();
+    ASSERT_EQ(reverseBits32(owenScrambleReversed(reverseBits32(v), seed)), owenScramble(v, seed));
+  }
+  // Sobol's second dimension, in index order: 1/2, 3/4, 1/4, 5/8.
+  EXPECT_EQ(sobol1(1), 0x80000000u);
+  EXPECT_EQ(sobol1(2), 0xc0000000u);
+  EXPECT_EQ(sobol1(3), 0x40000000u);
+  EXPECT_EQ(sobol1(4), 0xa0000000u);
+}
+
 TEST(PixelSamples, PermutationIsABijection) {
   for (uint32_t n : {1u, 2u, 7u, 16u, 100u}) {
     std::vector<int> seen(n, 0);

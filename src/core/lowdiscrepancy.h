@@ -31,17 +31,29 @@ inline uint32_t sobol1(uint32_t i) {
   return r;
 }
 
+// Sobol dimension 1 with its bits reversed (the generator reversed too), so
+// that scrambling, which works on reversed values, needs no reversal first.
+inline uint32_t sobol1Reversed(uint32_t i) {
+  uint32_t r = 0;
+  for (uint32_t v = 1; i; i >>= 1, v ^= v << 1)
+    if (i & 1) r ^= v;
+  return r;
+}
+
 // Nested uniform (Owen) scrambling by a hash on the bit-reversed value
 // (Laine & Karras 2011 as refined by pbrt-v4's FastOwenScrambler): each bit
-// is flipped by a function of the bits above it only.
-inline uint32_t owenScramble(uint32_t v, uint32_t seed) {
-  v = reverseBits32(v);
+// is flipped by a function of the bits above it only. Takes and returns
+// reversed values.
+inline uint32_t owenScrambleReversed(uint32_t v, uint32_t seed) {
   v ^= v * 0x3d20adeau;
   v += seed;
   v *= (seed >> 16) | 1u;
   v ^= v * 0x05526c56u;
   v ^= v * 0x53a22864u;
-  return reverseBits32(v);
+  return v;
+}
+inline uint32_t owenScramble(uint32_t v, uint32_t seed) {
+  return reverseBits32(owenScrambleReversed(reverseBits32(v), seed));
 }
 
 // A random permutation of [0, n) evaluated at i without tables (Kensler
@@ -71,10 +83,11 @@ struct PixelSample {
   uint64_t pixelHash = 0;
   uint32_t index = 0, count = 1, start = 0;
   void get2D(uint32_t dim, double* u0, double* u1) const {
-    const uint64_t h = hashValues(pixelHash, 0x736f626fULL, dim, start);
+    const uint64_t h = mix64(pixelHash ^ mix64((uint64_t(dim) << 32 | start) ^ 0x736f626f2d736574ULL));
     const uint32_t i = dim == 0 ? index : start + permutationElement(index - start, count, uint32_t(h >> 32));
-    *u0 = toUnit(owenScramble(sobol0(i), uint32_t(h)));
-    *u1 = toUnit(owenScramble(sobol1(i), uint32_t(h >> 32) ^ 0x9e3779b9u));
+    // sobol0(i) reversed is i itself.
+    *u0 = toUnit(reverseBits32(owenScrambleReversed(i, uint32_t(h))));
+    *u1 = toUnit(reverseBits32(owenScrambleReversed(sobol1Reversed(i), uint32_t(h >> 32) ^ 0x9e3779b9u)));
   }
 };
 

@@ -9,7 +9,7 @@ MajorantIterator::MajorantIterator(const MediaSystem& media, const Ray& r, doubl
   for (int i = 0; i < n_; ++i) {
     new (&slots_[i].cursor) SegmentCursor();
     media_.medium(i).beginSegments(r, 0.0, tMax, &slots_[i].cursor);
-    valid_[i] = media_.medium(i).nextSegment(&slots_[i].cursor, ctx.states[i].get(), &cur_[i]);
+    valid_[i] = media_.medium(i).nextSegment(&slots_[i].cursor, ctx.states[i].get(), &cur_[i].s);
   }
 }
 
@@ -19,9 +19,9 @@ bool MajorantIterator::next(MajorantSegment* out) {
     double end = tMax_, start = kInfinity;
     bool any = false;
     for (int i = 0; i < n_; ++i) {
-      while (valid_[i] && cur_[i].t1 <= t_)
-        valid_[i] = media_.medium(i).nextSegment(&slots_[i].cursor, ctx_.states[i].get(), &cur_[i]);
-      if (valid_[i]) { any = true; start = std::min(start, std::max(t_, cur_[i].t0)); }
+      while (valid_[i] && cur_[i].s.t1 <= t_)
+        valid_[i] = media_.medium(i).nextSegment(&slots_[i].cursor, ctx_.states[i].get(), &cur_[i].s);
+      if (valid_[i]) { any = true; start = std::min(start, std::max(t_, cur_[i].s.t0)); }
     }
     if (!any) return false;
     t_ = start;  // skip the gap where no medium has a piece
@@ -30,11 +30,11 @@ bool MajorantIterator::next(MajorantSegment* out) {
     bool exact = true;
     for (int i = 0; i < n_; ++i) {
       if (!valid_[i]) continue;
-      if (cur_[i].t0 > t_) { end = std::min(end, cur_[i].t0); continue; }
-      end = std::min(end, cur_[i].t1);
-      maj += cur_[i].sigmaMaj;
-      exact = exact && cur_[i].exact;
-      sigmaT += cur_[i].sigmaT;
+      if (cur_[i].s.t0 > t_) { end = std::min(end, cur_[i].s.t0); continue; }
+      end = std::min(end, cur_[i].s.t1);
+      maj += cur_[i].s.sigmaMaj;
+      exact = exact && cur_[i].s.exact;
+      sigmaT += cur_[i].s.sigmaT;
     }
     out->t0 = t_;
     out->t1 = end;

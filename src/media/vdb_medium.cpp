@@ -126,6 +126,7 @@ class VdbMedium final : public Medium {
         out->t1 = tExit;
         out->sigmaMaj = double(maj) * sigmaTMax_;
         out->exact = false;
+        out->sigmaT = RGB(0.0);
         return true;
       }
     }

@@ -584,7 +584,7 @@ def report(R):
              "at Owen-scrambled Sobol points, stratified; Mitsuba has stratified samplers too, not used here). "
              f"murk photon renders use adaptive sampling up to {PHOTON_ADAPTIVE}x their spp (`render.adaptive`); "
              "murk path renders do not. Ratios are murk time / peer time: below 1, murk is faster."
-             + "".join(f" Re-run separately with the same build on {rr['date']}: {rr['scenes']} (load average "
+             + "".join(f" Re-run separately on {rr['date']} with commit {rr.get('murk_commit', '?')}: {rr['scenes']} (load average "
                        f"{rr['loadavg_start'][0]:.1f} at the start, {rr.get('loadavg_end', [float('nan')])[0]:.1f} "
                        "at the end)." for rr in meta.get("reruns", [])))
     L.append("")
@@ -809,7 +809,7 @@ def main():
     if args.merge and results_path.exists():
         R = json.load(open(results_path))
         R["meta"].setdefault("reruns", []).append({"scenes": args.scenes, "date": f"{datetime.date.today()}",
-                                                    "loadavg_start": list(os.getloadavg())})
+                                                    "murk_commit": git_commit(), "loadavg_start": list(os.getloadavg())})
     t0 = time.time()
     for name in [n for n in args.scenes.split(",") if n]:
         if name not in SCENES:

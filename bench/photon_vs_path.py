@@ -21,6 +21,7 @@ which only spp resolves; relMSE weighs every pixel by its own brightness.
 """
 import argparse
 import json
+import math
 import os
 import pathlib
 import resource
@@ -61,16 +62,28 @@ def compare(a, b):
 
 def bench_scene(name, res, args, out):
     scene = ROOT / "scenes" / f"{name}.json"
+    if res is None:  # the scene's own resolution
+        res = json.loads(scene.read_text())["camera"]["resolution"]
     sres = f"camera.resolution=[{res[0]},{res[1]}]"
-    ref = out / f"{name}-ref.exr"
-    _, txt = run([MURK, "reference", str(scene), "--spp", str(args.ref_spp), "--cache", str(out / "refs"),
-                  "--threads", str(args.threads), "-o", str(ref), "--set", sres, "-q"])
-    noise = json.loads(txt.strip().splitlines()[-1])["noise_rmse"] if txt.strip() else float("nan")
+    ref = out / f"{name}-{res[0]}x{res[1]}-ref.exr"
+    ref_spp = args.ref_spp_by_scene.get(name, args.ref_spp)
+    if name in args.ref_file:  # a given reference (e.g. Mitsuba's, converted), with its noise RMSE
+        path, noise = args.ref_file[name]
+        ref, ref_spp = pathlib.Path(path), f"given ({path})"
+    else:
+        _, txt = run([MURK, "reference", str(scene), "--spp", str(ref_spp), "--cache", str(args.refs or out / "refs"),
+                      "--threads", str(args.threads), "-o", str(ref), "--set", sres, "-q"])
+        noise = json.loads(txt.strip().splitlines()[-1])["noise_rmse"] if txt.strip() else 0.0
+
+    def corrected(m):  # the reference's own noise is in every MSE: take it out (as bench/peers/run.py)
+        m["rmse_raw"] = m["rmse"]
+        m["rmse"] = math.sqrt(max(m["rmse"] ** 2 - noise ** 2, 1e-30))
+        return m
     rows, fit = [], []
     for spp in args.path_spp:
         img = out / f"{name}-path-{spp}.exr"
         t = render(scene, img, [sres, "render.integrator=\"path\"", f"render.spp={spp}", "render.seed=1"], args.threads)
-        m = compare(img, ref)
+        m = corrected(compare(img, ref))
         fit.append((t, m["rmse"] ** 2, m["relmse"]))
         rows.append((f"path {spp} spp", t, m))
     # time = a + b / E, least squares in (1/E, time), for E = MSE and relMSE
@@ -84,13 +97,14 @@ def bench_scene(name, res, args, out):
         img = out / f"{name}-photon-{spp}.exr"
         t = render(scene, img, [sres, "render.integrator=\"photon\"", f"render.spp={spp}", "render.seed=1"] + args.set,
                    args.threads)
-        rows.append((f"photon {spp} spp", t, compare(img, ref)))
+        rows.append((f"photon {spp} spp", t, corrected(compare(img, ref))))
     for spp in args.adaptive_spp:  # adaptive sampling up to 16x
         img = out / f"{name}-photon-{spp}-adaptive.exr"
         t = render(scene, img, [sres, "render.integrator=\"photon\"", f"render.spp={spp}", "render.seed=1",
                                 f"render.adaptive.max_spp={16 * spp}"] + args.set, args.threads)
-        rows.append((f"photon {spp} spp, adaptive to {16 * spp}", t, compare(img, ref)))
-    print(f"\n### {name} ({res[0]}x{res[1]}; reference path {args.ref_spp} spp, its noise RMSE {noise:.3g}; "
+        rows.append((f"photon {spp} spp, adaptive to {16 * spp}", t, corrected(compare(img, ref))))
+    print(f"\n### {name} ({res[0]}x{res[1]}; reference path {ref_spp} spp, its noise RMSE {noise:.3g}, "
+          "subtracted from every RMSE (relMSE is raw); "
           f"path fit: t = {a_mse:.2f} s + {b_mse:.3g} / MSE)\n")
     print("| render | CPU s | RMSE | relMSE | SSIM | mean / ref | path s at this RMSE | photon / path | "
           "path s at this relMSE | photon / path |")
@@ -109,6 +123,11 @@ def main():
     ap.add_argument("--scene", action="append", help="scene name in scenes/ (default: cloud, cornell-smoke, fog-glass)")
     ap.add_argument("--resolution", type=int, nargs=2)
     ap.add_argument("--ref-spp", type=int, default=4096)
+    ap.add_argument("--native", action="store_true",
+                    help="each scene at its own resolution; references at 1024 spp (Cornell 512), the peers bench's")
+    ap.add_argument("--refs", help="reference cache folder (default out/pvp/refs)")
+    ap.add_argument("--ref-file", action="append", default=[], metavar="SCENE=EXR:NOISE",
+                    help="use this reference image (and its noise RMSE) for SCENE instead of murk reference")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--path-spp", type=int, nargs="+", default=[4, 16, 64])
     ap.add_argument("--photon-spp", type=int, nargs="+", default=[1, 4])
@@ -119,6 +138,12 @@ def main():
     out = ROOT / "out" / "pvp"
     out.mkdir(parents=True, exist_ok=True)
     scenes = [(s, dict(SCENES).get(s, [160, 120])) for s in args.scene] if args.scene else SCENES
+    args.ref_spp_by_scene = {}
+    args.ref_file = {k: (v.rsplit(":", 1)[0], float(v.rsplit(":", 1)[1]))
+                     for k, v in (r.split("=", 1) for r in args.ref_file)}
+    if args.native:
+        scenes = [(s, None) for s, _ in scenes]
+        args.ref_spp_by_scene = {"cloud": 1024, "cornell-smoke": 512, "fog-glass": 1024}
     cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), "?")
     print(f"murk {MURK}; {cpu}, {os.cpu_count()} hardware threads, {args.threads} render threads; "
           f"load average at start {os.getloadavg()[0]:.1f}")

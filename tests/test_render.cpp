@@ -369,6 +369,8 @@ TEST(Adaptive, EdgePixelsGetTheSamplesAndTheImageStaysDeterministic) {
   // A crop through the light's edge renders its pixels exactly as the whole image.
   const int crop[4] = {5, 7, 13, 19};
   const RenderResult part = renderJson(json(8, adaptive), dir, 2, crop);
+  EXPECT_GE(part.stats.samples, uint64_t(8 * 8 * 12)) << "the crop's own samples";
+  EXPECT_LT(part.stats.samples, ad.stats.samples) << "the margin's samples are not counted";
   for (int y = 0; y < 24; ++y)
     for (int x = 0; x < 24; ++x) {
       const bool inside = x >= crop[0] && x < crop[2] && y >= crop[1] && y < crop[3];

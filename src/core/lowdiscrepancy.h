@@ -84,7 +84,7 @@ struct PixelSample {
   uint32_t index = 0, count = 1, start = 0;
   void get2D(uint32_t dim, double* u0, double* u1) const {
     const uint64_t h = mix64(pixelHash ^ mix64((uint64_t(dim) << 32 | start) ^ 0x736f626f2d736574ULL));
-    const uint32_t i = dim == 0 ? index : start + permutationElement(index - start, count, uint32_t(h >> 32));
+    const uint32_t i = dim == 0 ? index : start + permutationElement(index - start, count, uint32_t(mix64(h + 0x9e3779b97f4a7c15ULL)));
     // sobol0(i) reversed is i itself.
     *u0 = toUnit(reverseBits32(owenScrambleReversed(i, uint32_t(h))));
     *u1 = toUnit(reverseBits32(owenScrambleReversed(sobol1Reversed(i), uint32_t(h >> 32) ^ 0x9e3779b9u)));

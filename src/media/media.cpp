@@ -8,6 +8,7 @@ MajorantIterator::MajorantIterator(const MediaSystem& media, const Ray& r, doubl
     : media_(media), ctx_(ctx), n_(int(media.size())), tMax_(tMax) {
   for (int i = 0; i < n_; ++i) {
     new (&slots_[i].cursor) SegmentCursor();
+    new (&cur_[i].s) MajorantSegment();
     media_.medium(i).beginSegments(r, 0.0, tMax, &slots_[i].cursor);
     valid_[i] = media_.medium(i).nextSegment(&slots_[i].cursor, ctx.states[i].get(), &cur_[i].s);
   }

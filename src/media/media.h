@@ -70,7 +70,7 @@ class MajorantIterator {
   };
   union Segment {
     Segment() {}
-    MajorantSegment s;  // written by nextSegment before it is read
+    MajorantSegment s;  // constructed for the first n_ slots only
   };
   Slot slots_[kMaxMedia];
   Segment cur_[kMaxMedia];

@@ -83,7 +83,8 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
     RGB pass[kPassCount];
   };
   // Samples [s0, s0 + count) of pixel (x, y): one block of the pixel's sets.
-  auto sample = [&](int x, int y, int s0, int count, PixelSums& acc, ThreadState& ts) {
+  // Samples of the adaptive margin around a crop are not counted (not output).
+  auto sample = [&](int x, int y, int s0, int count, PixelSums& acc, ThreadState& ts, bool counted = true) {
     const uint64_t pixelHash = hashValues(seed, uint64_t(y) * W + x, 0x70697865ULL);
     for (int s = s0; s < s0 + count; ++s) {
       RNG rng(hashValues(seed, uint64_t(y) * W + x, uint64_t(s)));
@@ -103,7 +104,7 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
       }
     }
     acc.n += count;
-    ts.pixelSamples += uint64_t(count);
+    if (counted) ts.pixelSamples += uint64_t(count);
   };
   auto store = [&](int x, int y, const PixelSums& acc, ThreadState& ts) {
     const double n = std::max(1, acc.n);
@@ -145,24 +146,48 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
       store(x, y, acc, ts);
     });
   } else {
-    // Round one over the crop and its margin, kept whole; then each pixel
-    // of the crop continues on its own.
+    // Round one over the crop and its margin: the crop's pixels are stored
+    // as for a plain render, and every pixel keeps what the stopping rule
+    // needs (24 bytes; the sums come back from the image, mean x n). Then
+    // each pixel of the crop continues on its own.
+    struct FirstRound {
+      int n = 0, depthCount = 0;
+      double lum = 0, lum2 = 0;
+    };
     const int mx0 = std::max(0, cx0 - 1), my0 = std::max(0, cy0 - 1);
     const int mx1 = std::min(W, cx1 + 1), my1 = std::min(H, cy1 + 1);
     const int mw = std::max(0, mx1 - mx0);
-    std::vector<PixelSums> first(size_t(mw) * std::max(0, my1 - my0));
-    auto at = [&](int x, int y) -> PixelSums& { return first[size_t(y - my0) * mw + (x - mx0)]; };
-    forPixels(mx0, my0, mx1, my1, [&](int x, int y, ThreadState& ts) { sample(x, y, 0, spp, at(x, y), ts); });
+    std::vector<FirstRound> first(size_t(mw) * std::max(0, my1 - my0));
+    auto at = [&](int x, int y) -> FirstRound& { return first[size_t(y - my0) * mw + (x - mx0)]; };
+    auto inCrop = [&](int x, int y) { return x >= cx0 && x < cx1 && y >= cy0 && y < cy1; };
+    forPixels(mx0, my0, mx1, my1, [&](int x, int y, ThreadState& ts) {
+      PixelSums acc;
+      const bool inside = inCrop(x, y);
+      sample(x, y, 0, spp, acc, ts, inside);
+      if (inside) store(x, y, acc, ts);
+      at(x, y) = {acc.n, acc.depthCount, acc.lum, acc.lum2};
+    });
     forPixels(cx0, cy0, cx1, cy1, [&](int x, int y, ThreadState& ts) {
-      PixelSums acc = at(x, y);
-      bool more = needsMore(acc.n, acc.lum, acc.lum2);
+      const FirstRound& f = at(x, y);
+      bool more = needsMore(f.n, f.lum, f.lum2);
       for (int dy = -1; dy <= 1 && !more; ++dy)
         for (int dx = -1; dx <= 1 && !more; ++dx) {
           const int nx = x + dx, ny = y + dy;
           if (nx < mx0 || nx >= mx1 || ny < my0 || ny >= my1) continue;
-          const PixelSums& nb = at(nx, ny);
+          const FirstRound& nb = at(nx, ny);
           more = needsMore(nb.n, nb.lum, nb.lum2);
         }
+      if (!more || f.n >= maxSpp) return;
+      PixelSums acc;  // the first round's sums, from its stored means
+      acc.n = f.n, acc.depthCount = f.depthCount, acc.lum = f.lum, acc.lum2 = f.lum2;
+      const size_t pi = size_t(y) * W + x;
+      for (int c = 0; c < 3; ++c) acc.L[c] = double(img.pixel(x, y)[c]) * f.n;
+      acc.alpha = double(img.alpha[pi]) * f.n;
+      if (opt.passes) {
+        for (int p = 0; p < kPassCount; ++p)
+          for (int c = 0; c < 3; ++c) acc.pass[p][c] = double(img.layers[p].data[pi * 3 + c]) * f.n;
+        acc.depth = double(img.layers[kPassCount].data[pi]) * f.depthCount;
+      }
       while (more && acc.n < maxSpp) {
         sample(x, y, acc.n, std::min(acc.n, maxSpp - acc.n), acc, ts);  // doubles the pixel's samples
         more = needsMore(acc.n, acc.lum, acc.lum2);

@@ -120,8 +120,9 @@ void PhotonIntegrator::preprocess(int threads, bool progress) {
   }
   const auto t1 = std::chrono::steady_clock::now();
   buildSeconds_ = std::chrono::duration<double>(t1 - t0).count();
-  // The global volume maps vary on the kernel's scale: cache their estimate.
-  // The volume caustic map keeps exact lookups (its features are sharp).
+  // The volume maps vary on the kernel's scale: cache their estimate (the
+  // volume caustic map in beam mode, without the support correction, as its
+  // exact gathers).
   tbb::enumerable_thread_specific<std::unique_ptr<MediaContext>> contexts([&] { return scene_.media.makeContext(); });
   const VolumeRadianceCache::SupportFn support = [&](const Vec3& x, double r) {
     return supportFraction(x, r, *contexts.local());

@@ -20,6 +20,7 @@ APT_PACKAGES=(
   libopenvdb-dev libboost-iostreams-dev libembree-dev libopenimageio-dev
   libopenexr-dev libtbb-dev libgtest-dev nlohmann-json3-dev libopenvdb-tools libnanoflann-dev
   python3 python3-venv python3-dev pybind11-dev
+  chromium
 )
 
 install_packages() {
@@ -43,7 +44,7 @@ setup_venv() {
     say "creating Python venv in $VENV"
     /usr/bin/python3 -m venv "$VENV"
   fi
-  if ! "$VENV/bin/python" -c "import pytest, numpy, distributed, matplotlib" 2>/dev/null; then
+  if ! "$VENV/bin/python" -c "import pytest, numpy, distributed, matplotlib, pxr, playwright" 2>/dev/null; then
     say "installing Python packages"
     "$VENV/bin/pip" install -q --disable-pip-version-check -r "$ROOT/python/requirements-dev.txt"
   fi

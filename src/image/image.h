@@ -33,6 +33,10 @@ void writeImage(const std::string& path, const Image& img,
 // Reads RGB (and A if present) as linear floats; metadata filled if asked.
 Image readImage(const std::string& path, std::map<std::string, std::string>* metadata = nullptr);
 
+// The colour space of EXR output, stored as murk:colorspace (with the
+// chromaticities attribute: Rec.709 primaries, D65 white).
+inline constexpr const char* kExrColorSpace = "lin_rec709_srgb";
+
 inline float linearToSrgb(float v) {
   v = v < 0 ? 0 : (v > 1 ? 1 : v);
   return v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f;

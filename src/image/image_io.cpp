@@ -50,6 +50,14 @@ void writeImage(const std::string& path, const Image& img, const std::map<std::s
   }
   if (exr) {
     spec.attribute("compression", "zip");
+    // The values are linear Rec.709 / sRGB primaries with a D65 white
+    // (ITU-R BT.709-6 table 1; CIE 1931 xy): OpenEXR's standard
+    // chromaticities attribute (red, green, blue, white) plus a colour-space
+    // name (the colour interop ID of OCIO's ACES configs for "Linear Rec.709
+    // (sRGB)"), so pipelines using OCIO know what the numbers mean.
+    static const float kRec709D65[8] = {0.64f, 0.33f, 0.30f, 0.60f, 0.15f, 0.06f, 0.3127f, 0.3290f};
+    spec.attribute("chromaticities", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 8), kRec709D65);
+    spec.attribute("murk:colorspace", kExrColorSpace);
     for (const auto& [k, v] : metadata) spec.attribute(k, v);
   } else {
     spec.attribute("oiio:ColorSpace", "sRGB");

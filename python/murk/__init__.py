@@ -32,6 +32,27 @@ from ._murk import (  # noqa: F401  (re-exports)
     write_vdb,
 )
 
+from .preview_png import repr_png as _repr_png  # noqa: E402
+
+# Jupyter shows a RenderResult as its sRGB preview (the same tone mapping as
+# the CLI's --preview PNG).
+RenderResult._repr_png_ = _repr_png
+
+_scene_load_json = Scene.load
+
+
+def _scene_load(path: "PathLike", overrides: Any = None) -> Scene:
+    """Load and validate a scene file: murk JSON, or a USD stage (.usd, .usda,
+    .usdc, .usdz; converted at its start time code through murk.usd, which
+    needs usd-core). overrides: as for the JSON form."""
+    if str(os.fspath(path)).lower().endswith((".usd", ".usda", ".usdc", ".usdz")):
+        from .usd import scene_from_usd
+        return scene_from_usd(path, overrides=overrides)
+    return _scene_load_json(path, overrides)
+
+
+Scene.load = staticmethod(_scene_load)
+
 from .sequence import has_frame_pattern, parse_frames, render_sequence, scene_for_frame, substitute_frame  # noqa: E402
 
 version: str = _murk.version

@@ -133,6 +133,8 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
               if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) return;
               f(x, y, ts);
             }
+          if (opt.onTile)
+            opt.onTile(img, std::max(tx, x0), std::max(ty, y0), std::min({W, tx + kTile, x1}), std::min({H, ty + kTile, y1}));
           progress.add(1);
         }
       });

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include <atomic>
+#include <functional>
 
 #include "core/error.h"
 #include "image/image.h"
@@ -29,6 +30,11 @@ struct RenderOptions {
   // rest stays 0. Pixels do not depend on the crop, so tiles rendered
   // apart (on a cluster) assemble into exactly the full image.
   int crop[4] = {0, 0, -1, -1};
+  // Called from the worker thread that finished the pixels [x0, x1) x
+  // [y0, y1) of the image being rendered (a tile; with adaptive sampling a
+  // tile is reported after each round). It must be quick (a live display
+  // copies the pixels and returns); it may read only that rectangle.
+  std::function<void(const Image& img, int x0, int y0, int x1, int y1)> onTile;
 };
 
 struct Interrupted : Error {

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "display.h"
 #include "core/rng.h"
 #include "image/image.h"
 #include "image/heatmap.h"
@@ -67,6 +68,8 @@ const char* kMainHelp =
     "  reference SCENE.json           converged path-traced reference with its noise, cached\n"
     "  sweep SCENE.json               error against time and memory over method settings, charts, report\n"
     "  stability [--fast]             scenes built to break methods: NaN/Inf, seed spread, trends, bounds\n"
+    "  preview FILE.vdb [-o OUT.exr]  an image of any VDB cache with no scene (framed, lit, scaled)\n"
+    "  convert SHOT.usda -o S.json    a USD stage to a murk scene (render takes USD stages too)\n"
     "\n"
     "options: --help (also after a command), --version\n"
     "exit codes: 0 success, 1 bad input or failed render, 2 bad command line\n";
@@ -91,6 +94,8 @@ const char* kRenderHelp =
     "  --passes              add layers to the EXR: emission, volume_direct, volume_indirect,\n"
     "                        surface_direct, surface_indirect, caustics (they sum to the beauty)\n"
     "                        and depth\n"
+    "  --display HOST:PORT   stream the image to the tev viewer as tiles finish (tev's TCP\n"
+    "                        protocol); a missing or vanished viewer only warns\n"
     "  -q, --quiet           no progress bar, no summary\n"
     "  -v, --verbose         more detail in the summary\n"
     "\n"
@@ -136,7 +141,7 @@ std::string humanBytes(double b) {
 }
 
 struct RenderJob {
-  std::string scenePath, output, preview;
+  std::string scenePath, output, preview, display;
   int threads = 0;
   bool passes = false;
 };
@@ -153,7 +158,14 @@ void renderFrame(const SceneDesc& desc, const RenderJob& job, const std::string&
   opt.threads = job.threads;
   opt.passes = job.passes;
   opt.progress = verbosity > 0 && isatty(STDERR_FILENO);
+  std::unique_ptr<TevDisplay> display;
+  if (!job.display.empty()) {
+    display = std::make_unique<TevDisplay>(job.display, std::filesystem::path(output).filename().string(),
+                                           desc.camera.width, desc.camera.height, [](const std::string& m) { logLine(m); });
+    opt.onTile = [d = display.get()](const Image& img, int x0, int y0, int x1, int y1) { d->tile(img, x0, y0, x1, y1); };
+  }
   const RenderResult res = render(*scene, *integrator, opt);
+  if (display) display->finish();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
 
   const std::map<std::string, std::string> meta = renderMetadata(desc, res, job.scenePath);
@@ -315,9 +327,34 @@ bool computeFlip(const std::string& a, const std::string& b, double* flip, std::
   return false;
 }
 
+std::vector<std::string> withFirst(const std::string& first, const std::vector<std::string>& rest) {
+  std::vector<std::string> a = {first};
+  a.insert(a.end(), rest.begin(), rest.end());
+  return a;
+}
+
+// `murk render SHOT.usd[a|c|z]`: the USD side (murk.usd, with Pixar's pxr)
+// converts the stage per frame and runs this binary on the scenes it writes.
+// Returns -1 when the scene is not a USD file.
+int forwardUsdRender(const std::vector<std::string>& args) {
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "-o" || a == "--output" || a == "--preview" || a == "--spp" || a == "--seed" || a == "--threads" ||
+        a == "--set" || a == "--frames" || a == "--display" || a == "--time" || a == "--tile") { ++i; continue; }
+    if (a.empty() || a[0] == '-') continue;
+    std::string ext = std::filesystem::path(a).extension().string();
+    for (auto& c : ext) c = char(std::tolower(c));
+    if (ext == ".usd" || ext == ".usda" || ext == ".usdc" || ext == ".usdz")
+      return forwardToPython("murk.usd", withFirst("render", args), " and usd-core (pxr)");
+    return -1;
+  }
+  return -1;
+}
+
 int cmdRender(const std::vector<std::string>& args) {
   for (const auto& a : args)
     if (a == "--scheduler") return forwardToCluster(args);
+  if (const int rc = forwardUsdRender(args); rc >= 0) return rc;
   RenderJob job;
   std::vector<std::string> overrides;
   std::string frameSpec;
@@ -327,6 +364,7 @@ int cmdRender(const std::vector<std::string>& args) {
     if (a == "-h" || a == "--help") { std::fputs(kRenderHelp, stdout); return 0; }
     else if (a == "-o" || a == "--output") job.output = needValue(args, i);
     else if (a == "--preview") job.preview = needValue(args, i);
+    else if (a == "--display") job.display = needValue(args, i);
     else if (a == "--spp") { const auto v = needValue(args, i); parseInt(a, v); overrides.push_back("render.spp=" + v); }
     else if (a == "--seed") { const auto v = needValue(args, i); parseInt(a, v); overrides.push_back("render.seed=" + v); }
     else if (a == "--threads") { job.threads = int(parseInt(a, needValue(args, i))); if (job.threads < 0) throw UsageError("--threads must be >= 0"); }
@@ -597,6 +635,8 @@ int main(int argc, char** argv) {
     if (cmd == "reference") return cmdReference(rest);
     if (cmd == "sweep") return forwardToPython("murk.sweep", rest, " and matplotlib");
     if (cmd == "stability") return forwardToPython("murk.stability", rest, " and matplotlib");
+    if (cmd == "preview") return forwardToPython("murk.preview", rest, " and numpy");
+    if (cmd == "convert") return forwardToPython("murk.usd", withFirst("convert", rest), " and usd-core (pxr)");
     throw UsageError("unknown command \"" + cmd + "\" (see murk --help)");
   } catch (const UsageError& e) {
     std::fprintf(stderr, "murk: %s\n", e.what());

@@ -185,10 +185,12 @@ def fmt(v: Any) -> str:
 def table(rows: Sequence[Dict[str, Any]], columns: Sequence[tuple], row_class: Optional[Callable] = None,
           cell_class: Optional[Callable] = None) -> str:
     """columns: (key, heading[, left-aligned]) tuples."""
-    out = ["<table><tr>"]
-    for c in columns:
-        out.append(f'<th class="l">{esc(c[1])}</th>' if len(c) > 2 and c[2] else f"<th>{esc(c[1])}</th>")
-    out.append("</tr>")
+    out = ["<table>"]
+    if any(c[1] for c in columns):  # a key/value table has no heading row
+        out.append("<tr>")
+        for c in columns:
+            out.append(f'<th class="l">{esc(c[1])}</th>' if len(c) > 2 and c[2] else f"<th>{esc(c[1])}</th>")
+        out.append("</tr>")
     for r in rows:
         cls = row_class(r) if row_class else ""
         out.append(f'<tr class="{cls}">' if cls else "<tr>")

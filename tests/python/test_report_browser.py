@@ -93,6 +93,10 @@ def test_report_loads_offline_in_chromium(report):
                 "img", "els => els.map(e => ({src: e.src.slice(0, 40), w: e.naturalWidth, h: e.naturalHeight, "
                 "complete: e.complete}))")
             tables = page.eval_on_selector_all("table", "els => els.map(e => e.rows.length)")
+            # Rows whose cells are all empty (an empty heading row showed in the machine table).
+            empty_rows = page.eval_on_selector_all(
+                "tr", "els => els.filter(r => r.cells.length && [...r.cells].every(c => !c.textContent.trim()))"
+                ".map(r => r.closest('table').textContent.slice(0, 40))")
             title = page.title()
             text = page.inner_text("body")
             page.screenshot(path=str(report.parent / "report-screenshot.png"), full_page=True)
@@ -105,6 +109,7 @@ def test_report_loads_offline_in_chromium(report):
     assert images, "no images in the report"
     bad = [i for i in images if not (i["complete"] and i["w"] > 0 and i["h"] > 0)]
     assert bad == [], bad
-    assert len(tables) >= 1 and all(n >= 2 for n in tables), tables  # a header row and data
+    assert len(tables) >= 3 and all(n >= 2 for n in tables), tables  # reference, summary, machine, runs
+    assert empty_rows == [], empty_rows
     assert title
     assert "path" in text and "photon" in text

@@ -213,8 +213,11 @@ def build_preview_scene(path: str, view: str = "3q", grid: Optional[str] = None,
     flame = _find(info, EMISSION_NAMES, vector=False)
     temp = _find(info, TEMPERATURE_NAMES, vector=False)
     vel = _find(info, VELOCITY_NAMES, vector=True)
+    frange = next((x.get("value_range") for x in info if x["name"] == flame), None) if flame else None
+    if flame and frange is not None and not frange[1] > 0:
+        summary["unused_grids"].append(f"{flame} (zero everywhere)")
+        flame = None
     if flame and flame != g["name"]:
-        fgrid = next(x for x in info if x["name"] == flame)
         fdens, _, fm = murk.read_vdb(path, flame)
         ftau = max(column_optical_depth(fdens, fm, a) for a in axes)
         emission: Dict[str, Any] = {"grid": flame, "scale": 1.0}
@@ -222,7 +225,6 @@ def build_preview_scene(path: str, view: str = "3q", grid: Optional[str] = None,
             # Radiance through the brightest column about 3 (the sunlit smoke
             # is about 1): eps integrated along the column = scale * ftau.
             emission["scale"] = float(f"{3.0 / ftau:.4g}")
-        rng = fgrid.get("value_range")
         trange = next((x.get("value_range") for x in info if x["name"] == temp), None) if temp else None
         if temp and trange and trange[1] > 500:  # looks like kelvin
             emission["blackbody"] = {"grid": temp}
@@ -233,7 +235,6 @@ def build_preview_scene(path: str, view: str = "3q", grid: Optional[str] = None,
             summary["emission"] = emission
         else:
             summary["unused_grids"].append(f"{flame} (this build's scene format has no emission)")
-        del rng
     elif temp and temp != g["name"]:
         summary["unused_grids"].append(f"{temp} (temperature without a flame/heat grid is not shown)")
     shutter = [0.0, 1.0 / 48.0]  # a 180-degree shutter at 24 fps

@@ -139,3 +139,33 @@ def test_preview_every_shared_vdb(murk_bin, tmp_path, vdb):
     assert np.isfinite(img).all()
     assert diff > 0.02, (vdb.name, diff)
     assert "density_scale" in r.stdout
+
+
+SMOKE = SHARED / "smoke-seq" / "fluid_data_0159.vdb"
+
+
+@pytest.mark.skipif(not SMOKE.exists(), reason=f"{SMOKE} absent (set MURK_SHARED_DATA)")
+def test_preview_uses_flame_temperature_and_velocity_when_the_parser_has_them(monkeypatch):
+    from murk import preview as pv
+    info = {g["name"]: g for g in murk.vdb_info(str(SMOKE))}
+    # Whatever this build's parser says, the choice follows it.
+    monkeypatch.setattr(pv, "parser_accepts", lambda medium, camera=None: True)
+    scene, summary = pv.build_preview_scene(str(SMOKE))
+    med = scene["media"][0]
+    if info["flame"]["value_range"][1] > 0:
+        assert med["emission"]["grid"] == "flame"
+        assert ("blackbody" in med["emission"]) == (info["temperature"]["value_range"][1] > 500)
+    assert med["velocity"] == {"grid": "velocity", "scale": 1.0}
+    assert scene["camera"]["shutter"] == [0.0, 1.0 / 48.0]
+    monkeypatch.setattr(pv, "parser_accepts", lambda medium, camera=None: False)
+    scene, summary = pv.build_preview_scene(str(SMOKE))
+    assert "emission" not in scene["media"][0] and "velocity" not in scene["media"][0]
+    assert "shutter" not in scene["camera"]
+    assert any(u.startswith("velocity") for u in summary["unused_grids"])
+
+
+def test_parser_capability_check_is_real():
+    from murk import preview as pv
+    # Keys of format 1 are accepted, a made-up key is not.
+    assert pv.parser_accepts({"density_scale": 2.0})
+    assert not pv.parser_accepts({"no_such_key": 1})

@@ -308,3 +308,52 @@ def test_fields_in_different_files_fail_naming_the_field(tmp_path):
         v.CreateFieldRelationship(name, f.GetPath())
     with pytest.raises(musd.UsdError, match=r"/V/flame: filePath"):
         musd.stage_to_dict(stage, warn=lambda m: None)
+
+
+@pytest.mark.parametrize("supported", [True, False])
+def test_fire_fields_become_emission_and_velocity_where_supported(tmp_path, monkeypatch, supported):
+    from murk import preview as pv
+    monkeypatch.setattr(pv, "parser_accepts", lambda medium, camera=None: supported)
+    stage = _stage(tmp_path)
+    v = UsdVol.Volume.Define(stage, "/Fire")
+    for rel, grid in (("density", "density"), ("flame", "flame"), ("temperature", "temperature"), ("vel", "v")):
+        f = UsdVol.OpenVDBAsset.Define(stage, f"/Fire/{rel}")
+        f.CreateFilePathAttr(Sdf.AssetPath(str(tmp_path / "fire.vdb")))
+        f.CreateFieldNameAttr(grid)
+        v.CreateFieldRelationship(rel, f.GetPath())
+    v.GetPrim().CreateAttribute("murk:emission:scale", Sdf.ValueTypeNames.Float, custom=True).Set(4.0)
+    warnings = []
+    med = musd.stage_to_dict(stage, warn=warnings.append)["media"][0]
+    if supported:
+        assert med["emission"] == {"grid": "flame", "scale": 4.0,
+                                   "blackbody": {"grid": "temperature", "scale": 1.0, "offset": 0.0}}
+        assert med["velocity"] == {"grid": "v", "scale": 1.0}
+        assert warnings == []
+    else:
+        assert "emission" not in med and "velocity" not in med
+        assert any("/Fire: field:flame dropped" in w for w in warnings), warnings
+        assert any("/Fire: field:velocity dropped" in w for w in warnings), warnings
+
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+EXAMPLE = ROOT / "scenes" / "shot.usda"
+
+
+@pytest.mark.skipif(not (ROOT / "scenes" / "generated" / "cloud.vdb").exists(),
+                    reason="scenes/generated/cloud.vdb absent (tools/bootstrap.sh writes it)")
+def test_example_stage_of_the_docs_renders_its_frames(tmp_path, murk_bin):
+    d = musd.stage_to_dict(str(EXAMPLE), time=2, warn=lambda m: None)
+    assert d["camera"]["position"] == pytest.approx([0.6, 0.3, 4.2])
+    assert d["media"][0]["file"] == str(ROOT / "scenes" / "generated" / "cloud.vdb")
+    assert d["media"][0]["phase"]["g"] == pytest.approx(0.4)
+    env = dict(os.environ, MURK_PYTHON=sys.executable)
+    r = subprocess.run([murk_bin, "render", str(EXAMPLE), "--frames", "1-3", "-o", str(tmp_path / "shot.####.exr"),
+                        "--spp", "1", "--set", "camera.resolution=[32,24]", "--set", "render.integrator=path"],
+                       capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "3 frames rendered" in r.stderr
+    imgs = [murk.read_exr(tmp_path / f"shot.{t:04d}.exr")[0] for t in (1, 2, 3)]
+    assert not np.array_equal(imgs[0], imgs[2])  # the camera moves
+    r = subprocess.run([murk_bin, "render", str(EXAMPLE), "--frames", "1-3", "-o", str(tmp_path / "x.exr")],
+                       capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 2 and "frame pattern" in r.stderr

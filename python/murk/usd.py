@@ -323,7 +323,10 @@ class _Converter:
         holes = set(self.get(mesh.GetHoleIndicesAttr()) or [])
         if holes:
             self.warn(f"{prim.GetPath()}: holeIndices dropped (the faces are rendered)")
-        scheme = self.get(mesh.GetSubdivisionSchemeAttr())
+        # Only an authored scheme warns: the fallback (catmullClark) is on every
+        # mesh whose author never thought of subdivision.
+        sattr = mesh.GetSubdivisionSchemeAttr()
+        scheme = self.get(sattr) if sattr.HasAuthoredValue() else None
         if scheme and scheme != "none":
             self.warn(f"{prim.GetPath()}: subdivisionScheme \"{scheme}\" dropped (the control cage is rendered)")
         if self.authored(prim, "normals") or self.authored(prim, "primvars:normals"):

@@ -357,3 +357,50 @@ def test_example_stage_of_the_docs_renders_its_frames(tmp_path, murk_bin):
     r = subprocess.run([murk_bin, "render", str(EXAMPLE), "--frames", "1-3", "-o", str(tmp_path / "x.exr")],
                        capture_output=True, text=True, env=env, timeout=300)
     assert r.returncode == 2 and "frame pattern" in r.stderr
+
+
+def test_invisible_and_guide_prims_are_skipped(tmp_path):
+    stage = _stage(tmp_path)
+    hidden = UsdGeom.Xform.Define(stage, "/Hidden")
+    UsdGeom.Cylinder.Define(stage, "/Hidden/Cyl")  # an error if it were visited
+    hidden.MakeInvisible()
+    UsdGeom.Cylinder.Define(stage, "/Guide").CreatePurposeAttr("guide")
+    UsdLux.DomeLight.Define(stage, "/Sky")
+    d = musd.stage_to_dict(stage, warn=lambda m: None)
+    assert "shapes" not in d and d["lights"] == [{"type": "environment", "radiance": 1.0}]
+
+
+def _obj_triangles(path):
+    vs, tris = [], []
+    for line in open(path):
+        p = line.split()
+        if p and p[0] == "v":
+            vs.append([float(x) for x in p[1:4]])
+        elif p and p[0] == "f":
+            tris.append([vs[int(i) - 1] for i in p[1:4]])
+    return np.array(tris)
+
+
+@pytest.mark.parametrize("mirror", [False, True])
+def test_rotated_cube_and_left_handed_mesh_keep_their_outside(tmp_path, mirror):
+    stage = _stage(tmp_path)
+    cube = UsdGeom.Cube.Define(stage, "/Box")
+    cube.AddTranslateOp().Set(Gf.Vec3d(1, 2, 3))
+    cube.AddRotateXYZOp().Set(Gf.Vec3f(30, 45, 10))
+    if mirror:
+        cube.AddScaleOp().Set(Gf.Vec3f(-1, 1, 1))
+    tet = UsdGeom.Mesh.Define(stage, "/Tet")
+    tet.CreatePointsAttr([(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1)])
+    # Clockwise seen from outside: right for leftHanded orientation.
+    tet.CreateFaceVertexCountsAttr([3, 3, 3, 3])
+    tet.CreateFaceVertexIndicesAttr([0, 1, 2, 0, 3, 1, 0, 2, 3, 1, 3, 2])
+    tet.CreateOrientationAttr("leftHanded")
+    d = musd.stage_to_dict(stage, mesh_dir=str(tmp_path / "m"), warn=lambda m: None)
+    box, mesh = d["shapes"]
+    assert box["type"] == "mesh"  # rotated: triangles, not an axis-aligned box
+    for shape, centre in ((box, np.array([1.0, 2, 3])), (mesh, np.full(3, 0.25))):
+        tris = _obj_triangles(shape["file"])
+        n = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+        out = tris.mean(axis=1) - centre
+        assert (np.einsum("ij,ij->i", n, out) > 0).all(), shape["file"]
+    assert len(_obj_triangles(box["file"])) == 12

@@ -2,7 +2,10 @@
 
 #include <embree3/rtcore.h>
 
+#include <atomic>
+
 #include "core/error.h"
+#include "core/limits.h"
 #include "scene/obj.h"
 
 namespace murk {
@@ -128,7 +131,13 @@ Geometry::Geometry(const SceneDesc& sd) : impl_(std::make_unique<Impl>()) {
     } else {
       const TriangleMesh m = loadObj(s.file, where);
       std::vector<Vec3> wp(m.positions.size());
-      for (size_t i = 0; i < wp.size(); ++i) wp[i] = s.transform.point(m.positions[i]);
+      for (size_t i = 0; i < wp.size(); ++i) {
+        wp[i] = s.transform.point(m.positions[i]);
+        for (int a = 0; a < 3; ++a)
+          if (!(std::abs(wp[i][a]) <= limits::kMaxCoordinate))
+            fail(where, ": vertex ", i + 1, " of \"", s.file, "\" lies at ", wp[i][a], " on axis ", "xyz"[a],
+                 " after the transform; coordinates must be within +-", limits::kMaxCoordinate);
+      }
       std::vector<Vec3> area;
       if (s.smooth) area.assign(wp.size(), Vec3(0.0));
       for (const auto& tri : m.triangles) {
@@ -213,9 +222,32 @@ BBox Geometry::bounds() const { return impl_->bounds; }
 size_t Geometry::triangleCount() const { return impl_->triangles; }
 const BoundingSphere& Geometry::shapeBounds(size_t shape) const { return impl_->shapeBounds[shape]; }
 
+namespace {
+
+// Embree asserts (RTCRay::valid) on origins or directions past 1.844e18 or
+// non-finite, and on a NaN tfar. Scene coordinates are bounded when the
+// scene is read (core/limits.h), so a ray failing this comes from a NaN in
+// an integrator: it is not traced (treated as a miss) and counted.
+bool traceable(const Ray& r, double tMax) {
+  constexpr double kLarge = 1e18;
+  for (int a = 0; a < 3; ++a)
+    if (!(std::abs(r.o[a]) <= kLarge) || !(std::abs(r.d[a]) <= kLarge)) return false;
+  return !std::isnan(tMax);
+}
+
+std::atomic<uint64_t> gUntraceable{0};
+
+}  // namespace
+
+uint64_t Geometry::untraceableRays() { return gUntraceable.load(std::memory_order_relaxed); }
+
 bool Geometry::intersect(const Ray& r, double tMax, SurfaceHit* hit) const {
   const Impl& I = *impl_;
   if (empty()) return false;
+  if (!traceable(r, tMax)) {
+    gUntraceable.fetch_add(1, std::memory_order_relaxed);
+    return false;
+  }
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   RTCRayHit rh;
@@ -265,6 +297,10 @@ bool Geometry::intersect(const Ray& r, double tMax, SurfaceHit* hit) const {
 
 bool Geometry::occluded(const Ray& r, double tMax) const {
   if (empty()) return false;
+  if (!traceable(r, tMax)) {
+    gUntraceable.fetch_add(1, std::memory_order_relaxed);
+    return false;
+  }
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   RTCRay ray;

@@ -2,6 +2,7 @@
 // the .cpp (pimpl), so including this header is cheap.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <vector>
 
@@ -41,6 +42,9 @@ class Geometry {
   size_t triangleCount() const;
   // World-space bounding sphere of shape i (SceneDesc::shapes order).
   const BoundingSphere& shapeBounds(size_t shape) const;
+  // Rays refused by intersect/occluded (non-finite or beyond Embree's range)
+  // since the process started; 0 unless an integrator made a NaN ray.
+  static uint64_t untraceableRays();
 
  private:
   struct Impl;

@@ -43,6 +43,9 @@ PhotonSettings resolvePhotonSettings(const Scene& scene) {
   const double R = scene.lights->sceneRadius();
   const double h = scene.media.featureSize();
   s.maxRadius = r.gatherMaxRadius ? *r.gatherMaxRadius : std::max(0.03 * R, std::isfinite(h) ? 3 * h : 0.0);
+  // No two points of the scene are farther apart than 2R: a larger radius
+  // gathers the same photons, but 1e300 made every map one cell (knn spun).
+  if (R > 0) s.maxRadius = std::min(s.maxRadius, 2 * R);
   s.resample = r.resample;
   s.adaptive = r.marchMode == "adaptive";
   // Steps start at 4 voxels and may shrink to half a voxel or grow to 32

@@ -1,5 +1,7 @@
 #include "media/vdb_medium.h"
 
+#include <cstdio>
+#include <fstream>
 #include <mutex>
 
 #include <openvdb/openvdb.h>
@@ -7,6 +9,7 @@
 #include <openvdb/tools/Interpolation.h>
 
 #include "core/error.h"
+#include "core/limits.h"
 
 namespace murk {
 
@@ -195,14 +198,41 @@ class VdbMedium final : public Medium {
   int cellLo_[3] = {0, 0, 0}, cellHi_[3] = {-1, -1, -1};
 };
 
+// OpenVDB's messages may quote raw bytes of a corrupt file: keep a line of
+// printable text.
+std::string cleanMessage(const std::string& m) {
+  std::string out;
+  for (char ch : m) {
+    if (out.size() >= 200) { out += "..."; break; }
+    const unsigned char c = static_cast<unsigned char>(ch);
+    out += c >= 0x20 && c < 0x7f ? ch : '?';
+  }
+  return out;
+}
+
+// Refuses what is not a VDB file before OpenVDB reads it: a file shorter
+// than a header, or without the magic number ("murk info" on a 4-byte file
+// used to list 0 grids).
+void checkVdbHeader(const std::string& path, const std::string& where) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) fail(where, ": cannot open VDB file \"", path, "\"");
+  unsigned char magic[8] = {0};
+  in.read(reinterpret_cast<char*>(magic), 8);
+  // OPENVDB_MAGIC 0x56444220 ("VDB "), an int64 in little-endian order.
+  const unsigned char expected[8] = {0x20, 0x42, 0x44, 0x56, 0, 0, 0, 0};
+  if (in.gcount() < 8) fail(where, ": \"", path, "\" is not a VDB file (", in.gcount(), " bytes, shorter than a header)");
+  if (!std::equal(magic, magic + 8, expected)) fail(where, ": \"", path, "\" is not a VDB file (no VDB magic number)");
+}
+
 openvdb::GridBase::Ptr readGrid(const std::string& path, const std::string& gridName,
                                 const std::string& where) {
   initVdb();
+  checkVdbHeader(path, where);
   openvdb::io::File file(path);
   try {
     file.open(false);
   } catch (const std::exception& e) {
-    fail(where, ": cannot open VDB file \"", path, "\": ", e.what());
+    fail(where, ": cannot open VDB file \"", path, "\": ", cleanMessage(e.what()));
   }
   if (!file.hasGrid(gridName)) {
     std::string names;
@@ -216,7 +246,7 @@ openvdb::GridBase::Ptr readGrid(const std::string& path, const std::string& grid
   try {
     g = file.readGrid(gridName);
   } catch (const std::exception& e) {
-    fail(where, ": failed to read grid \"", gridName, "\" from \"", path, "\": ", e.what());
+    fail(where, ": failed to read grid \"", gridName, "\" from \"", path, "\": ", cleanMessage(e.what()));
   }
   file.close();
   return g;
@@ -225,7 +255,8 @@ openvdb::GridBase::Ptr readGrid(const std::string& path, const std::string& grid
 // Converts a scalar grid to float, checks its values and makes inactive
 // voxels read as the background (0), as the scene format requires.
 template <typename GridT>
-openvdb::FloatGrid::Ptr toCheckedFloat(const GridT& g, const std::string& where) {
+openvdb::FloatGrid::Ptr toCheckedFloat(const GridT& g, const std::string& where, double* maxValue) {
+  *maxValue = 0;
   const double bg = double(g.background());
   if (bg != 0.0) fail(where, ": grid background is ", bg, ", must be 0 (is this a level set?)");
   for (auto it = g.tree().cbeginValueOn(); it; ++it) {
@@ -235,6 +266,7 @@ openvdb::FloatGrid::Ptr toCheckedFloat(const GridT& g, const std::string& where)
       fail(where, ": ", it.isVoxelValue() ? "voxel " : "tile at ", "(", c.x(), ", ", c.y(), ", ",
            c.z(), ") has density ", v, "; densities must be finite and >= 0");
     }
+    *maxValue = std::max(*maxValue, v);
   }
   // Deep copy; for double grids the converting constructor narrows values.
   openvdb::FloatGrid::Ptr out =
@@ -252,32 +284,77 @@ std::unique_ptr<Medium> loadVdbMedium(const MediumDesc& desc, const std::string&
   const std::string where = strCat(context, ": ", desc.jsonPath, ": \"", desc.file, "\" grid \"", desc.grid, "\"");
   openvdb::GridBase::Ptr base = readGrid(desc.file, desc.grid, strCat(context, ": ", desc.jsonPath));
   openvdb::FloatGrid::Ptr density;
+  double maxDensity = 0;
   if (auto fg = openvdb::gridPtrCast<openvdb::FloatGrid>(base)) {
-    density = toCheckedFloat(*fg, where);
+    density = toCheckedFloat(*fg, where, &maxDensity);
   } else if (auto dg = openvdb::gridPtrCast<openvdb::DoubleGrid>(base)) {
-    density = toCheckedFloat(*dg, where);
+    density = toCheckedFloat(*dg, where, &maxDensity);
   } else {
     fail(where, ": grid type is ", base->valueType(), ", expected a scalar grid (float, double or half)");
   }
   const Affine indexToWorld = desc.transform * affineFromVdb(density->transform(), where);
   if (std::abs(indexToWorld.determinant()) < 1e-300) fail(where, ": index-to-world transform is singular");
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 4; ++j)
+      if (!(std::abs(indexToWorld.m[i][j]) <= limits::kMaxCoordinate))
+        fail(where, ": index-to-world transform entry ", indexToWorld.m[i][j], " (row ", i, ", column ", j,
+             ") is beyond +-", limits::kMaxCoordinate);
   const double s = desc.densityScale;
-  return std::make_unique<VdbMedium>(density, indexToWorld, desc.sigmaA * s, desc.sigmaS * s,
-                                     makePhase(desc.phase), strCat(desc.file, ":", desc.grid));
+  auto medium = std::make_unique<VdbMedium>(density, indexToWorld, desc.sigmaA * s, desc.sigmaS * s,
+                                            makePhase(desc.phase), strCat(desc.file, ":", desc.grid));
+  // Free-flight sampling takes about (optical depth) steps through the grid.
+  const BBox b = medium->bounds();
+  const double diag = b.empty() ? 0 : length(b.diagonal());
+  const double sigmaT = (desc.sigmaA + desc.sigmaS).maxComponent() * s * maxDensity;
+  if (!std::isfinite(diag) || !(diag <= 2 * limits::kMaxCoordinate))
+    fail(where, ": the grid's world bounds (extent ", diag, ") reach beyond +-", limits::kMaxCoordinate);
+  if (!(sigmaT * diag <= limits::kMaxOpticalDepth))
+    fail(where, ": the optical depth across the grid (max sigma_t ", sigmaT, " = (sigma_a + sigma_s) x density_scale x",
+         " max density ", maxDensity, ", times extent ", diag, ") is ", sigmaT * diag, ", more than ",
+         limits::kMaxOpticalDepth, " (free-flight sampling would not finish)");
+  return medium;
 }
 
+std::vector<VdbGridInfo> inspectVdbFileUnchecked(const std::string& path);
+
 std::vector<VdbGridInfo> inspectVdbFile(const std::string& path) {
+  try {
+    return inspectVdbFileUnchecked(path);
+  } catch (const Error& e) {
+    throw;
+  } catch (const std::exception& e) {
+    // OpenVDB's reading errors name neither the file nor the grid.
+    fail(path, ": cannot read VDB file: ", cleanMessage(e.what()));
+  }
+}
+
+std::vector<VdbGridInfo> inspectVdbFileUnchecked(const std::string& path) {
   initVdb();
+  checkVdbHeader(path, path);
   openvdb::io::File file(path);
   try {
     file.open(false);
   } catch (const std::exception& e) {
-    fail(path, ": cannot open VDB file: ", e.what());
+    fail(path, ": cannot open VDB file: ", cleanMessage(e.what()));
   }
   std::vector<VdbGridInfo> out;
-  openvdb::GridPtrVecPtr grids = file.getGrids();
+  // Grid by grid, so that an error names the grid it is in.
+  std::vector<std::string> names;
+  try {
+    for (auto it = file.beginName(); it != file.endName(); ++it) names.push_back(it.gridName());
+  } catch (const std::exception& e) {
+    fail(path, ": cannot read the grid names: ", cleanMessage(e.what()));
+  }
+  std::vector<openvdb::GridBase::Ptr> grids;
+  for (const std::string& name : names) {
+    try {
+      grids.push_back(file.readGrid(name));
+    } catch (const std::exception& e) {
+      fail(path, ": grid \"", cleanMessage(name), "\": ", cleanMessage(e.what()));
+    }
+  }
   file.close();
-  for (const auto& g : *grids) {
+  for (const auto& g : grids) {
     VdbGridInfo info;
     info.name = g->getName();
     info.type = g->valueType();

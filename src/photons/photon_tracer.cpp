@@ -266,7 +266,7 @@ void runPass(const Scene& scene, const PhotonTraceSettings& s, const Pass& pass,
   if (!anyDriver) return;
   // A map that has not filled after ten emissions per stored photon gets
   // little light from this pass; more emissions would cost more than they add.
-  const int64_t maxEmitted = s.maxEmitted > 0 ? s.maxEmitted : std::max<int64_t>(1000000, 10 * maxBudget);
+  const int64_t maxEmitted = s.maxEmitted > 0 ? s.maxEmitted : std::max<int64_t>(1000000, maxBudget > INT64_MAX / 10 ? INT64_MAX : 10 * maxBudget);
   std::array<bool, kNumMaps> full{};
   std::array<int64_t, kNumMaps> emitted{};
   std::array<std::vector<Photon>, kNumMaps> photons;

@@ -9,6 +9,7 @@
 #include <tbb/task_arena.h>
 
 #include "core/error.h"
+#include "core/limits.h"
 #include "core/lowdiscrepancy.h"
 #include "core/progress.h"
 #include "integrators/integrator.h"
@@ -24,6 +25,7 @@ size_t peakRssBytes() {
 
 RenderResult render(const Scene& scene, Integrator& integrator, const RenderOptions& opt) {
   RenderResult res;
+  if (opt.threads > limits::kMaxThreads) fail("threads: at most ", limits::kMaxThreads, ", got ", opt.threads);
   const int threads = opt.threads > 0 ? opt.threads : int(tbb::info::default_concurrency());
   res.stats.threads = threads;
   res.stats.loadSeconds = scene.loadSeconds;

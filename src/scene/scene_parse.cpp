@@ -14,13 +14,17 @@
 #include <set>
 #include <sstream>
 #include <string>
+#include <unordered_map>
 #include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/limits.h"
+#include "scene/json_reader.h"
 #include "scene/scene_desc.h"
+#include "scene/validate_limits.h"
 
 namespace murk {
 namespace {
@@ -44,18 +48,46 @@ std::string dumpJson(const Json& j) {
   return j.dump(-1, ' ', false, Json::error_handler_t::replace);
 }
 
-std::string jsonQuote(const std::string& s) { return dumpJson(Json(s)); }
+// Strings from the input are quoted shortened, so a message stays a line.
+std::string jsonQuote(const std::string& s) { return quoteKey(s); }
 
+// At most 12 items, then how many more: a message stays a few lines.
 std::string quotedList(const std::vector<std::string>& items) {
+  constexpr size_t kShown = 12;
   std::string out;
-  for (const std::string& s : items) out += (out.empty() ? "" : ", ") + jsonQuote(s);
+  for (size_t i = 0; i < items.size() && i < kShown; ++i) out += (out.empty() ? "" : ", ") + jsonQuote(items[i]);
+  if (items.size() > kShown) out += ", ... (" + std::to_string(items.size() - kShown) + " more)";
   return out;
+}
+
+// Compact JSON of j, stopping once out holds more than budget characters and
+// below a fixed depth (a value may be nested 100,000 deep: no deep recursion).
+void dumpBounded(const Json& j, std::string& out, size_t budget, int depth) {
+  if (out.size() > budget) return;
+  if (j.is_structured()) {
+    const bool array = j.is_array();
+    if (depth >= 16) { out += array ? "[...]" : "{...}"; return; }
+    out += array ? '[' : '{';
+    bool first = true;
+    for (auto it = j.begin(); it != j.end() && out.size() <= budget; ++it) {
+      if (!first) out += ',';
+      first = false;
+      if (!array) out += jsonQuote(it.key()) + ":";
+      dumpBounded(*it, out, budget, depth + 1);
+    }
+    out += array ? ']' : '}';
+  } else if (j.is_string()) {
+    out += jsonQuote(j.get<std::string>());
+  } else {
+    out += dumpJson(j);
+  }
 }
 
 // The "got ..." part of a message: the offending JSON, cut short if long.
 std::string describe(const Json& j) {
   if (j.is_number_float() && !std::isfinite(j.get<double>())) return fmtNumber(j.get<double>());
-  std::string s = dumpJson(j);
+  std::string s;
+  dumpBounded(j, s, 60, 0);
   if (s.size() > 60) s = s.substr(0, 57) + "...";
   return s;
 }
@@ -338,94 +370,10 @@ Object Value::object() const {
 }
 
 // ---------------------------------------------------------------------------
-// Strict JSON text
+// Strict JSON text: duplicate keys, NUL bytes and deep nesting refused,
+// linear time (scene/json_reader.cpp).
 
-// nlohmann::json keeps the last of duplicate keys silently; the spec's
-// "strict JSON" is better served by refusing them. Tracks the path through
-// the parser's events to name the object.
-class DuplicateKeyCheck {
- public:
-  explicit DuplicateKeyCheck(const std::string& source) : source_(source) {}
-
-  bool operator()(int, Json::parse_event_t event, Json& parsed) {
-    switch (event) {
-      case Json::parse_event_t::object_start: push(false); break;
-      case Json::parse_event_t::array_start: push(true); break;
-      case Json::parse_event_t::key: {
-        Frame& f = frames_.back();
-        f.key = parsed.get<std::string>();
-        if (!f.keys.insert(f.key).second) {
-          const std::string path = containerPath();
-          fail(source_, ": ", path.empty() ? "duplicate top-level key " : path + ": duplicate key ",
-               jsonQuote(f.key));
-        }
-        break;
-      }
-      case Json::parse_event_t::object_end:
-      case Json::parse_event_t::array_end:
-        frames_.pop_back();
-        elementDone();
-        break;
-      case Json::parse_event_t::value: elementDone(); break;
-    }
-    return true;
-  }
-
- private:
-  struct Frame {
-    bool array = false;
-    size_t index = 0;
-    std::string key;
-    std::set<std::string> keys;
-  };
-
-  void push(bool array) {
-    frames_.emplace_back();
-    frames_.back().array = array;
-  }
-
-  void elementDone() {
-    if (!frames_.empty() && frames_.back().array) ++frames_.back().index;
-  }
-
-  std::string containerPath() const {
-    std::string path;
-    for (size_t i = 0; i + 1 < frames_.size(); ++i)
-      path = frames_[i].array ? indexPath(path, frames_[i].index) : keyPath(path, frames_[i].key);
-    return path;
-  }
-
-  const std::string& source_;
-  std::vector<Frame> frames_;
-};
-
-// nlohmann's messages start "[json.exception.parse_error.101] parse error at
-// line 1, column 2: "; keep only the explanation.
-std::string jsonExplanation(const std::string& what) {
-  size_t start = what.find("] ");
-  start = start == std::string::npos ? 0 : start + 2;
-  const size_t colon = what.find(": ", start);
-  return colon == std::string::npos ? what.substr(start) : what.substr(colon + 2);
-}
-
-Json parseJsonText(const std::string& text, const std::string& source) {
-  DuplicateKeyCheck check(source);
-  try {
-    return Json::parse(text, [&check](int depth, Json::parse_event_t event, Json& parsed) {
-      return check(depth, event, parsed);
-    }, /*allow_exceptions=*/true, /*ignore_comments=*/false);
-  } catch (const Json::parse_error& e) {
-    // e.byte counts characters read, the offending one included.
-    const size_t offset = std::min<size_t>(e.byte > 0 ? e.byte - 1 : 0, text.size());
-    const size_t line = 1 + std::count(text.begin(), text.begin() + offset, '\n');
-    const size_t lineStart = text.rfind('\n', offset == 0 ? std::string::npos : offset - 1);
-    const size_t column = offset - (lineStart == std::string::npos ? 0 : lineStart + 1) + 1;
-    fail(source, ": invalid JSON at line ", line, ", column ", column, " (byte offset ", offset,
-         "): ", jsonExplanation(e.what()));
-  } catch (const Json::exception& e) {
-    fail(source, ": invalid JSON: ", jsonExplanation(e.what()));
-  }
-}
+Json parseJsonText(const std::string& text, const std::string& source) { return readStrictJson(text, source); }
 
 // ---------------------------------------------------------------------------
 // --set overrides
@@ -438,7 +386,7 @@ bool parseIndex(const std::string& s, size_t& index) {
 }
 
 [[noreturn]] void badOverride(const std::string& text, const std::string& what) {
-  fail("--set: ", text, ": ", what);
+  fail("--set: ", shortenForMessage(text, 80), ": ", what);
 }
 
 // "dotted.key=VALUE": walks (and where needed creates) the path, then sets
@@ -462,6 +410,8 @@ void applyOverride(Json& root, const std::string& text, Context& ctx) {
 
   Json value = Json::parse(valueText, nullptr, /*allow_exceptions=*/false);
   if (value.is_discarded()) value = valueText;
+  if (jsonDepth(value) > limits::kMaxJsonDepth)
+    bad("expected a value nested at most " + std::to_string(limits::kMaxJsonDepth) + " levels deep");
 
   Json* node = &root;
   std::string path;
@@ -683,7 +633,16 @@ MaterialDesc parseMaterial(const Value& v, const std::string& name) {
   return m;
 }
 
-using MaterialIndex = std::vector<std::string>;  // position = SceneDesc::materials index
+// Material names in SceneDesc::materials order, and a hash index of them
+// (a shape's lookup must not scan 100,000 names).
+struct MaterialIndex {
+  std::vector<std::string> names;
+  std::unordered_map<std::string, int> index;
+  void add(const std::string& name) {
+    index.emplace(name, int(names.size()));
+    names.push_back(name);
+  }
+};
 
 // A referenced file: a non-empty path, resolved against the scene's folder.
 // Not opened here, and frame patterns such as "####" stay as written.
@@ -728,11 +687,11 @@ ShapeDesc parseShape(const Value& v, const MaterialIndex& materials) {
   }
   if (auto m = o.optional("material")) {
     const std::string name = m->string();
-    const auto it = std::find(materials.begin(), materials.end(), name);
-    if (it == materials.end())
+    const auto it = materials.index.find(name);
+    if (it == materials.index.end())
       m->expected("the name of a material defined in \"materials\" (" +
-                  (materials.empty() ? std::string("none are defined") : quotedList(materials)) + ")");
-    s.material = static_cast<int>(it - materials.begin());
+                  (materials.names.empty() ? std::string("none are defined") : quotedList(materials.names)) + ")");
+    s.material = it->second;
   }
   o.finish();
   return s;
@@ -854,7 +813,7 @@ SceneDesc parseScene(const Json& root, const Context& ctx) {
     for (auto it = materials->json().begin(); it != materials->json().end(); ++it) {
       const Value m(it.value(), keyPath(materials->path(), it.key()), ctx);
       s.materials.push_back(parseMaterial(m, it.key()));
-      names.push_back(it.key());
+      names.add(it.key());
     }
   }
   if (auto shapes = o.optional("shapes"))
@@ -879,6 +838,7 @@ SceneDesc parseSceneText(const std::string& jsonText, const std::string& sourceN
   SceneDesc scene = parseScene(root, ctx);
   scene.sourceName = sourceName;
   scene.baseDir = baseDir;
+  validateSceneLimits(scene);
   scene.effectiveJson = dumpJson(root);
   return scene;
 }

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/limits.h"
 #include "core/rng.h"
 #include "image/image.h"
 #include "image/heatmap.h"
@@ -124,6 +125,14 @@ long long parseInt(const std::string& opt, const std::string& v) {
   } catch (const std::exception&) {
     throw UsageError("option " + opt + " expects an integer, got \"" + v + "\"");
   }
+}
+
+// 0 = all cores; TBB's task_arena crashes above 65536.
+int parseThreads(const std::string& opt, const std::string& v) {
+  const long long n = parseInt(opt, v);
+  if (n < 0 || n > limits::kMaxThreads)
+    throw UsageError(opt + " must be in [0, " + std::to_string(limits::kMaxThreads) + "], got " + v);
+  return int(n);
 }
 
 std::string humanBytes(double b) {
@@ -329,7 +338,7 @@ int cmdRender(const std::vector<std::string>& args) {
     else if (a == "--preview") job.preview = needValue(args, i);
     else if (a == "--spp") { const auto v = needValue(args, i); parseInt(a, v); overrides.push_back("render.spp=" + v); }
     else if (a == "--seed") { const auto v = needValue(args, i); parseInt(a, v); overrides.push_back("render.seed=" + v); }
-    else if (a == "--threads") { job.threads = int(parseInt(a, needValue(args, i))); if (job.threads < 0) throw UsageError("--threads must be >= 0"); }
+    else if (a == "--threads") job.threads = parseThreads(a, needValue(args, i));
     else if (a == "--set") overrides.push_back(needValue(args, i));
     else if (a == "--frames") frameSpec = needValue(args, i);
     else if (a == "--skip-existing") skipExisting = true;
@@ -440,7 +449,7 @@ int cmdReference(const std::vector<std::string>& args) {
     else if (a == "-o" || a == "--output") output = needValue(args, i);
     else if (a == "--spp") { spp = parseInt(a, needValue(args, i)); if (spp < 2) throw UsageError("--spp must be >= 2"); }
     else if (a == "--cache") cacheDir = needValue(args, i);
-    else if (a == "--threads") threads = int(parseInt(a, needValue(args, i)));
+    else if (a == "--threads") threads = parseThreads(a, needValue(args, i));
     else if (a == "--set") overrides.push_back(needValue(args, i));
     else if (a == "-q" || a == "--quiet") verbosity = 0;
     else if (!a.empty() && a[0] == '-') throw UsageError("unknown option " + a + " (see murk reference --help)");

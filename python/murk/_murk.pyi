@@ -103,6 +103,7 @@ class RenderResult:
         """Counters and timings: samples, rays, camera_paths, scatter_events,
         tracking_steps, flights, nan_samples, march_*, photon_lookups,
         lookup_photons, cache_lookups, pixel_samples_max (adaptive sampling),
+        passes (progressive passes or rounds completed), wall_seconds,
         render_seconds, preprocess_seconds, load_seconds, samples_per_second,
         peak_rss_bytes, media_memory_bytes, threads, and "integrator" (dict of
         the integrator's own statistics, as strings)."""

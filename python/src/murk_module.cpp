@@ -336,6 +336,8 @@ PyRenderResult doRender(const PyScene& scene, int threads, bool progress, bool p
   st["lookup_photons"] = s.lookupPhotons;
   st["cache_lookups"] = s.cacheLookups;
   st["pixel_samples_max"] = s.maxPixelSamples;
+  st["passes"] = s.passes;
+  st["wall_seconds"] = s.wallSeconds;
   st["peak_rss_bytes"] = s.peakRssBytes;
   st["media_memory_bytes"] = memoryBytes;
   st["threads"] = s.threads;

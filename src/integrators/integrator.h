@@ -77,6 +77,11 @@ class Integrator {
   virtual std::string name() const = 0;
   // Work before the camera pass (photon maps); threads as for the render.
   virtual void preprocess(int threads, bool progress) {}
+  // Progressive rendering (render.progressive, render.time_limit): before
+  // camera pass `pass` >= 1 the render loop calls this (pass 0 follows
+  // preprocess). The photon integrator traces fresh photons and shrinks
+  // its radii (photons/progressive.h); others need nothing.
+  virtual void beginPass(int pass, int threads) {}
   virtual RadianceSample Li(const Ray& cameraRay, PathSamples& samples, RNG& rng, ThreadState& ts) const = 0;
   // Settings the integrator actually used, for the summary and EXR header.
   virtual std::map<std::string, std::string> effectiveSettings() const { return {}; }

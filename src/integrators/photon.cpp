@@ -1,6 +1,7 @@
 #include "integrators/photon.h"
 
 #include "integrators/shadow.h"
+#include "integrators/march_rule.h"
 
 #include <chrono>
 
@@ -10,6 +11,7 @@
 #include "core/error.h"
 #include "core/progress.h"
 #include "materials/bsdf.h"
+#include "photons/progressive.h"
 #include "render/scene.h"
 
 namespace murk {
@@ -45,6 +47,7 @@ PhotonSettings resolvePhotonSettings(const Scene& scene) {
   s.maxRadius = r.gatherMaxRadius ? *r.gatherMaxRadius : std::max(0.03 * R, std::isfinite(h) ? 3 * h : 0.0);
   s.resample = r.resample;
   s.adaptive = r.marchMode == "adaptive";
+  s.radianceRule = r.marchRule == "radiance";
   // Steps start at 4 voxels and may shrink to half a voxel or grow to 32
   // (homogeneous media: the same with a "voxel" of 1/200 of the scene radius). Kernel-estimate noise at
   // k = 64 is ~1/sqrt(k) = 12%, so the step control needs a tolerance above
@@ -143,6 +146,42 @@ void PhotonIntegrator::preprocess(int threads, bool progress) {
   cacheSeconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
 }
 
+// Pass `pass` >= 1 of a progressive render (photons/progressive.h): fresh
+// photons from the pass's seed into maps of the first pass's cell sizes, no
+// caches (their interpolation bias would not shrink with the radius; the
+// first pass's cache bias weighs 1/N in the mean), and the radius factors
+// for r_i(x) = r_1(x) (r_i^d / r_1^d)^(1/d), where r_1(x) is the first
+// pass's k-NN radius at x. The first pass's maps stay as the pilot that
+// gives r_1(x): independent of this pass's photons, as the rule needs.
+void PhotonIntegrator::beginPass(int pass, int threads) {
+  if (pass <= 0) return;
+  if (pass_ == 0) {
+    for (int k = 0; k < kNumMaps; ++k) pilot_[k] = std::move(maps_[k]);
+    caches_ = {};
+    irradiance_ = {};
+  }
+  pass_ = pass;
+  const double ratio = progressiveRadiusRatio(pass, scene_.desc.render.progressiveAlpha);
+  radiusScale2D_ = std::sqrt(ratio);
+  radiusScale3D_ = std::cbrt(ratio);
+  PhotonTraceSettings ts;
+  ts.budget = s_.budget;
+  ts.volumeDirectInGlobal = !s_.volumeDirectExplicit;
+  ts.maxDepth = s_.maxDepth;
+  ts.seed = progressivePassSeed(scene_.desc.render.seed, pass);
+  PhotonTraceResult tr = tracePhotons(scene_, ts, threads);
+  traceSeconds_ += tr.seconds;
+  totalEmitted_ += tr.totalEmitted;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int k = 0; k < kNumMaps; ++k) {
+    if (s_.resample) resampledAway_[k] += resamplePhotons(tr.photons[k], ts.seed + uint64_t(k));
+    maps_[k] = PhotonMap();
+    if (tr.photons[k].empty()) continue;
+    maps_[k].build(std::move(tr.photons[k]), cellSize_[k] > 0 ? cellSize_[k] : s_.maxRadius);
+  }
+  buildSeconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
 std::map<std::string, std::string> PhotonIntegrator::effectiveSettings() const {
   std::map<std::string, std::string> m;
   m["integrator"] = "photon";
@@ -153,6 +192,7 @@ std::map<std::string, std::string> PhotonIntegrator::effectiveSettings() const {
   m["final_gather.rays"] = std::to_string(s_.finalGatherRays);
   m["resample"] = s_.resample ? "true" : "false";
   m["march.mode"] = s_.adaptive ? "adaptive" : "fixed";
+  m["march.rule"] = s_.radianceRule ? "radiance" : "key";
   m["march.step"] = strCat(s_.step);
   m["march.min_step"] = strCat(s_.minStep);
   m["march.max_step"] = strCat(s_.maxStep);
@@ -160,6 +200,7 @@ std::map<std::string, std::string> PhotonIntegrator::effectiveSettings() const {
   m["march.shadow_rays"] = std::to_string(s_.shadowRays);
   m["volume_direct"] = s_.volumeDirectExplicit ? "explicit" : "photons";
   m["max_depth"] = std::to_string(s_.maxDepth);
+  m["progressive.alpha"] = strCat(scene_.desc.render.progressiveAlpha);
   return m;
 }
 
@@ -230,6 +271,7 @@ double PhotonIntegrator::supportFraction(const Vec3& x, double r, MediaContext& 
 // When the k-th photon sets the radius it sits on the kernel's boundary, and
 // k / (volume) overestimates the density by k / (k - 1): scale it out.
 double PhotonIntegrator::kernelScale(size_t found) const {
+  if (pass_ > 0) return 1.0;  // progressive passes after the first: a fixed radius
   return int(found) >= s_.k && s_.k > 1 ? double(s_.k - 1) / double(s_.k) : 1.0;
 }
 
@@ -237,6 +279,20 @@ const Neighbors* PhotonIntegrator::gather(int kind, const Vec3& x, ThreadState& 
   const PhotonMap& map = maps_[kind];
   if (map.empty()) return nullptr;
   thread_local Neighbors nb;
+  if (pass_ > 0) {  // progressive pass: r_i(x) = r_1(x) x the pass's factor
+    const bool volume = kind == kVolume || kind == kVolumeCaustic || kind == kVolumeDirect;
+    double r = s_.maxRadius;
+    if (!pilot_[kind].empty()) {
+      pilot_[kind].knn(x, s_.k, s_.maxRadius, &nb);
+      if (int(nb.size()) >= s_.k) r = std::sqrt(double(nb.dist2.back()));
+    }
+    r *= volume ? radiusScale3D_ : radiusScale2D_;
+    map.radius(x, r, &nb);
+    ++ts.lookups;
+    ts.lookupPhotons += nb.size();
+    *r2 = r * r;
+    return nb.size() > 0 && *r2 > 0 ? &nb : nullptr;
+  }
   map.knn(x, s_.k, s_.maxRadius, &nb);
   ++ts.lookups;
   ts.lookupPhotons += nb.size();
@@ -365,6 +421,20 @@ RGB PhotonIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFunc
   return overLights(lights, rng, one);
 }
 
+// The "radiance" step rule's increment: the step's in-scattering with the
+// shadow rays' part replaced by the lights' unoccluded proxy (smooth), as
+// S (1 - e^{-sigma_t h}) / sigma_t.
+static RGB marchRuleStep(const RGB& S, const RGB& sigmaS, double proxy, const RGB& sigmaT, double hs,
+                         bool explicitDirect) {
+  const RGB src = explicitDirect ? S + sigmaS * (kInv4Pi * proxy) : S;
+  RGB w;
+  for (int c = 0; c < 3; ++c) {
+    const double tau = sigmaT[c] * hs;
+    w[c] = tau > 1e-8 ? (1 - std::exp(-tau)) / sigmaT[c] : hs;
+  }
+  return src * w;
+}
+
 RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool gatherRay, RNG& rng,
                             ThreadState& ts, RGB* Tout, MarchParts* parts, PathSamples* samples) const {
   const MediaSystem& media = scene_.media;
@@ -395,8 +465,8 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
   const double h0 = gatherRay ? s_.maxStep : s_.step;
   bool first = true;
   double h = h0;
-  double prevKey = -1;
-  int agree = 0;
+  MarchStepRule rule(s_.tolerance, s_.minStep, s_.maxStep);
+  RGB Lrule(0.0);  // "radiance" rule: the accumulated radiance, shadow rays by their proxy
   while (it.next(&seg)) {
     double t = seg.t0;
     if (first) {  // jittered first step
@@ -424,24 +494,15 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
           proxy = scene_.lights->unoccludedProxy(x);
           key += sigmaS.luminance() * kInv4Pi * proxy;
         }
-        if (!s_.adaptive || prevKey < 0 || hs <= s_.minStep * 1.0000001) break;
-        const double diff = std::abs(key - prevKey) / std::max({key, prevKey, 1e-12});
-        if (diff <= s_.tolerance) break;
+        if (s_.radianceRule) key = (Lrule + T * marchRuleStep(S, sigmaS, proxy, sigmaA + sigmaS, hs, explicitDirect)).luminance();
+        if (!s_.adaptive || rule.accept(key, hs)) break;
         // Halve until the change from the previous point is within tolerance.
         ++ts.marchRejected;
-        hs = std::max(s_.minStep, 0.5 * hs);
+        hs = rule.halve(hs);
         halved = true;
       }
-      if (s_.adaptive) {
-        if (halved) h = hs;
-        const double diff = prevKey < 0 ? 0 : std::abs(key - prevKey) / std::max({key, prevKey, 1e-12});
-        agree = diff <= s_.tolerance ? agree + 1 : 0;
-        if (agree >= 3) {  // the last three points agree: double
-          h = std::min(s_.maxStep, 2 * h);
-          agree = 0;
-        }
-      }
-      prevKey = key;
+      if (s_.adaptive) h = rule.next(key, hs, halved, h);
+      if (s_.radianceRule) Lrule += T * marchRuleStep(S, sigmaS, proxy, sigmaA + sigmaS, hs, explicitDirect);
       // Exact integral of a constant source over the step: S (1 - e^{-sigma_t h}) / sigma_t.
       const RGB sigmaT = sigmaA + sigmaS;
       RGB stepT, w;

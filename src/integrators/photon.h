@@ -25,6 +25,7 @@ struct PhotonSettings {
   int finalGatherRays = 0;
   bool resample = false;
   bool adaptive = true;
+  bool radianceRule = false;  // render.march.rule = "radiance" (integrators/march_rule.h)
   double step = 0, minStep = 0, maxStep = 0, tolerance = 0.05;
   int shadowRays = 0;  // explicit single scattering: shadow rays per camera ray, 0 = one per step
   bool volumeDirectExplicit = true;
@@ -46,6 +47,7 @@ class PhotonIntegrator final : public Integrator {
   explicit PhotonIntegrator(const Scene& scene);
   std::string name() const override { return "photon"; }
   void preprocess(int threads, bool progress) override;
+  void beginPass(int pass, int threads) override;
   RadianceSample Li(const Ray& cameraRay, PathSamples& samples, RNG& rng, ThreadState& ts) const override;
   std::map<std::string, std::string> effectiveSettings() const override;
   std::map<std::string, std::string> statistics() const override;
@@ -100,6 +102,11 @@ class PhotonIntegrator final : public Integrator {
   int64_t totalEmitted_ = 0;
   std::array<int64_t, 3> passEmitted_{};  // main, media, caustic pass
   double traceSeconds_ = 0, buildSeconds_ = 0, cacheSeconds_ = 0;
+  // Progressive passes (photons/progressive.h): pass index, the first pass's
+  // maps (their k-NN radius at x is r_1(x)) and this pass's radius factors.
+  int pass_ = 0;
+  std::array<PhotonMap, kNumMaps> pilot_;
+  double radiusScale2D_ = 1, radiusScale3D_ = 1;
 };
 
 }  // namespace murk

@@ -45,6 +45,9 @@ std::map<std::string, std::string> renderMetadata(const SceneDesc& desc, const R
   meta["murk:stats:cache_lookups"] = std::to_string(s.cacheLookups);
   meta["murk:stats:photons_per_lookup"] = strCat(double(s.lookupPhotons) / std::max<uint64_t>(1, s.lookups));
   meta["murk:stats:samples"] = std::to_string(s.samples);
+  meta["murk:stats:passes"] = std::to_string(s.passes);
+  meta["murk:stats:wall_seconds"] = strCat(s.wallSeconds);
+  if (s.timeLimit > 0) meta["murk:time_limit"] = strCat(s.timeLimit);
   meta["murk:stats:pixel_samples_max"] = std::to_string(s.maxPixelSamples);
   meta["murk:stats:samples_per_second"] = strCat(double(s.samples) / std::max(1e-9, s.renderSeconds));
   return meta;

@@ -2,6 +2,10 @@
 
 #include <atomic>
 #include <chrono>
+#include <climits>
+#include <cmath>
+#include <memory>
+#include <optional>
 
 #include <sys/resource.h>
 #include <tbb/enumerable_thread_specific.h>
@@ -69,7 +73,26 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
   const int cx1 = opt.crop[2] < 0 ? W : std::min(W, opt.crop[2]), cy1 = opt.crop[3] < 0 ? H : std::min(H, opt.crop[3]);
   constexpr int kTile = 16;
   const int tilesX = (W + kTile - 1) / kTile, tilesY = (H + kTile - 1) / kTile;
-  Progress progress(uint64_t(tilesX) * tilesY * (rd.adaptive ? 2 : 1), opt.progress, "render");
+  // Progressive passes (render.progressive, render.time_limit): pass p
+  // renders samples [p spp, (p + 1) spp) of every pixel after
+  // integrator.beginPass(p), and the image is the running mean of the
+  // passes. With a time limit, passes continue while the time used so far
+  // (load included) plus the last pass's duration fits the budget; the image
+  // depends only on the number of passes completed.
+  const std::optional<double> timeLimit = rd.timeLimit;
+  const int maxPasses = timeLimit && rd.progressivePasses <= 1 ? INT_MAX : rd.progressivePasses;
+  auto progressLabel = [&](int pass, double left) {
+    if (maxPasses == 1) return std::string("render");
+    std::string l = "pass " + std::to_string(pass + 1);
+    if (maxPasses < INT_MAX) l += "/" + std::to_string(maxPasses);
+    if (timeLimit) l += " (" + strCat(std::max(0.0, std::round(left * 10) / 10)) + "s of budget left)";
+    return l;
+  };
+  auto elapsed = [&] { return scene.loadSeconds + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  std::unique_ptr<Progress> progressBar = std::make_unique<Progress>(
+      uint64_t(tilesX) * tilesY * (rd.adaptive ? 2 : 1), opt.progress, progressLabel(0, timeLimit ? *timeLimit - elapsed() : 0));
+  Progress& progress0 = *progressBar;
+  Progress* progressNow = &progress0;
   tbb::enumerable_thread_specific<ThreadState> states([&] {
     ThreadState ts;
     ts.media = scene.media.makeContext();
@@ -133,18 +156,56 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
               if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) return;
               f(x, y, ts);
             }
-          progress.add(1);
+          progressNow->add(1);
         }
       });
     });
   };
 
+  int passesDone = 0;
   if (!rd.adaptive) {
+    // Later passes: the sums come back from the stored means (mean x n), as
+    // the adaptive rounds do; the depth layer's counts are kept per pixel.
+    std::vector<uint32_t> depthCounts;
+    if (opt.passes && maxPasses > 1) depthCounts.assign(size_t(W) * H, 0);
     forPixels(cx0, cy0, cx1, cy1, [&](int x, int y, ThreadState& ts) {
       PixelSums acc;
       sample(x, y, 0, spp, acc, ts);
       store(x, y, acc, ts);
+      if (!depthCounts.empty()) depthCounts[size_t(y) * W + x] = uint32_t(acc.depthCount);
     });
+    passesDone = 1;
+    double lastPass = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    while (passesDone < maxPasses && !(opt.cancel && opt.cancel->load())) {
+      if (timeLimit && elapsed() + lastPass > *timeLimit) break;
+      const auto tp = std::chrono::steady_clock::now();
+      const int p = passesDone;
+      progressNow->finish();
+      progressBar = std::make_unique<Progress>(uint64_t(tilesX) * tilesY, opt.progress,
+                                               progressLabel(p, timeLimit ? *timeLimit - elapsed() : 0));
+      progressNow = progressBar.get();
+      arena.execute([&] { integrator.beginPass(p, threads); });
+      forPixels(cx0, cy0, cx1, cy1, [&](int x, int y, ThreadState& ts) {
+        PixelSums acc;
+        const int n = p * spp;
+        const size_t pi = size_t(y) * W + x;
+        acc.n = n;
+        for (int c = 0; c < 3; ++c) acc.L[c] = double(img.pixel(x, y)[c]) * n;
+        acc.alpha = double(img.alpha[pi]) * n;
+        if (opt.passes) {
+          for (int q = 0; q < kPassCount; ++q)
+            for (int c = 0; c < 3; ++c) acc.pass[q][c] = double(img.layers[q].data[pi * 3 + c]) * n;
+          acc.depthCount = int(depthCounts[pi]);
+          acc.depth = double(img.layers[kPassCount].data[pi]) * acc.depthCount;
+        }
+        sample(x, y, n, spp, acc, ts);
+        if (opt.passes) depthCounts[pi] = uint32_t(acc.depthCount);
+        store(x, y, acc, ts);
+      });
+      if (opt.cancel && opt.cancel->load()) break;
+      ++passesDone;
+      lastPass = std::chrono::duration<double>(std::chrono::steady_clock::now() - tp).count();
+    }
   } else {
     // Round one over the crop and its margin: the crop's pixels are stored
     // as for a plain render, and every pixel keeps what the stopping rule
@@ -195,8 +256,11 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
       store(x, y, acc, ts);
     });
   }
-  progress.finish();
+  progressNow->finish();
   if (opt.cancel && opt.cancel->load()) throw Interrupted();
+  res.stats.passes = passesDone;
+  res.stats.wallSeconds = elapsed();
+  if (timeLimit) res.stats.timeLimit = *timeLimit;
   const auto t2 = std::chrono::steady_clock::now();
   res.stats.renderSeconds = std::chrono::duration<double>(t2 - t1).count();
   for (const ThreadState& ts : states) {
@@ -218,6 +282,8 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
   }
   res.stats.peakRssBytes = peakRssBytes();
   res.settings = integrator.effectiveSettings();
+  if (maxPasses > 1) res.settings["progressive.passes"] = std::to_string(passesDone);
+  if (timeLimit) res.settings["time_limit"] = strCat(*timeLimit);
   if (rd.adaptive) {
     res.settings["adaptive.max_spp"] = std::to_string(maxSpp);
     res.settings["adaptive.threshold"] = strCat(rd.adaptiveThreshold);

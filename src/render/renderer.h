@@ -42,6 +42,9 @@ struct RenderStats {
   uint64_t marchRays = 0, marchSteps = 0, marchMaxSteps = 0, marchRejected = 0;
   uint64_t lookups = 0, lookupPhotons = 0, cacheLookups = 0;
   uint64_t maxPixelSamples = 0;  // adaptive sampling: the most any pixel took
+  int passes = 1;           // progressive passes completed (render.progressive, render.time_limit)
+  double wallSeconds = 0;   // load + preprocess + camera passes
+  double timeLimit = 0;     // render.time_limit, 0 = none
   size_t peakRssBytes = 0;
   int threads = 1;
 };

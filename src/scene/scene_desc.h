@@ -87,6 +87,7 @@ struct RenderDesc {
   int finalGatherRays = 0;
   bool resample = false;
   std::string marchMode = "adaptive";  // "adaptive" | "fixed"
+  std::string marchRule = "key";       // "key" | "radiance" (the seed's rule)
   std::optional<double> marchStep, marchMinStep, marchMaxStep, marchTolerance;
   std::optional<int> marchShadowRays;  // extension: render.march.shadow_rays
   std::string volumeDirect = "explicit";  // "explicit" | "photons"
@@ -95,6 +96,11 @@ struct RenderDesc {
   bool adaptive = false;
   std::optional<int> adaptiveMaxSpp;  // default 16 x spp
   double adaptiveThreshold = 0.05;
+  // Version 1.1: render.progressive (Knaus & Zwicker 2011 passes; docs/methods.md)
+  // and render.time_limit (seconds of wall time for the whole render).
+  int progressivePasses = 1;
+  double progressiveAlpha = 2.0 / 3.0;
+  std::optional<double> timeLimit;
 };
 
 struct SceneDesc {

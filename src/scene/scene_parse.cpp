@@ -824,6 +824,7 @@ RenderDesc parseRender(const Value& v) {
   if (auto x = o.optional("march")) {
     Object m = x->object();
     if (auto mode = m.optional("mode")) r.marchMode = mode->oneOf({"adaptive", "fixed"});
+    if (auto rule = m.optional("rule")) r.marchRule = rule->oneOf({"key", "radiance"});
     const Range positive = Range::above(0);
     if (auto h = m.optional("step")) r.marchStep = h->number(positive);
     if (auto h = m.optional("min_step")) r.marchMinStep = h->number(positive);
@@ -836,6 +837,17 @@ RenderDesc parseRender(const Value& v) {
               " and max_step " + fmtNumber(*r.marchMaxStep));
   }
   if (auto x = o.optional("volume_direct")) r.volumeDirect = x->oneOf({"explicit", "photons"});
+  if (auto x = o.optional("progressive")) {
+    Object pr = x->object();
+    if (auto n = pr.optional("passes")) r.progressivePasses = n->intIn(1);
+    if (auto a = pr.optional("alpha")) r.progressiveAlpha = a->number(Range::open(0, 1));
+    pr.finish();
+  }
+  if (auto x = o.optional("time_limit")) r.timeLimit = x->number(Range::above(0));
+  if (r.adaptive && (r.timeLimit || r.progressivePasses > 1))
+    o.value().fail(std::string("render.adaptive cannot be combined with ") +
+           (r.timeLimit ? "render.time_limit" : "render.progressive.passes > 1") +
+           " (progressive passes average whole passes; drop one of them)");
   o.finish();
   return r;
 }

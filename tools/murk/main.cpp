@@ -5,6 +5,8 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
+#include <cstdlib>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -78,6 +80,9 @@ const char* kRenderHelp =
     "  --preview PATH.png    also write an sRGB PNG preview\n"
     "  --spp N               samples per pixel (same as --set render.spp=N)\n"
     "  --seed S              random seed (same as --set render.seed=S)\n"
+    "  --time SECONDS        wall-time budget for the whole render (same as --set\n"
+    "                        render.time_limit=SECONDS): photon: more progressive passes, path:\n"
+    "                        more rounds of render.spp samples; not with --spp\n"
     "  --threads N           worker threads (default: all cores); the image does not depend on it\n"
     "  --set KEY=VALUE       override any scene setting by dotted path, e.g.\n"
     "                        --set render.integrator=path --set media.0.sigma_s=[1,2,3];\n"
@@ -171,6 +176,11 @@ void renderFrame(const SceneDesc& desc, const RenderJob& job, const std::string&
     std::snprintf(line, sizeof line, "  samples        %llu (%.3g samples/s on %d threads)\n",
                   (unsigned long long)s.samples, s.samples / std::max(1e-9, s.renderSeconds), s.threads);
     o << line;
+    if (s.passes > 1 || s.timeLimit > 0) {
+      std::snprintf(line, sizeof line, "  progressive    %d passes in %.2f s wall time%s\n", s.passes, s.wallSeconds,
+                    s.timeLimit > 0 ? strCat(" (budget ", s.timeLimit, " s)").c_str() : "");
+      o << line;
+    }
     if (scene->desc.render.adaptive) {
       const double pixels = double(std::max<size_t>(1, res.image.rgb.size() / 3));
       std::snprintf(line, sizeof line, "  adaptive       mean %.1f samples per pixel (image), max %llu\n",
@@ -321,16 +331,25 @@ int cmdRender(const std::vector<std::string>& args) {
   RenderJob job;
   std::vector<std::string> overrides;
   std::string frameSpec;
-  bool skipExisting = false;
+  bool skipExisting = false, sppGiven = false, timeGiven = false;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     if (a == "-h" || a == "--help") { std::fputs(kRenderHelp, stdout); return 0; }
     else if (a == "-o" || a == "--output") job.output = needValue(args, i);
     else if (a == "--preview") job.preview = needValue(args, i);
-    else if (a == "--spp") { const auto v = needValue(args, i); parseInt(a, v); overrides.push_back("render.spp=" + v); }
+    else if (a == "--spp") { const auto v = needValue(args, i); parseInt(a, v); overrides.push_back("render.spp=" + v); sppGiven = true; }
     else if (a == "--seed") { const auto v = needValue(args, i); parseInt(a, v); overrides.push_back("render.seed=" + v); }
     else if (a == "--threads") { job.threads = int(parseInt(a, needValue(args, i))); if (job.threads < 0) throw UsageError("--threads must be >= 0"); }
     else if (a == "--set") overrides.push_back(needValue(args, i));
+    else if (a == "--time") {
+      const auto v = needValue(args, i);
+      char* end = nullptr;
+      const double t = std::strtod(v.c_str(), &end);
+      if (v.empty() || *end != '\0' || !(t > 0) || !std::isfinite(t))
+        throw UsageError("option --time expects a number of seconds > 0, got \"" + v + "\"");
+      overrides.push_back("render.time_limit=" + v);
+      timeGiven = true;
+    }
     else if (a == "--frames") frameSpec = needValue(args, i);
     else if (a == "--skip-existing") skipExisting = true;
     else if (a == "--passes") job.passes = true;
@@ -340,6 +359,9 @@ int cmdRender(const std::vector<std::string>& args) {
     else if (job.scenePath.empty()) job.scenePath = a;
     else throw UsageError("unexpected argument \"" + a + "\"");
   }
+  if (sppGiven && timeGiven)
+    throw UsageError("murk render: --time and --spp are exclusive: drop --spp to render for a time budget "
+                     "(render.spp is then the samples of each pass), or drop --time for a fixed number of samples");
   if (job.scenePath.empty()) throw UsageError("murk render: no scene file given (see murk render --help)");
   if (job.output.empty()) throw UsageError("murk render: no output given; use -o OUT.exr");
 
@@ -451,6 +473,8 @@ int cmdReference(const std::vector<std::string>& args) {
   overrides.push_back("render.integrator=path");
   overrides.push_back("render.spp=" + std::to_string(spp / 2));
   SceneDesc desc = loadSceneFile(scenePath, overrides);
+  desc.render.timeLimit.reset();  // a reference is a fixed number of samples
+  desc.render.progressivePasses = 1;
   if (cacheDir.empty()) {
     const char* home = std::getenv("HOME");
     cacheDir = std::string(home ? home : ".") + "/.cache/murk/references";

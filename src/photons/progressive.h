@@ -1,0 +1,24 @@
+// Progressive photon mapping, the probabilistic formulation of Knaus &
+// Zwicker 2011 ("Progressive photon mapping: a probabilistic approach"):
+// pass i (1-based) is an independent photon-mapping render with fresh
+// photons and kernel radius r_i; the image is the mean of the passes. With
+//   r_{i+1}^2 = r_i^2 (i + alpha) / (i + 1)   (surface, 2-D kernels; KZ eq. 15)
+//   r_{i+1}^3 = r_i^3 (i + alpha) / (i + 1)   (volume, 3-D kernels; KZ sec. 4.3)
+// and alpha in (0, 1), the variance of the mean and its bias both vanish:
+// r_i^d falls as i^(alpha - 1), the mean's variance as i^(-alpha) and its
+// bias as i^((alpha - 1) 2/d).
+#pragma once
+
+#include <cstdint>
+
+namespace murk {
+
+// r_{pass+1}^d / r_1^d for the 0-based pass index (1 for pass 0): the
+// product over j = 1 .. pass of (j + alpha) / (j + 1).
+double progressiveRadiusRatio(int pass, double alpha);
+
+// Seed of pass `pass`'s photons: the scene's seed for pass 0 (so one pass
+// is the non-progressive render), a hash of (seed, pass) after.
+uint64_t progressivePassSeed(uint64_t seed, int pass);
+
+}  // namespace murk

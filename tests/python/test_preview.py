@@ -118,6 +118,19 @@ def test_preview_default_output_names_and_errors(murk_bin, cloud, tmp_path):
     r = subprocess.run([murk_bin, "preview", str(tmp_path / "missing.vdb")], capture_output=True, text=True,
                        env=env(), timeout=300)
     assert r.returncode == 1 and "missing.vdb" in r.stderr
+    # A grid with no active voxel (scenes/generated/empty.vdb of the stability suite) has nothing to show.
+    murk.write_vdb(str(tmp_path / "empty.vdb"), np.zeros((4, 4, 4), np.float32), 0.25)
+    r = subprocess.run([murk_bin, "preview", str(tmp_path / "empty.vdb"), "-o", str(tmp_path / "e.exr")],
+                       capture_output=True, text=True, env=env(), timeout=300)
+    assert r.returncode == 1 and "no scalar grid with active voxels" in r.stderr
+
+
+def test_preview_of_a_one_voxel_thick_slab(murk_bin, tmp_path):
+    vdb = tmp_path / "slab.vdb"
+    murk.write_vdb(str(vdb), np.ones((20, 1, 20), np.float32), 0.1)
+    r = preview(murk_bin, vdb, tmp_path / "s.exr", "--view", "front", "--resolution", "16x12", "--spp", "1")
+    # Columns along z hold 20 voxels of density 1, 0.1 long: tau = 2 at scale 1.
+    assert "density_scale 2 " in r.stdout
 
 
 def test_preview_z_up_puts_the_ground_under_z(murk_bin, cloud, tmp_path):

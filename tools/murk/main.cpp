@@ -99,6 +99,9 @@ const char* kRenderHelp =
     "  -q, --quiet           no progress bar, no summary\n"
     "  -v, --verbose         more detail in the summary\n"
     "\n"
+    "SCENE may be a USD stage (.usd, .usda, .usdc, .usdz; needs usd-core in the Python that\n"
+    "murk finds): each frame is converted at its time code (--camera PRIM picks the camera).\n"
+    "\n"
     "The output is written to a temporary file and renamed, so a failed render\n"
     "never leaves a partial image or replaces a good one.\n";
 
@@ -340,7 +343,8 @@ int forwardUsdRender(const std::vector<std::string>& args) {
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     if (a == "-o" || a == "--output" || a == "--preview" || a == "--spp" || a == "--seed" || a == "--threads" ||
-        a == "--set" || a == "--frames" || a == "--display" || a == "--time" || a == "--tile") { ++i; continue; }
+        a == "--set" || a == "--frames" || a == "--display" || a == "--time" || a == "--tile" ||
+        a == "--camera") { ++i; continue; }
     if (a.empty() || a[0] == '-') continue;
     std::string ext = std::filesystem::path(a).extension().string();
     for (auto& c : ext) c = char(std::tolower(c));

@@ -645,6 +645,11 @@ def cmd_render(argv: Sequence[str]) -> int:
     except murk.Error as e:
         print(f"murk: error: {e}", file=sys.stderr)
         return 1
+    if frames == "stage":
+        if not stage.HasAuthoredTimeCodeRange():
+            print(f"murk: --frames stage: {stage_path} has no startTimeCode/endTimeCode", file=sys.stderr)
+            return 2
+        frames = f"{int(math.floor(stage.GetStartTimeCode()))}-{int(math.ceil(stage.GetEndTimeCode()))}"
     if frames:
         try:
             flist: List[Optional[int]] = list(_frame_list(frames))

@@ -354,6 +354,10 @@ def test_example_stage_of_the_docs_renders_its_frames(tmp_path, murk_bin):
     assert "3 frames rendered" in r.stderr
     imgs = [murk.read_exr(tmp_path / f"shot.{t:04d}.exr")[0] for t in (1, 2, 3)]
     assert not np.array_equal(imgs[0], imgs[2])  # the camera moves
+    # --frames stage: the stage's time range; the frames exist, so all are skipped.
+    r = subprocess.run([murk_bin, "render", str(EXAMPLE), "--frames", "stage", "-o", str(tmp_path / "shot.####.exr"),
+                        "--skip-existing"], capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 0 and "0 frames rendered, 3 skipped" in r.stderr, r.stderr
     r = subprocess.run([murk_bin, "render", str(EXAMPLE), "--frames", "1-3", "-o", str(tmp_path / "x.exr")],
                        capture_output=True, text=True, env=env, timeout=300)
     assert r.returncode == 2 and "frame pattern" in r.stderr

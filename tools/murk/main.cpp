@@ -100,7 +100,8 @@ const char* kRenderHelp =
     "  -v, --verbose         more detail in the summary\n"
     "\n"
     "SCENE may be a USD stage (.usd, .usda, .usdc, .usdz; needs usd-core in the Python that\n"
-    "murk finds): each frame is converted at its time code (--camera PRIM picks the camera).\n"
+    "murk finds): each frame is converted at its time code (--frames stage: the stage's time\n"
+    "range; --camera PRIM picks the camera).\n"
     "\n"
     "The output is written to a temporary file and renamed, so a failed render\n"
     "never leaves a partial image or replaces a good one.\n";

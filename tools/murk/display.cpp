@@ -224,6 +224,9 @@ struct TevDisplay::Impl {
       lk.unlock();
       flush();
       lk.lock();
+      // No viewer: sleep until the next connection attempt (the tiles stay
+      // marked), rather than spinning on them and taking a core from the render.
+      if (fd < 0) cv.wait_until(lk, nextConnect, [&] { return stop; });
     }
   }
 };

@@ -16,9 +16,9 @@ The scene it builds (and can write with --write-scene for editing):
 - a sun (directional light from the upper left, behind the camera) and a sky
   (constant blue-grey environment), and a grey diffuse ground plane just under
   the bounding box.
-- grids of the usual names (flame/heat, temperature, vel/velocity) become the
-  medium's emission and velocity when this build's scene parser accepts the
-  keys of format 1.1 (checked by validating a scene that uses them; where the
+- grids of the usual names (flame/heat, temperature; vel/velocity with
+  --motion-blur) become the medium's emission and velocity when this build's
+  scene parser accepts the keys of format 1.1 (checked by validating a scene that uses them; where the
   parser does not, the grids are listed as unused and the preview is the
   density alone).
 
@@ -31,7 +31,9 @@ import argparse
 import json
 import math
 import os
+import subprocess
 import sys
+import tempfile
 import time
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
@@ -171,7 +173,7 @@ def frame_camera(bmin: np.ndarray, bmax: np.ndarray, toward_cam: np.ndarray, up:
 
 
 def build_preview_scene(path: str, view: str = "3q", grid: Optional[str] = None, width: int = 400,
-                        height: int = 300, spp: int = 32, up_axis: str = "y",
+                        height: int = 300, spp: int = 32, up_axis: str = "y", motion_blur: bool = False,
                         log=None) -> Tuple[Dict[str, Any], Dict[str, Any]]:
     """The preview scene dict for a VDB file and a summary of the choices made
     (density_scale, optical depth, grids used and not used)."""
@@ -238,7 +240,10 @@ def build_preview_scene(path: str, view: str = "3q", grid: Optional[str] = None,
     elif temp and temp != g["name"]:
         summary["unused_grids"].append(f"{temp} (temperature without a flame/heat grid is not shown)")
     shutter = [0.0, 1.0 / 48.0]  # a 180-degree shutter at 24 fps
-    if vel:
+    if vel and not motion_blur:
+        summary["unused_grids"].append(f"{vel} (motion blur is off in a preview: it cost 3.5x the CPU time on the "
+                                       "smoke cache; --motion-blur turns it on)")
+    elif vel:
         vkey = {"velocity": {"grid": vel, "scale": 1.0}}
         if parser_accepts(vkey, {"shutter": shutter}):
             medium.update(vkey)
@@ -278,7 +283,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ap.add_argument("--spp", type=int, default=32)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=0)
+    ap.add_argument("--motion-blur", action="store_true", help="use the velocity grid (vel/velocity) for motion "
+                    "blur over a 1/48 s shutter, where this build has it (about 3.5x slower)")
     ap.add_argument("--density-scale", type=float, help="use this density_scale instead of the chosen one")
+    ap.add_argument("--display", metavar="HOST:PORT", help="stream the image to the tev viewer as it renders")
     ap.add_argument("--write-scene", metavar="SCENE.json", help="also write the scene for editing "
                     "(render it with murk render SCENE.json -o OUT.exr)")
     ap.add_argument("-q", "--quiet", action="store_true")
@@ -297,7 +305,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     t0 = time.monotonic()
     try:
         scene_d, summary = build_preview_scene(a.file, view=a.view, grid=a.grid, width=w, height=h, spp=a.spp,
-                                               up_axis=a.up)
+                                               up_axis=a.up, motion_blur=a.motion_blur)
         if a.density_scale is not None:
             scene_d["media"][0]["density_scale"] = a.density_scale
         scene_d["render"]["seed"] = a.seed
@@ -324,13 +332,27 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             out = stem + ".preview.exr"
             png = png or stem + ".preview.png"
         scene = murk.Scene.from_dict(scene_d, base_dir=os.getcwd(), name=f"<preview of {a.file}>")
-        res = murk.render(scene, threads=a.threads)
-        if out.lower().endswith(".png"):
-            murk.write_exr(out, res.beauty)
+        murk_bin = os.environ.get("MURK_BIN")
+        if murk_bin and os.access(murk_bin, os.X_OK):
+            # `murk preview` from the CLI: the binary that was invoked renders
+            # the scene (the same EXR header as murk render; --display works).
+            with tempfile.TemporaryDirectory(prefix="murk-preview-") as tmp:
+                sp = os.path.join(tmp, "preview.json")
+                with open(sp, "w") as f:
+                    json.dump(scene_d, f)
+                cmd = [murk_bin, "render", sp, "-o", out, "-q", "--threads", str(a.threads)]
+                cmd += (["--preview", png] if png else []) + (["--display", a.display] if a.display else [])
+                rc = subprocess.call(cmd)
+            if rc != 0:
+                return rc
         else:
-            res.write_exr(out)
-        if png:
-            murk.write_exr(png, res.beauty)
+            res = murk.render(scene, threads=a.threads)
+            if out.lower().endswith(".png"):
+                murk.write_exr(out, res.beauty)
+            else:
+                res.write_exr(out)
+            if png:
+                murk.write_exr(png, res.beauty)
         say(f"wrote {out}{' and ' + png if png else ''} ({w}x{h}, {a.spp} spp, "
             f"{time.monotonic() - t0:.1f} s)")
     except (murk.Error, OSError, RuntimeError, ValueError) as e:

@@ -163,15 +163,19 @@ def test_preview_uses_flame_temperature_and_velocity_when_the_parser_has_them(mo
     info = {g["name"]: g for g in murk.vdb_info(str(SMOKE))}
     # Whatever this build's parser says, the choice follows it.
     monkeypatch.setattr(pv, "parser_accepts", lambda medium, camera=None: True)
-    scene, summary = pv.build_preview_scene(str(SMOKE))
+    scene, summary = pv.build_preview_scene(str(SMOKE), motion_blur=True)
     med = scene["media"][0]
     if info["flame"]["value_range"][1] > 0:
         assert med["emission"]["grid"] == "flame"
         assert ("blackbody" in med["emission"]) == (info["temperature"]["value_range"][1] > 500)
     assert med["velocity"] == {"grid": "velocity", "scale": 1.0}
     assert scene["camera"]["shutter"] == [0.0, 1.0 / 48.0]
-    monkeypatch.setattr(pv, "parser_accepts", lambda medium, camera=None: False)
+    # Motion blur is opt-in (it costs 3.5x): without --motion-blur the grid is listed as unused.
     scene, summary = pv.build_preview_scene(str(SMOKE))
+    assert "velocity" not in scene["media"][0] and "shutter" not in scene["camera"]
+    assert any(u.startswith("velocity (motion blur is off") for u in summary["unused_grids"])
+    monkeypatch.setattr(pv, "parser_accepts", lambda medium, camera=None: False)
+    scene, summary = pv.build_preview_scene(str(SMOKE), motion_blur=True)
     assert "emission" not in scene["media"][0] and "velocity" not in scene["media"][0]
     assert "shutter" not in scene["camera"]
     assert any(u.startswith("velocity") for u in summary["unused_grids"])

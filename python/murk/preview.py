@@ -48,9 +48,6 @@ EMISSION_NAMES = ("flame", "heat", "fire", "emission")
 TEMPERATURE_NAMES = ("temperature", "temp")
 VELOCITY_NAMES = ("vel", "velocity", "v")
 
-Vec = Tuple[float, float, float]
-
-
 def _norm(v: Sequence[float]) -> np.ndarray:
     a = np.asarray(v, dtype=float)
     return a / np.linalg.norm(a)
@@ -173,11 +170,9 @@ def frame_camera(bmin: np.ndarray, bmax: np.ndarray, toward_cam: np.ndarray, up:
 
 
 def build_preview_scene(path: str, view: str = "3q", grid: Optional[str] = None, width: int = 400,
-                        height: int = 300, spp: int = 32, up_axis: str = "y", motion_blur: bool = False,
-                        log=None) -> Tuple[Dict[str, Any], Dict[str, Any]]:
+                        height: int = 300, spp: int = 32, up_axis: str = "y", motion_blur: bool = False) -> Tuple[Dict[str, Any], Dict[str, Any]]:
     """The preview scene dict for a VDB file and a summary of the choices made
     (density_scale, optical depth, grids used and not used)."""
-    log = log or (lambda msg: None)
     path = os.path.abspath(path)
     info = murk.vdb_info(path)
     g = _scalar_grid(info, grid)

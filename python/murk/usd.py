@@ -152,7 +152,6 @@ class _Converter:
         hap = float(self.get(cam.GetHorizontalApertureAttr()))
         if not (focal > 0 and vap > 0 and hap > 0):
             self.fail(prim, "focalLength", "focal length and apertures must be > 0")
-        fov = math.degrees(2.0 * math.atan(vap / (2.0 * focal)))
         for name in ("horizontalApertureOffset", "verticalApertureOffset"):
             if float(self.get(prim.GetAttribute(name)) or 0) != 0:
                 self.warn(f"{prim.GetPath()}: {name} dropped (murk's camera has no lens shift)")
@@ -168,11 +167,14 @@ class _Converter:
         fwd = fwd.GetNormalized()
         res = None
         if settings:
-            r = self.px.UsdRender.Settings(settings[0]).GetResolutionAttr().Get(self.time)
+            rs = self.px.UsdRender.Settings(settings[0])
+            r = rs.GetResolutionAttr().Get(self.time)
             if r is not None:
                 res = [int(r[0]), int(r[1])]
+                vap = self.conform_aperture(settings[0], rs, hap, vap, res[0] / res[1])
         if res is None:
             res = [640, max(1, int(round(640 * vap / hap)))]
+        fov = math.degrees(2.0 * math.atan(vap / (2.0 * focal)))
         d = {"position": _vec(pos), "look_at": _vec(pos + fwd), "up": _vec(up.GetNormalized()),
              "fov": fov, "resolution": res}
         so, sc = float(self.get(cam.GetShutterOpenAttr()) or 0), float(self.get(cam.GetShutterCloseAttr()) or 0)
@@ -184,6 +186,24 @@ class _Converter:
             else:
                 self.warn(f"{prim.GetPath()}: shutter:open/close dropped (this build has no motion blur)")
         return d
+
+    def conform_aperture(self, prim, rs, hap: float, vap: float, image_aspect: float) -> float:
+        """The vertical aperture after UsdRenderSettings' aspectRatioConformPolicy
+        fits the apertures (aspect hap / vap) to the image's aspect."""
+        policy = rs.GetAspectRatioConformPolicyAttr().Get(self.time) or "expandAperture"
+        par = rs.GetPixelAspectRatioAttr().Get(self.time)
+        if par is not None and float(par) != 1.0:
+            self.fail(prim, "pixelAspectRatio", f"{par:g}: murk renders square pixels only")
+        ap_aspect = hap / vap
+        if policy == "expandAperture":
+            return vap if image_aspect >= ap_aspect else hap / image_aspect
+        if policy == "cropAperture":
+            return hap / image_aspect if image_aspect > ap_aspect else vap
+        if policy == "adjustApertureWidth":
+            return vap
+        if policy == "adjustApertureHeight":
+            return hap / image_aspect
+        self.fail(prim, "aspectRatioConformPolicy", f"\"{policy}\" is not supported with square pixels")
 
     # -- lights ----------------------------------------------------------
     def light_radiance(self, prim) -> Any:
@@ -234,7 +254,8 @@ class _Converter:
             if r != 0 and not point:
                 self.fail(prim, "inputs:radius", f"sphere lights are supported as point lights only: radius 0 "
                           f"or treatAsPoint (radius here {r:g})")
-            f = 0.25 if (r == 0 or normalize) else math.pi * r * r
+            rw = r * m.TransformDir(Gf.Vec3d(1, 0, 0)).GetLength()  # world-space radius
+            f = 0.25 if (r == 0 or normalize) else math.pi * rw * rw
             return {"type": "point", "position": _vec(m.Transform(Gf.Vec3d(0, 0, 0))), "intensity": _mul(L, f)}
         if prim.IsA(UsdLux.DomeLight):
             dl = UsdLux.DomeLight(prim)

@@ -408,3 +408,25 @@ def test_rotated_cube_and_left_handed_mesh_keep_their_outside(tmp_path, mirror):
         out = tris.mean(axis=1) - centre
         assert (np.einsum("ij,ij->i", n, out) > 0).all(), shape["file"]
     assert len(_obj_triangles(box["file"])) == 12
+
+
+@pytest.mark.parametrize("policy,res,expect_vap", [
+    ("expandAperture", (40, 30), 27.0),      # same aspect: unchanged
+    ("expandAperture", (60, 30), 27.0),      # wider image: the width grows
+    ("expandAperture", (30, 30), 36.0),      # narrower: the height grows to 36 / 1
+    ("cropAperture", (60, 30), 18.0),        # wider: the height is cropped to 36 / 2
+    ("adjustApertureHeight", (30, 60), 72.0),
+    ("adjustApertureWidth", (30, 60), 27.0),
+])
+def test_render_settings_conform_the_aperture(tmp_path, policy, res, expect_vap):
+    stage = Usd.Stage.CreateInMemory()
+    cam = UsdGeom.Camera.Define(stage, "/Cam")
+    cam.CreateFocalLengthAttr(20.0)
+    cam.CreateHorizontalApertureAttr(36.0)
+    cam.CreateVerticalApertureAttr(27.0)
+    rs = UsdRender.Settings.Define(stage, "/Settings")
+    rs.CreateResolutionAttr(Gf.Vec2i(*res))
+    rs.CreateAspectRatioConformPolicyAttr(policy)
+    c = musd.stage_to_dict(stage, warn=lambda m: None)["camera"]
+    assert c["resolution"] == list(res)
+    assert c["fov"] == pytest.approx(math.degrees(2 * math.atan(expect_vap / 40.0)))

@@ -703,7 +703,11 @@ def cmd_render(argv: Sequence[str]) -> int:
             with open(sp, "w") as fh:
                 json.dump(d, fh)
             cmd = [murk_bin, "render", sp, "-o", o] + (["--preview", p] if p else []) + rest
-            rc = subprocess.call(cmd)
+            try:
+                rc = subprocess.call(cmd)
+            except OSError as e:
+                print(f"murk: error: cannot run the murk binary {murk_bin} ({e}); set MURK_BIN", file=sys.stderr)
+                return 1
             if rc == 0:
                 rendered += 1
             elif f is None:

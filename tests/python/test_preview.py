@@ -118,6 +118,19 @@ def test_preview_default_output_names_and_errors(murk_bin, cloud, tmp_path):
     r = subprocess.run([murk_bin, "preview", str(tmp_path / "missing.vdb")], capture_output=True, text=True,
                        env=env(), timeout=300)
     assert r.returncode == 1 and "missing.vdb" in r.stderr
+    # A grid with no active voxel (scenes/generated/empty.vdb of the stability suite) has nothing to show.
+    murk.write_vdb(str(tmp_path / "empty.vdb"), np.zeros((4, 4, 4), np.float32), 0.25)
+    r = subprocess.run([murk_bin, "preview", str(tmp_path / "empty.vdb"), "-o", str(tmp_path / "e.exr")],
+                       capture_output=True, text=True, env=env(), timeout=300)
+    assert r.returncode == 1 and "no scalar grid with active voxels" in r.stderr
+
+
+def test_preview_of_a_one_voxel_thick_slab(murk_bin, tmp_path):
+    vdb = tmp_path / "slab.vdb"
+    murk.write_vdb(str(vdb), np.ones((20, 1, 20), np.float32), 0.1)
+    r = preview(murk_bin, vdb, tmp_path / "s.exr", "--view", "front", "--resolution", "16x12", "--spp", "1")
+    # Columns along z hold 20 voxels of density 1, 0.1 long: tau = 2 at scale 1.
+    assert "density_scale 2 " in r.stdout
 
 
 def test_preview_z_up_puts_the_ground_under_z(murk_bin, cloud, tmp_path):
@@ -150,15 +163,19 @@ def test_preview_uses_flame_temperature_and_velocity_when_the_parser_has_them(mo
     info = {g["name"]: g for g in murk.vdb_info(str(SMOKE))}
     # Whatever this build's parser says, the choice follows it.
     monkeypatch.setattr(pv, "parser_accepts", lambda medium, camera=None: True)
-    scene, summary = pv.build_preview_scene(str(SMOKE))
+    scene, summary = pv.build_preview_scene(str(SMOKE), motion_blur=True)
     med = scene["media"][0]
     if info["flame"]["value_range"][1] > 0:
         assert med["emission"]["grid"] == "flame"
         assert ("blackbody" in med["emission"]) == (info["temperature"]["value_range"][1] > 500)
     assert med["velocity"] == {"grid": "velocity", "scale": 1.0}
     assert scene["camera"]["shutter"] == [0.0, 1.0 / 48.0]
-    monkeypatch.setattr(pv, "parser_accepts", lambda medium, camera=None: False)
+    # Motion blur is opt-in (it costs 3.5x): without --motion-blur the grid is listed as unused.
     scene, summary = pv.build_preview_scene(str(SMOKE))
+    assert "velocity" not in scene["media"][0] and "shutter" not in scene["camera"]
+    assert any(u.startswith("velocity (motion blur is off") for u in summary["unused_grids"])
+    monkeypatch.setattr(pv, "parser_accepts", lambda medium, camera=None: False)
+    scene, summary = pv.build_preview_scene(str(SMOKE), motion_blur=True)
     assert "emission" not in scene["media"][0] and "velocity" not in scene["media"][0]
     assert "shutter" not in scene["camera"]
     assert any(u.startswith("velocity") for u in summary["unused_grids"])

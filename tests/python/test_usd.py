@@ -354,6 +354,10 @@ def test_example_stage_of_the_docs_renders_its_frames(tmp_path, murk_bin):
     assert "3 frames rendered" in r.stderr
     imgs = [murk.read_exr(tmp_path / f"shot.{t:04d}.exr")[0] for t in (1, 2, 3)]
     assert not np.array_equal(imgs[0], imgs[2])  # the camera moves
+    # --frames stage: the stage's time range; the frames exist, so all are skipped.
+    r = subprocess.run([murk_bin, "render", str(EXAMPLE), "--frames", "stage", "-o", str(tmp_path / "shot.####.exr"),
+                        "--skip-existing"], capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 0 and "0 frames rendered, 3 skipped" in r.stderr, r.stderr
     r = subprocess.run([murk_bin, "render", str(EXAMPLE), "--frames", "1-3", "-o", str(tmp_path / "x.exr")],
                        capture_output=True, text=True, env=env, timeout=300)
     assert r.returncode == 2 and "frame pattern" in r.stderr
@@ -404,3 +408,25 @@ def test_rotated_cube_and_left_handed_mesh_keep_their_outside(tmp_path, mirror):
         out = tris.mean(axis=1) - centre
         assert (np.einsum("ij,ij->i", n, out) > 0).all(), shape["file"]
     assert len(_obj_triangles(box["file"])) == 12
+
+
+@pytest.mark.parametrize("policy,res,expect_vap", [
+    ("expandAperture", (40, 30), 27.0),      # same aspect: unchanged
+    ("expandAperture", (60, 30), 27.0),      # wider image: the width grows
+    ("expandAperture", (30, 30), 36.0),      # narrower: the height grows to 36 / 1
+    ("cropAperture", (60, 30), 18.0),        # wider: the height is cropped to 36 / 2
+    ("adjustApertureHeight", (30, 60), 72.0),
+    ("adjustApertureWidth", (30, 60), 27.0),
+])
+def test_render_settings_conform_the_aperture(tmp_path, policy, res, expect_vap):
+    stage = Usd.Stage.CreateInMemory()
+    cam = UsdGeom.Camera.Define(stage, "/Cam")
+    cam.CreateFocalLengthAttr(20.0)
+    cam.CreateHorizontalApertureAttr(36.0)
+    cam.CreateVerticalApertureAttr(27.0)
+    rs = UsdRender.Settings.Define(stage, "/Settings")
+    rs.CreateResolutionAttr(Gf.Vec2i(*res))
+    rs.CreateAspectRatioConformPolicyAttr(policy)
+    c = musd.stage_to_dict(stage, warn=lambda m: None)["camera"]
+    assert c["resolution"] == list(res)
+    assert c["fov"] == pytest.approx(math.degrees(2 * math.atan(expect_vap / 40.0)))

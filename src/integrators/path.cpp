@@ -3,12 +3,14 @@
 #include "integrators/shadow.h"
 
 #include "core/error.h"
+#include "core/sampling.h"
 #include "materials/bsdf.h"
 #include "render/scene.h"
 
 namespace murk {
 
-PathIntegrator::PathIntegrator(const Scene& scene) : scene_(scene), maxDepth_(scene.desc.render.maxDepth) {}
+PathIntegrator::PathIntegrator(const Scene& scene)
+    : scene_(scene), maxDepth_(scene.desc.render.maxDepth), lightSampler_(*scene.lights) {}
 
 std::map<std::string, std::string> PathIntegrator::effectiveSettings() const {
   return {{"integrator", "path"}, {"max_depth", std::to_string(maxDepth_)}};
@@ -20,7 +22,7 @@ RGB PathIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFuncti
   const double uSel = rng.uniform();
   double u1, u2;
   samples.get2D(&u1, &u2);
-  if (!scene_.lights->sample(p, uSel, u1, u2, &ls)) return RGB(0.0);
+  if (!lightSampler_.sample({p, Vec3(0, 0, 0)}, uSel, u1, u2, &ls)) return RGB(0.0);
   const double f = ph.eval(dot(ls.wi, d));  // cos t between light's travel directions
   if (f <= 0 || ls.Li.isBlack()) return RGB(0.0);
   const RGB Tr = shadowTransmittance(scene_, p, p, ls, rng, ts);
@@ -35,7 +37,7 @@ RGB PathIntegrator::directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns,
   const double uSel = rng.uniform();
   double u1, u2;
   samples.get2D(&u1, &u2);
-  if (!scene_.lights->sample(p, uSel, u1, u2, &ls)) return RGB(0.0);
+  if (!lightSampler_.sample({p, ns}, uSel, u1, u2, &ls)) return RGB(0.0);
   const MaterialDesc& m = scene_.material(material);
   const RGB f = evalDiffuse(m, wo, ls.wi, ns, ng);
   if (f.isBlack() || ls.Li.isBlack()) return RGB(0.0);
@@ -82,7 +84,7 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
   int depth = 0;
   bool specularBounce = true;  // emitters seen directly or via delta BSDFs take full weight
   double prevPdf = 0;
-  Vec3 prevP;
+  LightSampleContext prev;  // the last scattering vertex, as next-event estimation saw it there
   Ray ray = cameraRay;
   ++ts.cameraPaths;
 
@@ -114,7 +116,7 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
         // Exact sampling: phase / pdf == 1, beta unchanged.
         specularBounce = false;
         prevPdf = pdf;
-        prevP = p;
+        prev = {p, Vec3(0, 0, 0)};
         ray = Ray{p, wi};
         if (!russianRoulette(depth, beta, etaScale, rng)) break;
         continue;
@@ -123,7 +125,9 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
 
     if (!hitSurface) {
       if (lights.hasEnvironment()) {
-        const double w = specularBounce ? 1.0 : powerHeuristic(prevPdf, lights.environmentPdf());
+        const double w = specularBounce ? 1.0
+                                        : powerHeuristic(prevPdf, lightSampler_.pmf(prev, lights.environmentIndex()) *
+                                                                      uniformSpherePdf());
         out.add(passOf(false), beta * lights.environmentRadiance() * w);
       }
       break;
@@ -131,7 +135,10 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
     if (hit.light >= 0) {  // quad lights are opaque and reflect nothing
       const RGB Le = lights.quadEmission(hit.light, ray.d);
       if (!Le.isBlack()) {
-        const double w = specularBounce ? 1.0 : powerHeuristic(prevPdf, lights.quadPdf(hit.light, prevP, hit.p));
+        const double lightPdf =
+            specularBounce ? 0.0
+                           : lightSampler_.pmf(prev, hit.light) * lights.quadSolidAnglePdf(hit.light, prev.p, hit.p);
+        const double w = specularBounce ? 1.0 : powerHeuristic(prevPdf, lightPdf);
         out.add(passOf(false), beta * Le * w);
       }
       break;
@@ -155,7 +162,7 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
       etaScale *= bs.etaSq;
       specularBounce = bs.specular;
       prevPdf = bs.pdf;
-      prevP = hit.p;
+      prev = {hit.p, hit.ns};
       ray = Ray{offsetRayOrigin(hit.p, hit.ng, bs.wi), bs.wi};
     }
     if (!russianRoulette(depth, beta, etaScale, rng)) break;

@@ -1,10 +1,12 @@
 // Unbiased volumetric path tracing: the reference every other method is
 // measured against. Delta/spectral tracking for free flights, ratio tracking
 // for shadow rays, next-event estimation with MIS (power heuristic) for quad
-// and environment lights, Russian roulette on the throughput.
+// and environment lights, the light chosen for the shading point
+// (LightSampler), Russian roulette on the throughput.
 #pragma once
 
 #include "integrators/integrator.h"
+#include "lights/light_sampler.h"
 #include "lights/lights.h"
 
 namespace murk {
@@ -24,6 +26,7 @@ class PathIntegrator final : public Integrator {
 
   const Scene& scene_;
   int maxDepth_;
+  LightSampler lightSampler_;
 };
 
 }  // namespace murk

@@ -190,6 +190,17 @@ double Lights::quadPdf(int li, const Vec3& p, const Vec3& q) const {
   return prob_[li] * d2 / (cosL * area);
 }
 
+double Lights::quadSolidAnglePdf(int li, const Vec3& p, const Vec3& q) const {
+  const LightDesc& l = lights_[li];
+  const Vec3 nc = cross(l.u, l.v);
+  const double area = length(nc);
+  const Vec3 d = q - p;
+  const double d2 = length2(d);
+  const double cosL = -dot(nc / area, d / std::sqrt(d2));
+  if (cosL <= 0) return 0;
+  return d2 / (cosL * area);
+}
+
 double Lights::environmentPdf() const {
   return envIndex_ >= 0 ? prob_[envIndex_] * uniformSpherePdf() : 0.0;
 }

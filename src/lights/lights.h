@@ -46,8 +46,11 @@ class Lights {
   // pdf (solid angle, with selection) that sample() picks the point q of
   // quad light li from p.
   double quadPdf(int li, const Vec3& p, const Vec3& q) const;
+  // The same without the selection probability (the light's own solid-angle pdf).
+  double quadSolidAnglePdf(int li, const Vec3& p, const Vec3& q) const;
 
   bool hasEnvironment() const { return envIndex_ >= 0; }
+  int environmentIndex() const { return envIndex_; }  // -1 without one
   RGB environmentRadiance() const { return envRadiance_; }
   double environmentPdf() const;  // solid angle, with selection
   double selectionProbability(int li) const { return prob_[li]; }

@@ -1,0 +1,79 @@
+// Light selection for next-event estimation that looks at the shading point.
+//
+// Light i is chosen at a point x with probability
+//   P(i | x) = I_i(x) / sum_j I_j(x),
+// where I_i(x) is the importance of pbrt-v4's light bounds (Pharr, Jakob and
+// Humphreys, "Physically Based Rendering", 4th ed., section 12.6.3,
+// LightBounds::Importance): a bound of the light's unoccluded irradiance at
+// x from its bounding sphere, its emission cone and, at surfaces, the
+// receiver's cosine. Lights at infinity have a constant importance in the
+// same units: the environment pi L at a surface (the cosine-weighted
+// hemisphere) and 4 pi L in a medium (the fluence, as a phase function
+// weighs every direction); a directional light its irradiance E (times the
+// receiver's cosine at a surface). Power-proportional selection
+// (Lights::select) made a dim environment's share grow with the scene's
+// bounding sphere and starved the other lights wherever they were close.
+//
+// Every light is evaluated at every point (no BVH over the lights: scenes
+// here have a handful). A new light type (an emissive medium, say) needs one
+// more LightBounds: a bounding box, a scale phi and an emission cone.
+#pragma once
+
+#include <vector>
+
+#include "lights/lights.h"
+
+namespace murk {
+
+// Where light is gathered: a point and, at a surface, its normal (zero in a
+// medium, where light from every direction counts).
+struct LightSampleContext {
+  Vec3 p;
+  Vec3 n;
+};
+
+// pbrt-v4's LightBounds: emission from inside the sphere (centre, radius)
+// into directions within theta_o + theta_e of the cone axis w, with
+// irradiance at distance d at most about phi / d^2.
+struct LightBounds {
+  Vec3 centre;
+  double radius = 0;
+  double phi = 0;
+  Vec3 w{0, 0, 1};
+  double cosThetaO = -1;  // normals within theta_o of w (-1: any direction)
+  double cosThetaE = 0;   // emission within theta_e of a normal (0: a hemisphere)
+  bool twoSided = false;
+
+  double importance(const LightSampleContext& ctx) const;
+};
+
+class LightSampler {
+ public:
+  explicit LightSampler(const Lights& lights);
+
+  size_t size() const { return entries_.size(); }
+  // Unnormalised importance I_i(x) of light li at ctx (>= 0; > 0 wherever
+  // the light can light ctx).
+  double importance(int li, const LightSampleContext& ctx) const;
+  // P(li | ctx). With a single light it is exactly 1 everywhere.
+  double pmf(const LightSampleContext& ctx, int li) const;
+  // Picks a light from u in [0, 1) with probability P(i | ctx), written to
+  // *pmf; -1 when no light can contribute at ctx.
+  int select(const LightSampleContext& ctx, double u, double* pmf) const;
+  // Next-event estimation: select, then Lights::sampleLight; s->pdf is the
+  // light's solid-angle pdf times P(i | ctx) (for delta lights just P).
+  bool sample(const LightSampleContext& ctx, double uSelect, double u1, double u2, LightSample* s) const;
+
+ private:
+  enum class Kind { Bounded, Environment, Directional };
+  struct Entry {
+    Kind kind = Kind::Bounded;
+    LightBounds bounds;  // Bounded
+    double scale = 0;    // Environment: average radiance; Directional: average irradiance
+    Vec3 toLight;        // Directional: unit direction towards the light
+  };
+  const Lights& lights_;
+  std::vector<Entry> entries_;
+};
+
+}  // namespace murk

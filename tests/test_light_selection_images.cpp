@@ -1,0 +1,140 @@
+// Images of single-light scenes do not depend on the light-selection rule:
+// with one light the selection probability is 1 wherever the shading point
+// is, so replacing the power-proportional selection by the per-point one
+// (lights/light_sampler.h) must leave every pixel bit-identical, in both
+// integrators. The checksums below are FNV-1a hashes of the RGB floats,
+// computed with the build before that change (commit d489276, the branch
+// point of `structure`), on Debian 12's gcc 12 at -O3 (Release).
+//
+// A change that is meant to alter these images (a new sampler, a different
+// random-number use) changes them legitimately: the failure message prints
+// the new hash, to be pasted here with the reason in the commit message.
+// Multi-light scenes are covered by the variance benchmark
+// (bench/variance.py) and by MultiLightMeanUnchanged below.
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cinttypes>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include "test_util.h"
+
+namespace murk {
+namespace {
+
+uint64_t hashImage(const Image& img) {
+  uint64_t h = 0xcbf29ce484222325ULL;
+  for (float f : img.rgb) {
+    uint32_t bits;
+    std::memcpy(&bits, &f, 4);
+    for (int i = 0; i < 4; ++i) h = (h ^ ((bits >> (8 * i)) & 0xff)) * 0x100000001b3ULL;
+  }
+  return h;
+}
+
+// A glass ball and a diffuse floor in a box of fog, lit by `light`.
+std::string scene(const std::string& light, const char* integrator) {
+  return std::string(R"({
+    "camera": {"position": [0, 1.2, 4], "look_at": [0, 0.5, 0], "fov": 40, "resolution": [20, 16]},
+    "lights": [)") +
+         light + R"(],
+    "materials": {"floor": {"type": "diffuse", "albedo": 0.6}, "glass": {"type": "glass", "ior": 1.5}},
+    "shapes": [
+      {"type": "quad", "corner": [-2, 0, 2], "u": [4, 0, 0], "v": [0, 0, -4], "material": "floor"},
+      {"type": "sphere", "center": [0.4, 0.5, 0], "radius": 0.4, "material": "glass"}
+    ],
+    "media": [{"type": "homogeneous", "min": [-1.5, 0, -1.5], "max": [1.5, 1.5, 1.5],
+               "sigma_a": 0.2, "sigma_s": 0.8, "phase": {"type": "hg", "g": 0.3}}],
+    "render": {"integrator": ")" +
+         integrator + R"(", "spp": 4, "max_depth": 6, "seed": 3,
+               "photons": {"direct": 2000, "indirect": 2000, "caustic": 2000, "volume": 2000, "volume_caustic": 1000}}
+  })";
+}
+
+struct Case {
+  const char* name;
+  const char* light;
+  uint64_t path, photon;
+};
+
+const Case kCases[] = {
+    {"quad", R"({"type": "quad", "corner": [-0.5, 2.5, -0.5], "u": [1, 0, 0], "v": [0, 0, 1], "radiance": 8})",
+     0x56d8fe02f999075dULL, 0xae441d0da287a355ULL},
+    {"environment", R"({"type": "environment", "radiance": [0.4, 0.5, 0.6]})", 0x3ccee6737864a927ULL,
+     0x91e4c97a4bca8095ULL},
+    {"point", R"({"type": "point", "position": [1, 2, 1], "intensity": 6})", 0x947e3050b0eea019ULL,
+     0x40d77e6638da01d1ULL},
+    {"directional", R"({"type": "directional", "direction": [-0.3, -1, -0.2], "irradiance": 2})", 0x51173a8683de5d91ULL,
+     0x128643b141a9a518ULL},
+};
+
+TEST(SingleLightImages, BitIdenticalToTheBranchPoint) {
+  const std::string dir = test::tempDir();
+  for (const Case& c : kCases) {
+    for (const char* integrator : {"path", "photon"}) {
+      const RenderResult r = test::renderJson(scene(c.light, integrator), dir);
+      const uint64_t h = hashImage(r.image);
+      const test::ImageStats st = test::imageStats(r.image);
+      EXPECT_GT(st.mean[0] + st.mean[1] + st.mean[2], 1e-3) << c.name << ", " << integrator << ": a black image";
+      const uint64_t want = std::strcmp(integrator, "path") == 0 ? c.path : c.photon;
+      char got[32];
+      std::snprintf(got, sizeof got, "0x%016" PRIx64 "ULL", h);
+      EXPECT_EQ(h, want) << c.name << ", " << integrator << ": hash " << got;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace murk
+
+namespace murk {
+namespace {
+
+// Light is additive: the image of quad + environment has the mean of the
+// quad's image plus the environment's. The single-light images are pinned
+// above, so this checks that the selection between two lights (and its MIS
+// weights on hits of either) leaves the mean where it was. Each mean is
+// averaged over independent seeds, whose spread gives its standard error.
+struct SeedMean {
+  double mean[3] = {0, 0, 0}, se[3] = {0, 0, 0};
+};
+SeedMean seedMean(const std::string& lights, const std::string& dir, int seeds) {
+  double s[3] = {0, 0, 0}, s2[3] = {0, 0, 0};
+  for (int k = 0; k < seeds; ++k) {
+    std::string json = scene(lights, "path");
+    const std::string from = "\"seed\": 3", to = "\"seed\": " + std::to_string(100 + k);
+    json.replace(json.find(from), from.size(), to);
+    json.replace(json.find("\"spp\": 4"), 8, "\"spp\": 16");
+    const test::ImageStats st = test::imageStats(test::renderJson(json, dir).image);
+    for (int c = 0; c < 3; ++c) {
+      s[c] += st.mean[c];
+      s2[c] += st.mean[c] * st.mean[c];
+    }
+  }
+  SeedMean m;
+  for (int c = 0; c < 3; ++c) {
+    m.mean[c] = s[c] / seeds;
+    m.se[c] = std::sqrt(std::max(0.0, s2[c] / seeds - m.mean[c] * m.mean[c]) / (seeds - 1));
+  }
+  return m;
+}
+
+TEST(MultiLightImages, MeanIsTheSumOfTheSingleLightMeans) {
+  const std::string dir = test::tempDir();
+  const std::string quad = kCases[0].light, env = kCases[1].light;
+  const int seeds = 8;
+  const SeedMean both = seedMean(quad + ", " + env, dir, seeds);
+  const SeedMean q = seedMean(quad, dir, seeds), e = seedMean(env, dir, seeds);
+  for (int c = 0; c < 3; ++c) {
+    const double se = std::sqrt(both.se[c] * both.se[c] + q.se[c] * q.se[c] + e.se[c] * e.se[c]);
+    EXPECT_NEAR(both.mean[c], q.mean[c] + e.mean[c], 4 * se + 1e-9) << "channel " << c;
+    EXPECT_LT(se, 0.02 * both.mean[c]) << "too noisy to tell, channel " << c;
+  }
+}
+
+}  // namespace
+}  // namespace murk

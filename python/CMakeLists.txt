@@ -24,7 +24,7 @@ set(MURK_PY_PKG_DIR ${CMAKE_BINARY_DIR}/python/murk)
 set_target_properties(_murk PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${MURK_PY_PKG_DIR})
 
 # Copy the pure-Python part of the package next to the extension.
-set(MURK_PY_FILES __init__.py _murk.pyi py.typed sequence.py cluster.py flip.py runs.py report.py sweep.py stability.py)
+set(MURK_PY_FILES __init__.py _murk.pyi py.typed sequence.py cluster.py flip.py runs.py report.py config.py sweep.py stability.py)
 set(MURK_PY_OUTPUTS)
 foreach(f IN LISTS MURK_PY_FILES)
   add_custom_command(

@@ -32,8 +32,9 @@ import numpy as np
 
 from . import report as rp
 from .runs import (RunError, source_file, atomic_write_csv, atomic_write_json, compare, finite_or_none, machine_info, murk_bin,
-                   reference, reference_seeds, render, run_seeds, set_args, source_root)
-from .sweep import ConfigError, _check_ladder, _check_overrides, _expect, _is_int, _keys
+                   reference, reference_seeds, render, run_seeds, set_args)
+from .config import ConfigError, check_keys as _keys, check_ladder as _check_ladder
+from .config import check_overrides as _check_overrides, expect as _expect, is_int as _is_int, read_json
 
 RUN_COLUMNS = ["scene", "method", "step", "budget", "seed", "wall_s", "cpu_s", "load_1min", "peak_rss_mb", "rmse",
                "relmse", "mae", "ssim",
@@ -47,13 +48,7 @@ SPREAD_CV_LIMIT = 0.5
 
 
 def load_suite(path: str) -> Dict[str, Any]:
-    try:
-        with open(path, encoding="utf-8") as f:
-            suite = json.load(f)
-    except OSError as e:
-        raise ConfigError(f"{path}: cannot read stability suite: {e.strerror}") from None
-    except json.JSONDecodeError as e:
-        raise ConfigError(f"{path}: invalid JSON at line {e.lineno}, column {e.colno}: {e.msg}") from None
+    suite = read_json(path, "stability suite")
     _expect(isinstance(suite, dict), path, "", "a JSON object", suite)
     _keys(suite, ["description", "limits", "methods", "scenes", "modes"], path, "")
     lim = suite.setdefault("limits", {})

@@ -25,8 +25,10 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from . import report as rp
+from .config import check_keys as _keys, check_ladder as _check_ladder, check_overrides as _check_overrides
+from .config import expect as _expect, is_int as _is_int, is_num as _is_num, read_json
 from .runs import (ConfigError, RunError, source_file, atomic_write_csv, atomic_write_json, compare, finite_or_none, machine_info, reference,
-                   reference_seeds, render, run_seeds, set_args, source_root)
+                   reference_seeds, render, run_seeds, set_args)
 
 METRICS = ("rmse", "relmse", "relmse_trim", "mae", "dssim", "flip")
 # The charts' time axis: wall time of the render process, or its CPU time (user + system), which a shared
@@ -50,72 +52,9 @@ SUMMARY_COLUMNS = ["family", "group", "step", "budget_key", "budget", "runs", "w
 # Config
 
 
-def _where(path: str) -> str:
-    return path or "(top level)"
-
-
-def _short(v: Any) -> str:
-    s = json.dumps(v)
-    return s if len(s) <= 60 else s[:57] + "..."
-
-
-def _expect(cond: bool, file: str, path: str, what: str, got: Any) -> None:
-    if not cond:
-        raise ConfigError(f"{file}: {_where(path)}: expected {what}, got {_short(got)}")
-
-
-def _keys(obj: Dict[str, Any], allowed: Sequence[str], file: str, path: str) -> None:
-    for k in obj:
-        if k not in allowed:
-            raise ConfigError(f"{file}: {_where(path)}: unknown key {json.dumps(k)} (allowed: "
-                              + ", ".join(json.dumps(a) for a in allowed) + ")")
-
-
-def _is_int(v: Any) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool)
-
-
-def _is_num(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
-def _check_overrides(obj: Any, file: str, path: str) -> None:
-    _expect(isinstance(obj, dict), file, path, "an object of scene key -> value", obj)
-    for k, v in obj.items():
-        _expect(bool(re.fullmatch(r"[A-Za-z0-9_]+(\.[A-Za-z0-9_]+)*", k)), file, f"{path}.{k}" if path else k,
-                "a dotted scene key such as render.spp", k)
-        if isinstance(v, dict) and "x_default" in v:
-            _keys(v, ["x_default"], file, f"{path}.{k}")
-            _expect(_is_num(v["x_default"]) and v["x_default"] > 0, file, f"{path}.{k}.x_default",
-                    "a number > 0 (a factor on murk's default)", v["x_default"])
-
-
-def _check_ladder(lad: Any, file: str, path: str) -> None:
-    _expect(isinstance(lad, dict) and len(lad) > 0, file, path,
-            "an object of scene key -> list of values (the budget steps), or a name from \"ladders\"", lad)
-    _check_overrides({k: 0 for k in lad}, file, path)
-    n = None
-    for k, vals in lad.items():
-        _expect(isinstance(vals, list) and len(vals) > 0, file, f"{path}.{k}", "a non-empty list", vals)
-        _expect(n is None or len(vals) == n, file, f"{path}.{k}", f"a list as long as the ladder's other lists ({n})",
-                vals)
-        n = len(vals)
-        for v in vals:
-            if isinstance(v, dict):
-                _check_overrides({k: v}, file, path)
-
-
 def load_config(path: str) -> Dict[str, Any]:
     """Reads and checks a sweep config; errors name the file and the JSON path."""
-    try:
-        with open(path, encoding="utf-8") as f:
-            text = f.read()
-    except OSError as e:
-        raise ConfigError(f"{path}: cannot read sweep config: {e.strerror}") from None
-    try:
-        cfg = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise ConfigError(f"{path}: invalid JSON at line {e.lineno}, column {e.colno}: {e.msg}") from None
+    cfg = read_json(path, "sweep config")
     _expect(isinstance(cfg, dict), path, "", "a JSON object", cfg)
     _keys(cfg, ["description", "set", "threads", "seeds", "timeout", "reference", "metric", "time", "baselines",
                 "equal_time", "ladders", "families"], path, "")

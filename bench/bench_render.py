@@ -67,7 +67,7 @@ def main():
 
     rows = []
     base = None
-    for name, _, threads in configs:
+    for name, _, _threads in configs:
         walls = [w for w, _, _ in results[name]]
         renders = [r for _, r, _ in results[name]]
         samples = results[name][0][2]

@@ -25,9 +25,7 @@ import math
 import os
 import pathlib
 import resource
-import statistics
 import subprocess
-import time
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 MURK = os.environ.get("MURK_BIN", str(ROOT / "build" / "tools" / "murk"))
@@ -88,7 +86,7 @@ def bench_scene(name, res, args, out):
         rows.append((f"path {spp} spp", t, m))
     # time = a + b / E, least squares in (1/E, time), for E = MSE and relMSE
     def line(xs, ys):
-        n, mx, my = len(xs), sum(xs) / len(xs), sum(ys) / len(ys)
+        mx, my = sum(xs) / len(xs), sum(ys) / len(ys)
         b = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / max(1e-300, sum((x - mx) ** 2 for x in xs))
         return my - b * mx, b
     a_mse, b_mse = line([1 / f[1] for f in fit], [f[0] for f in fit])

@@ -271,7 +271,7 @@ def _world_aabb(M, bmin, bmax):
 
 
 def media_are_chromatic(scene):
-    for i, m in enumerate(scene.get("media", [])):
+    for m in scene.get("media", []):
         st = np.array(_vec3(m.get("sigma_a", 0.0), "sigma_a")) + np.array(_vec3(m.get("sigma_s", 1.0), "sigma_s"))
         if np.ptp(st) > 0:
             return True
@@ -406,7 +406,7 @@ def to_mitsuba(scene_path, spp=None, seed=0, channel=None, rr_depth=None):
     if global_medium is not None:
         sensor["medium"] = global_medium[1]
     else:
-        for mid, bmin, bmax, med in media_boxes:
+        for _mid, bmin, bmax, med in media_boxes:
             if np.all(np.array(pos) > bmin) and np.all(np.array(pos) < bmax):
                 # a second instance with the same parameters: equivalent to sharing it
                 sensor["medium"] = med

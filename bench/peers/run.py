@@ -589,7 +589,7 @@ def report(R):
                        "at the end)." for rr in meta.get("reruns", [])))
     L.append("")
     L += targets(R)
-    L.append(f"### Samples per second at equal spp")
+    L.append("### Samples per second at equal spp")
     L.append("")
     L.append("Render time only (Mitsuba: steady-state `mi.render`, after its JIT warm-up; murk: the render, without "
              "scene load). Median of the per-repetition ratios (murk and the peer ran back to back); the CPU-time ratio "
@@ -631,7 +631,7 @@ def report(R):
              "integrator is biased: log-log interpolation on the lower envelope of its configurations, "
              "'extrapolated' along its last slope for at most 3x its longest render.")
     L.append("")
-    L.append(f"| scene | target RMSE | reference: renderer, spp (noise) | murk path | murk photon | Mitsuba llvm | Mitsuba scalar | murk path / llvm (CPU-time ratio) | murk photon / llvm (target ≤ 0.2) |")
+    L.append("| scene | target RMSE | reference: renderer, spp (noise) | murk path | murk photon | Mitsuba llvm | Mitsuba scalar | murk path / llvm (CPU-time ratio) | murk photon / llvm (target ≤ 0.2) |")
     L.append("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name, r in R["scenes"].items():
         tt = r["time_to_target"]

@@ -65,7 +65,7 @@ def run_murk(murk, args):
 def sweep(murk, configs, runs, log):
     """configs: [(label, [murk args])]; interleaved rounds; medians per label."""
     res = {label: [] for label, _ in configs}
-    for rnd in range(runs):
+    for _round in range(runs):
         for label, a in configs:
             res[label].append(run_murk(murk, a))
             r = res[label][-1]

@@ -1,7 +1,8 @@
 """The murk command as scripts use it: exit codes, messages, atomic output."""
 import json
-import os
 import subprocess
+
+import pytest
 
 SMALL_SCENE = {
     "camera": {"position": [0, 0, 3], "look_at": [0, 0, 0], "resolution": [16, 12]},
@@ -104,6 +105,7 @@ def test_output_folder_missing_is_an_error(murk_bin, tmp_path):
     assert r.returncode == 1 and "does not exist" in r.stderr
 
 
+@pytest.mark.slow
 def test_compare_reports_metrics_and_rejects_mismatched_sizes(murk_bin, tmp_path):
     scene = write_scene(tmp_path, SMALL_SCENE)
     a, b = tmp_path / "a.exr", tmp_path / "b.exr"

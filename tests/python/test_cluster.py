@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 
 murk = pytest.importorskip("murk")
-import murk.cluster  # noqa: E402
+import murk.cluster  # noqa: E402, F811
+
+pytestmark = pytest.mark.slow  # starts a dask cluster
 distributed = pytest.importorskip("dask.distributed")
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]

@@ -23,6 +23,7 @@ def cloud_scene(pattern):
     }
 
 
+@pytest.mark.slow
 def test_sequence_with_changing_voxel_size_resume_and_missing_frame(murk_bin, tmp_path):
     # Three frames whose voxel size (and so index bounds) differ.
     for frame, res in ((1, 24), (2, 32), (3, 40)):

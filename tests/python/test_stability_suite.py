@@ -21,6 +21,7 @@ def fast(murk_bin, tmp_path_factory):
     return out, json.loads((out / "stability.json").read_text())
 
 
+@pytest.mark.slow  # the fast suite renders every stability scene (~1 min)
 def test_fast_suite_finite_and_bounded(fast):
     out, data = fast
     suite = json.loads((ROOT / "scenes" / "stability" / "suite.json").read_text())
@@ -36,6 +37,7 @@ def test_fast_suite_finite_and_bounded(fast):
         assert r["nonfinite_pixels"] == 0 and r["nan_samples"] == 0
 
 
+@pytest.mark.slow  # the fast suite renders every stability scene (~1 min)
 def test_fast_suite_path_error_falls_with_budget(fast):
     _, data = fast
     path = [c for c in data["checks"] if c["method"] == "path"]
@@ -49,6 +51,7 @@ def test_fast_suite_path_error_falls_with_budget(fast):
         assert errs[2] < errs[0] or errs[2] <= 2 * c["reference_noise_rmse"], (c["scene"], errs)
 
 
+@pytest.mark.slow  # the fast suite renders every stability scene (~1 min)
 def test_fast_suite_report(fast):
     out, _ = fast
     html = (out / "report.html").read_text()

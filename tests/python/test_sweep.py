@@ -58,6 +58,7 @@ def read_csv(path):
         return list(csv.DictReader(f))
 
 
+@pytest.mark.slow
 def test_sweep_writes_runs_with_every_metric(sweep):
     rows = read_csv(sweep / "runs.csv")
     cfg = json.loads(QUICK.read_text())
@@ -85,6 +86,7 @@ def test_sweep_writes_runs_with_every_metric(sweep):
     assert {s["family"] for s in summary} == {f["name"] for f in cfg["families"]}
 
 
+@pytest.mark.slow
 def test_path_error_falls_with_spp(sweep):
     rows = sorted((r for r in read_csv(sweep / "runs.csv") if r["family"] == "path"), key=lambda r: int(r["budget"]))
     assert [int(r["budget"]) for r in rows] == [2, 8, 32]
@@ -94,6 +96,7 @@ def test_path_error_falls_with_spp(sweep):
         assert errs[1] < 0.8 * errs[0] and errs[2] < 0.8 * errs[1], (metric, errs)
 
 
+@pytest.mark.slow
 def test_sweep_charts_and_self_contained_report(sweep):
     for png in ("error_vs_time.png", "error_vs_time_rmse.png", "error_vs_memory.png", "equal_time.png"):
         data = (sweep / png).read_bytes()
@@ -170,6 +173,7 @@ def compare_json(murk_bin, a, b, extra_env=None):
 
 
 @pytest.mark.skipif(not has_flip(), reason="flip-evaluator is not installed")
+@pytest.mark.slow
 def test_compare_reports_flip(murk_bin, images):
     same = compare_json(murk_bin, images["ref"], images["ref"])
     low = compare_json(murk_bin, images["low"], images["ref"])

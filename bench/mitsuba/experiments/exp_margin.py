@@ -1,8 +1,8 @@
 # Experiment: Mitsuba grid mapping [i_min-0.5, i_max+0.5] (margin 0.5) vs the naive [i_min, i_max]
 # (margin 0.0) on the coarse blocks grid, against murk. Run from bench/mitsuba after
 # `check.py blocks` (it reads out/blocks.murk1.exr and out/blocks.murk2.exr).
-import sys, numpy as np
-sys.path.insert(0, '/work/main/bench/mitsuba')
+import os, sys, numpy as np
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 import mitsuba as mi; mi.set_variant('scalar_rgb')
 import murk2mitsuba as m
 k1 = np.array(mi.Bitmap('out/blocks.murk1.exr'))[..., :3]; k2 = np.array(mi.Bitmap('out/blocks.murk2.exr'))[..., :3]

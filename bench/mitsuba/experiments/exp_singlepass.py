@@ -1,7 +1,7 @@
 # Experiment: single-pass chromatic volpath in Mitsuba on the furnace scene (answer 1).
 # Run from bench/mitsuba.
-import sys, numpy as np
-sys.path.insert(0, '/work/main/bench/mitsuba')
+import os, sys, numpy as np
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 import mitsuba as mi; mi.set_variant('scalar_rgb')
 import drjit as dr; dr.set_thread_count(2)
 import murk2mitsuba as m

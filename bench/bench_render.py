@@ -7,45 +7,32 @@ ratios against the first configuration (the baseline) of the same
 invocation. With --write, replaces the "Render benchmark" section of
 docs/performance.md.
 
-    python3 bench/bench_render.py [--runs 5] [--spp 16] [--write]
+    .venv/bin/python bench/bench_render.py [--runs 5] [--spp 16] [--write]      (MURK_BIN picks the binary)
 """
 import argparse
-import os
 import pathlib
-import platform
 import re
 import statistics
-import subprocess
-import time
+import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-MURK = os.environ.get("MURK_BIN", str(ROOT / "build" / "tools" / "murk"))
+
+try:
+    from murk import runs  # the project's .venv (bootstrap links the build's package), or PYTHONPATH=build/python
+except ImportError as e:
+    sys.exit(f"bench_render.py: cannot import the murk package ({e}); run it with the project's .venv/bin/python")
 
 
 def machine():
-    cpu = "unknown cpu"
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{cpu}, {os.cpu_count()} logical cores, {platform.system()} {platform.release()}"
+    m = runs.machine_info()
+    return f"{m['cpu']}, {m['cores']} logical cores, {m['os']}"
 
 
 def run_once(scene, spp, threads, out):
-    t0 = time.perf_counter()
     # The path tracer, whatever the scene picks: the baseline is its speed.
-    r = subprocess.run([MURK, "render", str(scene), "-o", str(out), "--spp", str(spp), "--threads", str(threads),
-                        "--set", "render.integrator=path"],
-                       capture_output=True, text=True, check=True)
-    wall = time.perf_counter() - t0
-    m = re.search(r"render ([0-9.]+) s\)", r.stderr)
-    render_s = float(m.group(1)) if m else wall
-    m = re.search(r"samples\s+(\d+)", r.stderr)
-    samples = int(m.group(1)) if m else 0
-    return wall, render_s, samples
+    rec = runs.render(scene, out, runs.set_args({"render.spp": spp, "render.integrator": "path"}), threads=threads)
+    render_s = rec.get("render_s") or rec["wall_s"]
+    return rec["wall_s"], render_s, int(rec.get("stat:samples") or 0)
 
 
 def main():

@@ -17,45 +17,30 @@ photon time / path time (below 1: photon mapping wins), for RMSE and for
 relMSE. RMSE is dominated by the few pixels that see an emitter's edge,
 which only spp resolves; relMSE weighs every pixel by its own brightness.
 
-    python3 bench/photon_vs_path.py [--scene S ...] [--resolution W H] [--ref-spp N] [--threads 2]
+    .venv/bin/python bench/photon_vs_path.py [--scene S ...] [--resolution W H] [--ref-spp N] [--threads 2]
 """
 import argparse
 import json
 import math
-import os
 import pathlib
-import resource
-import subprocess
+import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-MURK = os.environ.get("MURK_BIN", str(ROOT / "build" / "tools" / "murk"))
 SCENES = [("cloud", [160, 120]), ("cornell-smoke", [128, 128]), ("fog-glass", [160, 120])]
 
-
-def cpu_seconds():
-    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return ru.ru_utime + ru.ru_stime
-
-
-def run(cmd):
-    """Runs cmd; returns (CPU seconds of the child, its stdout). CPU time, not
-    wall time: on a shared machine it is the stabler measure of work."""
-    c0 = cpu_seconds()
-    r = subprocess.run(cmd, capture_output=True, text=True)
-    if r.returncode != 0:
-        raise SystemExit(f"{' '.join(cmd)} failed:\n{r.stderr}")
-    return cpu_seconds() - c0, r.stdout
+try:
+    from murk import runs  # the project's .venv (bootstrap links the build's package), or PYTHONPATH=build/python
+except ImportError as e:
+    sys.exit(f"photon_vs_path.py: cannot import the murk package ({e}); run it with the project's .venv/bin/python")
 
 
 def render(scene, out, sets, threads):
-    cmd = [MURK, "render", str(scene), "-o", str(out), "--threads", str(threads), "-q"]
-    for s in sets:
-        cmd += ["--set", s]
-    return run(cmd)[0]
+    """CPU seconds (user + system) of one `murk render` process: on a shared machine the stabler measure of work."""
+    return runs.render(scene, out, sets, threads=threads)["cpu_s"]
 
 
 def compare(a, b):
-    return json.loads(run([MURK, "compare", str(a), str(b), "--json"])[1])
+    return runs.compare(a, b, flip=False)
 
 
 def bench_scene(name, res, args, out):
@@ -69,9 +54,9 @@ def bench_scene(name, res, args, out):
         path, noise = args.ref_file[name]
         ref, ref_spp = pathlib.Path(path), f"given ({path})"
     else:
-        _, txt = run([MURK, "reference", str(scene), "--spp", str(ref_spp), "--cache", str(args.refs or out / "refs"),
-                      "--threads", str(args.threads), "-o", str(ref), "--set", sres, "-q"])
-        noise = json.loads(txt.strip().splitlines()[-1])["noise_rmse"] if txt.strip() else 0.0
+        info = runs.reference(scene, [sres], spp=ref_spp, threads=args.threads, output=ref,
+                              cache=str(args.refs or out / "refs"))
+        noise = float(info.get("noise_rmse") or 0.0)
 
     def corrected(m):  # the reference's own noise is in every MSE: take it out (as bench/peers/run.py)
         m["rmse_raw"] = m["rmse"]
@@ -142,9 +127,9 @@ def main():
     if args.native:
         scenes = [(s, None) for s, _ in scenes]
         args.ref_spp_by_scene = {"cloud": 1024, "cornell-smoke": 512, "fog-glass": 1024}
-    cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), "?")
-    print(f"murk {MURK}; {cpu}, {os.cpu_count()} hardware threads, {args.threads} render threads; "
-          f"load average at start {os.getloadavg()[0]:.1f}")
+    m = runs.machine_info()
+    print(f"murk {m['murk_bin']} ({m['murk']}, {m['source']}); {m['cpu']}, {m['cores']} hardware threads, "
+          f"{args.threads} render threads; load average at start {m['loadavg'].split()[0]}")
     for name, res in scenes:
         bench_scene(name, args.resolution or res, args, out)
 

@@ -97,7 +97,10 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
     }
 
     if (!media.empty()) {
-      const FreeFlight ff = media.sampleFreeFlight(ray, tMax, rng, *ts.media, hero);
+      const FreeFlight ff = media.sampleFreeFlight(ray, tMax, rng, *ts.media, hero,
+                                                   media.emissive() ? &spectral.rMedium : nullptr);
+      // Format 1.1: volume emission picked up along the flight.
+      if (!ff.Le.isBlack()) out.add(passOf(false), beta * ff.Le);
       if (primary && ff.event != FreeFlight::Event::Escaped) out.depth = ff.t;
       if (ff.event == FreeFlight::Event::Absorbed) break;
       if (!spectral.apply(ff.weight, &beta)) break;

@@ -375,6 +375,7 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
   uint64_t steps = 0;
   MajorantIterator it(media, r, tMax, *ts.media);
   MajorantSegment seg;
+  const bool emissive = media.emissive();
   // Photon-based in-scattering at x: what the step control looks at, as it
   // is smooth (shadow-ray estimates are noisy and would force tiny steps).
   RGB Sc;  // the volume-caustic part of the last photon source
@@ -399,16 +400,20 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
   int agree = 0;
   while (it.next(&seg)) {
     double t = seg.t0;
+    double firstStep = 0;  // emissive media: the jittered piece becomes a short first step
     if (first) {  // jittered first step
-      t += rng.uniform() * std::min(h, seg.t1 - seg.t0);
+      const double jitter = rng.uniform() * std::min(h, seg.t1 - seg.t0);
+      if (emissive) firstStep = jitter;
+      else t += jitter;
       first = false;
     }
     while (t < seg.t1) {
       // h is the nominal step; the segment end may truncate this one step
       // without shrinking the next.
       double hs = std::min(h, seg.t1 - t);
+      if (firstStep > 0) hs = std::min(hs, firstStep), firstStep = 0;
       if (!(hs > 1e-12 * (1 + std::abs(t)))) break;
-      RGB sigmaA, sigmaS, S;
+      RGB sigmaA, sigmaS, S, eps(0.0);
       Vec3 x;
       double key = 0, proxy = 0;
       const PhaseFunction* ph = nullptr;
@@ -420,6 +425,10 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
         Sc = RGB(0.0);
         S = sigmaS.maxComponent() > 0 ? photonSource(x, *ph, sigmaS) : RGB(0.0);
         key = S.luminance() + (sigmaA + sigmaS).average();
+        if (emissive) {  // format 1.1: the step control sees the emission too
+          eps = media.emission(x, *ts.media);
+          key += eps.luminance();
+        }
         if (explicitDirect) {
           proxy = scene_.lights->unoccludedProxy(x);
           key += sigmaS.luminance() * kInv4Pi * proxy;
@@ -457,6 +466,11 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
       }
       S += Sd;
       L += T * S * w;
+      if (emissive) {
+        // Emission over the step, as for the source: eps (1 - e^{-sigma_t h}) / sigma_t.
+        L += T * eps * w;
+        if (parts) parts->emission += T * eps * w;
+      }
       if (parts) {
         parts->direct += T * Sd * w;
         parts->caustic += T * Sc * w;
@@ -568,6 +582,7 @@ RadianceSample PhotonIntegrator::Li(const Ray& cameraRay, PathSamples& samples, 
     out.add(kPassVolumeDirect, beta * mp.direct);
     out.add(kPassVolumeIndirect, beta * mp.indirect);
     out.add(kPassCaustics, beta * mp.caustic);
+    out.add(kPassEmission, beta * mp.emission);
     if (depth == 0) {
       out.alpha = hitSurface ? 1.0 : 1.0 - T.average();
       const double interact = 1 - T.average();

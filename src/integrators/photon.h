@@ -60,6 +60,7 @@ class PhotonIntegrator final : public Integrator {
   // single-scattering photons kept for it).
   struct MarchParts {
     RGB direct, indirect, caustic;  // shadow rays, volume (+direct) map, volume caustic map
+    RGB emission;                   // format 1.1: eps(x) integrated along the ray (with transmittance)
     double depthSum = 0;            // sum of t * (T before - T after): for the depth pass
   };
   // samples: the camera path's stratified sets, for the shadow rays.

@@ -28,13 +28,14 @@ bool MajorantIterator::next(MajorantSegment* out) {
     t_ = start;  // skip the gap where no medium has a piece
     double maj = 0;
     RGB sigmaT(0.0);
-    bool exact = true;
+    bool exact = true, emissive = false;
     for (int i = 0; i < n_; ++i) {
       if (!valid_[i]) continue;
       if (cur_[i].s.t0 > t_) { end = std::min(end, cur_[i].s.t0); continue; }
       end = std::min(end, cur_[i].s.t1);
       maj += cur_[i].s.sigmaMaj;
       exact = exact && cur_[i].s.exact;
+      emissive = emissive || cur_[i].s.emissive;
       sigmaT += cur_[i].s.sigmaT;
     }
     out->t0 = t_;
@@ -42,6 +43,7 @@ bool MajorantIterator::next(MajorantSegment* out) {
     out->sigmaMaj = maj;
     out->exact = exact;
     out->sigmaT = sigmaT;
+    out->emissive = emissive;
     t_ = end;
     if (maj > 0 && out->t1 > out->t0) return true;
   }
@@ -49,7 +51,19 @@ bool MajorantIterator::next(MajorantSegment* out) {
 
 void MediaSystem::add(std::unique_ptr<Medium> m) {
   if (media_.size() >= size_t(kMaxMedia)) fail("at most ", kMaxMedia, " media are supported");
+  emissive_ = emissive_ || m->emissive();
   media_.push_back(std::move(m));
+}
+
+RGB MediaSystem::emission(const Vec3& p, MediaContext& ctx) const {
+  RGB e(0.0);
+  for (size_t i = 0; i < media_.size(); ++i)
+    if (media_[i]->emissive()) e += media_[i]->emission(p, ctx.states[i].get());
+  return e;
+}
+
+void MediaSystem::setTime(MediaContext& ctx, double time) const {
+  for (auto& s : ctx.states) s->time = time;
 }
 
 BBox MediaSystem::bounds() const {
@@ -88,7 +102,7 @@ const PhaseFunction& MediaSystem::phaseAt(const Vec3& p, MediaContext& ctx) cons
 }
 
 FreeFlight MediaSystem::sampleFreeFlight(const Ray& r, double tMax, RNG& rng, MediaContext& ctx,
-                                         int hero) const {
+                                         int hero, const RGB* rMedium) const {
   FreeFlight f;
   if (media_.empty()) return f;
   ++ctx.flights;
@@ -102,6 +116,16 @@ FreeFlight MediaSystem::sampleFreeFlight(const Ray& r, double tMax, RNG& rng, Me
       if (!(t < seg.t1)) break;
       ++ctx.trackingSteps;
       const Vec3 p = r.at(t);
+      if (rMedium && seg.emissive) {
+        // Emission pick-up at the tentative collision: f_c / avg_c(p_c) with
+        // f_c / p_hero = weight_c eps_c / sigma_maj and p_c / p_hero =
+        // rMedium_c weight_c (the majorant is the same in every channel).
+        const RGB eps = emission(p, ctx);
+        if (!eps.isBlack()) {
+          const double avg = (*rMedium * f.weight).average();
+          if (avg > 0) f.Le += f.weight * eps * (1.0 / (sigmaMaj * avg));
+        }
+      }
       RGB sigmaA, sigmaS;
       coefficients(p, ctx, &sigmaA, &sigmaS);
       RGB sigmaN = RGB(sigmaMaj) - sigmaA - sigmaS;

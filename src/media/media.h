@@ -25,6 +25,10 @@ struct FreeFlight {
   double t = 0;         // distance to the scattering event
   RGB weight{1.0};      // throughput factor (1 for grey media)
   const PhaseFunction* phase = nullptr;
+  // Format 1.1: emission picked up at the tentative collisions before the
+  // event (only when asked for; see sampleFreeFlight). Multiply by the
+  // path throughput before the flight.
+  RGB Le{0.0};
 };
 
 // The spectral-MIS bookkeeping of a path: rMedium is the product of the
@@ -97,7 +101,21 @@ class MediaSystem {
   // channel pdfs; a path divides its throughput by the average of these
   // ratios, which is the one-sample balance heuristic over channels (spectral
   // MIS, as pbrt-v4's r_u). For grey media the weight is exactly 1.
-  FreeFlight sampleFreeFlight(const Ray& r, double tMax, RNG& rng, MediaContext& ctx, int hero = 0) const;
+  //
+  // With rMedium (the path's SpectralMIS::rMedium), emission is picked up
+  // too: at every tentative collision x before the event, eps(x) / sigma_maj
+  // times the null-collision weights so far, spectrally MIS-normalised, is
+  // added to FreeFlight::Le (an unbiased estimate of the integral of
+  // T(s) eps(x(s)) ds over the flight; the per-unit-length form of pbrt-v4's
+  // VolPathIntegrator pick-up beta * sigma_a * Le / sigma_maj).
+  FreeFlight sampleFreeFlight(const Ray& r, double tMax, RNG& rng, MediaContext& ctx, int hero = 0,
+                              const RGB* rMedium = nullptr) const;
+
+  // Format 1.1 emission.
+  bool emissive() const { return emissive_; }
+  RGB emission(const Vec3& p, MediaContext& ctx) const;  // sum of eps(x) over media
+  // Sets the time every medium's lookups see (motion blur).
+  void setTime(MediaContext& ctx, double time) const;
 
   // Unbiased transmittance estimate along r over (0, tMax): ratio tracking
   // (Novak et al. 2014), exact on homogeneous pieces, Russian roulette once
@@ -109,6 +127,7 @@ class MediaSystem {
 
  private:
   std::vector<std::unique_ptr<Medium>> media_;
+  bool emissive_ = false;
 };
 
 }  // namespace murk

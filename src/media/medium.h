@@ -19,6 +19,10 @@ struct MajorantSegment {
   double sigmaMaj = 0;
   bool exact = false;
   RGB sigmaT;
+  // Format 1.1: some point of the piece may emit (eps(x) > 0). sigmaMaj is
+  // then > 0 even where sigma_t is 0, so tracking visits emissive space;
+  // pieces without emission cost nothing extra.
+  bool emissive = false;
 };
 
 // Traversal state for one medium along one ray. Plain data, so nested
@@ -36,6 +40,8 @@ struct SegmentCursor {
 class MediumThreadState {
  public:
   virtual ~MediumThreadState() = default;
+  // The camera sample's time (format 1.1 motion blur; 0 without a shutter).
+  double time = 0;
 };
 
 class Medium {
@@ -55,6 +61,10 @@ class Medium {
   // Next majorant piece in order of increasing t; false when exhausted.
   virtual bool nextSegment(SegmentCursor* c, MediumThreadState* ts,
                            MajorantSegment* out) const = 0;
+  // Format 1.1 emission: eps(x), radiance per unit length (not multiplied by
+  // sigma_a). Zero for media without an "emission" key.
+  virtual bool emissive() const { return false; }
+  virtual RGB emission(const Vec3& p, MediumThreadState* ts) const { return RGB(0.0); }
   virtual std::string describe() const = 0;
   // Smallest length over which the coefficients vary (a voxel edge), or
   // infinity for constant media; march defaults derive from it.

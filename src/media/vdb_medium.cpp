@@ -1,12 +1,14 @@
 #include "media/vdb_medium.h"
 
 #include <mutex>
+#include <optional>
 
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/Count.h>
 #include <openvdb/tools/Interpolation.h>
 
 #include "core/error.h"
+#include "media/blackbody.h"
 
 namespace murk {
 
@@ -45,38 +47,98 @@ Affine affineFromVdb(const openvdb::math::Transform& xf, const std::string& wher
 struct VdbThreadState final : MediumThreadState {
   openvdb::FloatGrid::ConstAccessor density;
   openvdb::FloatGrid::ConstAccessor majorant;
+  // Format 1.1 grids, present when the medium has them.
+  std::optional<openvdb::FloatGrid::ConstAccessor> emission, temperature;
+  std::optional<openvdb::Vec3fGrid::ConstAccessor> velocity;
   VdbThreadState(const openvdb::FloatGrid& d, const openvdb::FloatGrid& m)
       : density(d.getConstAccessor()), majorant(m.getConstAccessor()) {}
 };
 
+}  // namespace
+
+// The format 1.1 parts of a vdb medium: emission (a scalar grid G, and a
+// temperature grid T for blackbody colours) and velocity. The emission and
+// temperature grids share the density grid's index space (checked at load).
+struct VdbExtras {
+  openvdb::FloatGrid::Ptr emission, temperature;
+  double emissionScale = 1;
+  RGB color{1.0};
+  bool blackbody = false, physical = false;
+  double temperatureScale = 1, temperatureOffset = 0;
+  openvdb::Vec3fGrid::Ptr velocity;
+  bool staggered = false;
+  double velocityScale = 1;
+  Affine worldToVelocityIndex;   // scene world -> velocity grid index
+  Affine velocityToIndex;        // file velocity -> density index space (linear)
+  double maxAbsTime = 0;         // max(|open|, |close|) of the camera shutter
+};
+
+namespace {
+
 class VdbMedium final : public Medium {
  public:
   VdbMedium(openvdb::FloatGrid::Ptr density, const Affine& indexToWorld, const RGB& sigmaA,
-            const RGB& sigmaS, const PhaseFunction& phase, std::string name)
+            const RGB& sigmaS, const PhaseFunction& phase, std::string name, VdbExtras extras)
       : Medium(phase), density_(std::move(density)), indexToWorld_(indexToWorld),
         worldToIndex_(indexToWorld.inverse()), sigmaA_(sigmaA), sigmaS_(sigmaS),
-        name_(std::move(name)) {
+        name_(std::move(name)), x_(std::move(extras)) {
     sigmaTMax_ = (sigmaA_ + sigmaS_).maxComponent();
+    emissive_ = bool(x_.emission) && x_.emissionScale > 0 &&
+                (x_.blackbody || x_.color.maxComponent() > 0);
+    moving_ = bool(x_.velocity) && x_.velocityScale != 0;
     buildMajorant();
   }
 
   BBox bounds() const override { return worldBounds_; }
 
   std::unique_ptr<MediumThreadState> makeThreadState() const override {
-    return std::make_unique<VdbThreadState>(*density_, *majorant_);
+    auto ts = std::make_unique<VdbThreadState>(*density_, *majorant_);
+    if (x_.emission) ts->emission.emplace(x_.emission->getConstAccessor());
+    if (x_.temperature) ts->temperature.emplace(x_.temperature->getConstAccessor());
+    if (x_.velocity) ts->velocity.emplace(x_.velocity->getConstAccessor());
+    return ts;
   }
 
-  void coefficients(const Vec3& p, MediumThreadState* ts, RGB* sa, RGB* ss) const override {
-    auto& acc = static_cast<VdbThreadState*>(ts)->density;
+  // The index-space point whose stored values are seen at p at the thread's
+  // time: q - t * scale * V(x) (first-order Eulerian advection, format 1.1).
+  Vec3 lookupPoint(const Vec3& p, VdbThreadState* ts) const {
     const Vec3 q = worldToIndex_.point(p);
-    const double d = openvdb::tools::BoxSampler::sample(acc, openvdb::Vec3R(q.x, q.y, q.z));
+    if (!moving_ || ts->time == 0) return q;
+    const Vec3 qv = x_.worldToVelocityIndex.point(p);
+    const openvdb::Vec3R c(qv.x, qv.y, qv.z);
+    const openvdb::Vec3f v = x_.staggered ? openvdb::tools::StaggeredBoxSampler::sample(*ts->velocity, c)
+                                          : openvdb::tools::BoxSampler::sample(*ts->velocity, c);
+    const Vec3 d = x_.velocityToIndex.vector(Vec3(v.x(), v.y(), v.z()));
+    return q - d * (ts->time * x_.velocityScale);
+  }
+
+  void coefficients(const Vec3& p, MediumThreadState* mts, RGB* sa, RGB* ss) const override {
+    auto* ts = static_cast<VdbThreadState*>(mts);
+    const Vec3 q = lookupPoint(p, ts);
+    const double d = openvdb::tools::BoxSampler::sample(ts->density, openvdb::Vec3R(q.x, q.y, q.z));
     *sa = sigmaA_ * d;
     *ss = sigmaS_ * d;
   }
 
+  bool emissive() const override { return emissive_; }
+
+  // eps(x) = G(x) * scale * color, or G(x) * scale * b(T(x) * s + o).
+  RGB emission(const Vec3& p, MediumThreadState* mts) const override {
+    if (!emissive_) return RGB(0.0);
+    auto* ts = static_cast<VdbThreadState*>(mts);
+    const Vec3 q = lookupPoint(p, ts);
+    const openvdb::Vec3R c(q.x, q.y, q.z);
+    const double G = openvdb::tools::BoxSampler::sample(*ts->emission, c);
+    if (!(G > 0)) return RGB(0.0);
+    if (!x_.blackbody) return x_.color * (G * x_.emissionScale);
+    const double T = openvdb::tools::BoxSampler::sample(*ts->temperature, c);
+    const double Tp = T * x_.temperatureScale + x_.temperatureOffset;
+    return Blackbody::instance().eval(Tp, x_.physical) * (G * x_.emissionScale);
+  }
+
   void beginSegments(const Ray& r, double tMin, double tMax, SegmentCursor* c) const override {
     c->done = true;
-    if (empty_ || sigmaTMax_ <= 0) return;
+    if (empty_ || (sigmaTMax_ <= 0 && !emissive_)) return;
     Ray ri{worldToIndex_.point(r.o), worldToIndex_.vector(r.d)};
     double t0 = tMin, t1 = tMax;
     if (!indexClip_.intersect(ri, t0, t1) || !(t0 < t1)) return;
@@ -107,7 +169,9 @@ class VdbMedium final : public Medium {
   }
 
   // Amanatides & Woo DDA over the coarse cells. Empty cells yield nothing:
-  // the caller treats gaps between segments as zero majorant.
+  // the caller treats gaps between segments as zero majorant. A cell's value
+  // is its largest density; emissive cells store minus their majorant
+  // extinction (see buildMajorant), so cold cells read exactly as before.
   bool nextSegment(SegmentCursor* c, MediumThreadState* ts, MajorantSegment* out) const override {
     auto& acc = static_cast<VdbThreadState*>(ts)->majorant;
     while (!c->done) {
@@ -121,12 +185,18 @@ class VdbMedium final : public Medium {
       c->tNext[axis] += c->tDelta[axis];
       if (tExit >= c->tEnd || c->cell[axis] < cellLo_[axis] || c->cell[axis] > cellHi_[axis])
         c->done = true;
-      if (maj > 0 && tExit > tEntry) {
+      if (maj != 0 && tExit > tEntry) {
         out->t0 = tEntry;
         out->t1 = tExit;
-        out->sigmaMaj = double(maj) * sigmaTMax_;
         out->exact = false;
         out->sigmaT = RGB(0.0);
+        if (maj > 0) {
+          out->sigmaMaj = double(maj) * sigmaTMax_;
+          out->emissive = false;
+        } else {
+          out->sigmaMaj = -double(maj);
+          out->emissive = true;
+        }
         return true;
       }
     }
@@ -134,10 +204,24 @@ class VdbMedium final : public Medium {
   }
 
   std::string describe() const override {
-    return strCat("vdb ", name_, " (", density_->activeVoxelCount(), " active voxels, ",
-                  majorant_->activeVoxelCount(), " majorant cells)");
+    std::string s = strCat("vdb ", name_, " (", density_->activeVoxelCount(), " active voxels, ",
+                           majorant_->activeVoxelCount(), " majorant cells");
+    if (emissive_)
+      s += strCat(", emission \"", x_.emission->getName(), "\"",
+                  x_.blackbody ? strCat(" blackbody \"", x_.temperature->getName(), "\"") : std::string(),
+                  ", ", emissiveCells_, " emissive cells");
+    if (x_.velocity)
+      s += strCat(", velocity \"", x_.velocity->getName(), "\"", x_.staggered ? " (staggered)" : "",
+                  ", max displacement ", maxDisplacement_, " voxels");
+    return s + ")";
   }
-  size_t memoryBytes() const override { return density_->memUsage() + majorant_->memUsage(); }
+  size_t memoryBytes() const override {
+    size_t b = density_->memUsage() + majorant_->memUsage();
+    if (x_.emission) b += x_.emission->memUsage();
+    if (x_.temperature) b += x_.temperature->memUsage();
+    if (x_.velocity) b += x_.velocity->memUsage();
+    return b;
+  }
   double featureSize() const override {
     double h = kInfinity;
     for (int a = 0; a < 3; ++a) {
@@ -149,33 +233,119 @@ class VdbMedium final : public Medium {
   }
 
  private:
-  void buildMajorant() {
-    majorant_ = openvdb::FloatGrid::create(0.0f);
-    auto macc = majorant_->getAccessor();
-    openvdb::CoordBBox ibox;
-    empty_ = !density_->tree().evalActiveVoxelBoundingBox(ibox) || density_->activeVoxelCount() == 0;
-    if (empty_) return;
-    // A trilinear sample at p reads voxels floor(p) and floor(p)+1, so voxel i
-    // influences points in (i-1, i+1): cells floor((i-1)/8) .. floor(i/8).
-    for (auto it = density_->tree().cbeginValueOn(); it; ++it) {
-      const float v = *it;
-      if (v <= 0) continue;
-      const openvdb::CoordBBox b = it.getBoundingBox();
-      const openvdb::Coord lo(floorDiv(b.min().x() - 1), floorDiv(b.min().y() - 1), floorDiv(b.min().z() - 1));
-      const openvdb::Coord hi(floorDiv(b.max().x()), floorDiv(b.max().y()), floorDiv(b.max().z()));
-      for (int x = lo.x(); x <= hi.x(); ++x)
-        for (int y = lo.y(); y <= hi.y(); ++y)
-          for (int z = lo.z(); z <= hi.z(); ++z) {
-            const openvdb::Coord cc(x, y, z);
-            if (macc.getValue(cc) < v) macc.setValue(cc, v);
-          }
+  // Marks into `cells` the maximum of `v` over every coarse cell that a
+  // trilinear sample can see voxel box b from: voxel i influences points in
+  // (i-1, i+1), cells floor((i-1)/8) .. floor(i/8).
+  static void splat(openvdb::FloatGrid::Accessor& cells, const openvdb::CoordBBox& b, float v) {
+    const openvdb::Coord lo(floorDiv(b.min().x() - 1), floorDiv(b.min().y() - 1), floorDiv(b.min().z() - 1));
+    const openvdb::Coord hi(floorDiv(b.max().x()), floorDiv(b.max().y()), floorDiv(b.max().z()));
+    for (int x = lo.x(); x <= hi.x(); ++x)
+      for (int y = lo.y(); y <= hi.y(); ++y)
+        for (int z = lo.z(); z <= hi.z(); ++z) {
+          const openvdb::Coord cc(x, y, z);
+          if (cells.getValue(cc) < v) cells.setValue(cc, v);
+        }
+  }
+  static openvdb::FloatGrid::Ptr cellMaxima(const openvdb::FloatGrid& g) {
+    auto cells = openvdb::FloatGrid::create(0.0f);
+    auto acc = cells->getAccessor();
+    for (auto it = g.tree().cbeginValueOn(); it; ++it)
+      if (*it > 0) splat(acc, it.getBoundingBox(), *it);
+    return cells;
+  }
+  // Max filter over +-r cells along each axis in turn (separable).
+  static openvdb::FloatGrid::Ptr dilateMax(const openvdb::FloatGrid::Ptr& g, int r) {
+    openvdb::FloatGrid::Ptr cur = g;
+    for (int axis = 0; axis < 3 && r > 0; ++axis) {
+      auto next = openvdb::FloatGrid::create(0.0f);
+      auto acc = next->getAccessor();
+      for (auto it = cur->tree().cbeginValueOn(); it; ++it) {
+        const openvdb::Coord c0 = it.getCoord();
+        for (int k = -r; k <= r; ++k) {
+          openvdb::Coord c = c0;
+          c[axis] += k;
+          if (acc.getValue(c) < *it) acc.setValue(c, *it);
+        }
+      }
+      cur = next;
     }
-    // Densities are non-zero only inside the open index box (min-1, max+1).
-    indexClip_.lo = Vec3(ibox.min().x() - 1, ibox.min().y() - 1, ibox.min().z() - 1);
-    indexClip_.hi = Vec3(ibox.max().x() + 1, ibox.max().y() + 1, ibox.max().z() + 1);
+    return cur;
+  }
+
+  void buildMajorant() {
+    openvdb::CoordBBox ibox;
+    const bool hasDensity = density_->tree().evalActiveVoxelBoundingBox(ibox) && density_->activeVoxelCount() > 0;
+    majorant_ = cellMaxima(*density_);  // largest density per coarse cell
+    openvdb::CoordBBox ebox;
+    const bool hasEmission = emissive_ && x_.emission->tree().evalActiveVoxelBoundingBox(ebox);
+    empty_ = !hasDensity && !hasEmission;
+    if (empty_) return;
+    if (!hasDensity) ibox = ebox;
+    else if (hasEmission) ibox.expand(ebox);
+
+    // Displacement bound over the shutter, in density voxels per axis:
+    // |(A^-1 V)_a| <= sum_b |A^-1_ab| max|V_b|, since interpolated velocity
+    // components stay within the range of the voxels' components.
+    double disp[3] = {0, 0, 0};
+    if (moving_ && x_.maxAbsTime > 0) {
+      // Inactive velocity voxels read as the background.
+      double vmax[3] = {std::abs(double(x_.velocity->background()[0])), std::abs(double(x_.velocity->background()[1])),
+                        std::abs(double(x_.velocity->background()[2]))};
+      for (auto it = x_.velocity->tree().cbeginValueOn(); it; ++it)
+        for (int b = 0; b < 3; ++b) vmax[b] = std::max(vmax[b], double(std::abs((*it)[b])));
+      for (int a = 0; a < 3; ++a) {
+        for (int b = 0; b < 3; ++b) disp[a] += std::abs(x_.velocityToIndex.m[a][b]) * vmax[b];
+        disp[a] *= std::abs(x_.velocityScale) * x_.maxAbsTime;
+        maxDisplacement_ = std::max(maxDisplacement_, disp[a]);
+      }
+    }
+    const int dilate = int(std::ceil(maxDisplacement_ / kCell));
+
+    // Emission bound per cell: max eps component <= max G * scale * max b(T')
+    // over the cell's temperature range [0, max T] (T >= 0, background 0).
+    if (emissive_) {
+      auto gmax = cellMaxima(*x_.emission);
+      openvdb::FloatGrid::Ptr tmax = x_.blackbody ? cellMaxima(*x_.temperature) : nullptr;
+      // Where a cell emits, its majorant extinction is at least a floor of
+      // kEmissiveCollisionsPerVoxel tentative collisions per voxel edge, so
+      // tracking samples emission where sigma_t is 0 (any floor > 0 is
+      // unbiased; this one sets the cost and variance of the pick-up).
+      const double floorMaj = kEmissiveCollisionsPerVoxel / featureSize();
+      auto tacc = tmax ? std::optional<openvdb::FloatGrid::ConstAccessor>(tmax->getConstAccessor()) : std::nullopt;
+      auto eBound = openvdb::FloatGrid::create(0.0f);
+      auto eacc = eBound->getAccessor();
+      for (auto it = gmax->tree().cbeginValueOn(); it; ++it) {
+        double bound = *it * x_.emissionScale;
+        if (x_.blackbody) {
+          const double T = tacc->getValue(it.getCoord());
+          const double a = x_.temperatureOffset, b = T * x_.temperatureScale + x_.temperatureOffset;
+          bound *= Blackbody::instance().maxComponentBound(std::min(a, b), std::max(a, b), x_.physical);
+        } else {
+          bound *= x_.color.maxComponent();
+        }
+        if (bound > 0) eacc.setValue(it.getCoord(), float(floorMaj));
+      }
+      eBound = dilateMax(eBound, dilate);
+      majorant_ = dilateMax(majorant_, dilate);
+      // Encode: emissive cells hold -max(sigma_maj, floor) (an extinction),
+      // the others +max density as before.
+      auto macc = majorant_->getAccessor();
+      for (auto it = eBound->tree().cbeginValueOn(); it; ++it) {
+        const double sig = std::max(double(macc.getValue(it.getCoord())) * sigmaTMax_, double(*it));
+        macc.setValue(it.getCoord(), -float(sig) * (1 + 1e-6f));
+        ++emissiveCells_;
+      }
+    } else {
+      majorant_ = dilateMax(majorant_, dilate);
+    }
+
+    // Values are non-zero only inside the open index box (min-1, max+1),
+    // widened by the displacement over the shutter.
     for (int a = 0; a < 3; ++a) {
-      cellLo_[a] = floorDiv(ibox.min()[a] - 1);
-      cellHi_[a] = floorDiv(ibox.max()[a]);
+      indexClip_.lo[a] = ibox.min()[a] - 1 - disp[a];
+      indexClip_.hi[a] = ibox.max()[a] + 1 + disp[a];
+      cellLo_[a] = floorDiv(ibox.min()[a] - 1) - dilate;
+      cellHi_[a] = floorDiv(ibox.max()[a]) + dilate;
     }
     worldBounds_ = BBox();
     for (int i = 0; i < 8; ++i) {
@@ -185,12 +355,18 @@ class VdbMedium final : public Medium {
     }
   }
 
+  static constexpr double kEmissiveCollisionsPerVoxel = 0.5;
+
   openvdb::FloatGrid::Ptr density_, majorant_;
   Affine indexToWorld_, worldToIndex_;
   RGB sigmaA_, sigmaS_;
   double sigmaTMax_ = 0;
   std::string name_;
+  VdbExtras x_;
+  bool emissive_ = false, moving_ = false;
   bool empty_ = true;
+  double maxDisplacement_ = 0;
+  uint64_t emissiveCells_ = 0;
   BBox indexClip_, worldBounds_;
   int cellLo_[3] = {0, 0, 0}, cellHi_[3] = {-1, -1, -1};
 };
@@ -225,7 +401,8 @@ openvdb::GridBase::Ptr readGrid(const std::string& path, const std::string& grid
 // Converts a scalar grid to float, checks its values and makes inactive
 // voxels read as the background (0), as the scene format requires.
 template <typename GridT>
-openvdb::FloatGrid::Ptr toCheckedFloat(const GridT& g, const std::string& where) {
+openvdb::FloatGrid::Ptr toCheckedFloat(const GridT& g, const std::string& where,
+                                       const std::string& what = "density") {
   const double bg = double(g.background());
   if (bg != 0.0) fail(where, ": grid background is ", bg, ", must be 0 (is this a level set?)");
   for (auto it = g.tree().cbeginValueOn(); it; ++it) {
@@ -233,7 +410,8 @@ openvdb::FloatGrid::Ptr toCheckedFloat(const GridT& g, const std::string& where)
     if (!std::isfinite(v) || v < 0) {
       const openvdb::Coord c = it.getCoord();
       fail(where, ": ", it.isVoxelValue() ? "voxel " : "tile at ", "(", c.x(), ", ", c.y(), ", ",
-           c.z(), ") has density ", v, "; densities must be finite and >= 0");
+           c.z(), ") has ", what, " ", v, "; ", what == "density" ? "densities" : what + " values",
+           " must be finite and >= 0");
     }
   }
   // Deep copy; for double grids the converting constructor narrows values.
@@ -248,23 +426,116 @@ openvdb::FloatGrid::Ptr toCheckedFloat(const GridT& g, const std::string& where)
 
 }  // namespace
 
-std::unique_ptr<Medium> loadVdbMedium(const MediumDesc& desc, const std::string& context) {
-  const std::string where = strCat(context, ": ", desc.jsonPath, ": \"", desc.file, "\" grid \"", desc.grid, "\"");
-  openvdb::GridBase::Ptr base = readGrid(desc.file, desc.grid, strCat(context, ": ", desc.jsonPath));
-  openvdb::FloatGrid::Ptr density;
-  if (auto fg = openvdb::gridPtrCast<openvdb::FloatGrid>(base)) {
-    density = toCheckedFloat(*fg, where);
-  } else if (auto dg = openvdb::gridPtrCast<openvdb::DoubleGrid>(base)) {
-    density = toCheckedFloat(*dg, where);
-  } else {
-    fail(where, ": grid type is ", base->valueType(), ", expected a scalar grid (float, double or half)");
+namespace {
+
+// A scalar grid of the medium's file, converted to float and checked (what
+// names the role in messages: "density", "emission", "temperature").
+openvdb::FloatGrid::Ptr readScalarGrid(const std::string& file, const std::string& grid, const std::string& what,
+                                       const std::string& context, const std::string& jsonPath,
+                                       const std::string& gridKeyPath) {
+  const std::string where = strCat(context, ": ", gridKeyPath, ": \"", file, "\" grid \"", grid, "\"");
+  openvdb::GridBase::Ptr base = readGrid(file, grid, strCat(context, ": ", gridKeyPath));
+  if (auto fg = openvdb::gridPtrCast<openvdb::FloatGrid>(base)) return toCheckedFloat(*fg, where, what);
+  if (auto dg = openvdb::gridPtrCast<openvdb::DoubleGrid>(base)) return toCheckedFloat(*dg, where, what);
+  const std::string type = base->valueType();
+  if (type.rfind("vec3", 0) == 0)
+    fail(where, ": grid is a vector grid (", type, "); ", what,
+         " must be a scalar grid (float, double or half); vec3 grids are taken only by \"velocity\"");
+  fail(where, ": grid type is ", type, ", expected a scalar grid (float, double or half)");
+}
+
+template <typename VecGridT>
+openvdb::Vec3fGrid::Ptr toCheckedVec3f(const VecGridT& g, const std::string& where) {
+  const auto bg = g.background();
+  if (!std::isfinite(double(bg[0])) || !std::isfinite(double(bg[1])) || !std::isfinite(double(bg[2])))
+    fail(where, ": grid background is not finite");
+  for (auto it = g.tree().cbeginValueOn(); it; ++it) {
+    const auto v = *it;
+    if (!std::isfinite(double(v[0])) || !std::isfinite(double(v[1])) || !std::isfinite(double(v[2]))) {
+      const openvdb::Coord c = it.getCoord();
+      fail(where, ": ", it.isVoxelValue() ? "voxel " : "tile at ", "(", c.x(), ", ", c.y(), ", ", c.z(),
+           ") has velocity (", v[0], ", ", v[1], ", ", v[2], "); velocities must be finite");
+    }
   }
-  const Affine indexToWorld = desc.transform * affineFromVdb(density->transform(), where);
+  openvdb::Vec3fGrid::Ptr out =
+      openvdb::Vec3fGrid::create(openvdb::Vec3fTree::Ptr(new openvdb::Vec3fTree(g.tree())));
+  out->setTransform(g.transform().copy());
+  out->setName(g.getName());
+  out->setGridClass(g.getGridClass());
+  return out;
+}
+
+}  // namespace
+
+std::unique_ptr<Medium> loadVdbMedium(const MediumDesc& desc, const std::string& context, double maxAbsTime) {
+  const std::string where = strCat(context, ": ", desc.jsonPath, ": \"", desc.file, "\" grid \"", desc.grid, "\"");
+  openvdb::FloatGrid::Ptr density =
+      readScalarGrid(desc.file, desc.grid, "density", context, desc.jsonPath, desc.jsonPath);
+  const Affine fileIndexToWorld = affineFromVdb(density->transform(), where);
+  const Affine indexToWorld = desc.transform * fileIndexToWorld;
   if (std::abs(indexToWorld.determinant()) < 1e-300) fail(where, ": index-to-world transform is singular");
+
+  VdbExtras x;
+  x.maxAbsTime = maxAbsTime;
+  // Emission and temperature grids are sampled in the density grid's index
+  // space, so they must share its transform.
+  auto sameSpace = [&](const openvdb::FloatGrid::Ptr& g, const std::string& keyPath, const std::string& name) {
+    if (g->transform() != density->transform())
+      fail(context, ": ", keyPath, ": \"", desc.file, "\" grid \"", name, "\" has a different transform (voxel size ",
+           g->voxelSize()[0], ") from the density grid \"", desc.grid, "\" (voxel size ", density->voxelSize()[0],
+           "); murk samples them in one index space: resample it onto the density grid's transform");
+  };
+  if (desc.emission.enabled) {
+    const EmissionDesc& e = desc.emission;
+    const std::string ePath = desc.jsonPath + ".emission.grid";
+    x.emission = readScalarGrid(desc.file, e.grid, "emission", context, desc.jsonPath, ePath);
+    sameSpace(x.emission, ePath, e.grid);
+    x.emissionScale = e.scale;
+    x.color = e.color;
+    if (e.blackbody) {
+      const std::string tPath = desc.jsonPath + ".emission.blackbody.grid";
+      x.temperature = readScalarGrid(desc.file, e.temperatureGrid, "temperature", context, desc.jsonPath, tPath);
+      sameSpace(x.temperature, tPath, e.temperatureGrid);
+      x.blackbody = true;
+      x.physical = e.physical;
+      x.temperatureScale = e.temperatureScale;
+      x.temperatureOffset = e.temperatureOffset;
+    }
+  }
+  if (desc.velocity.enabled) {
+    const std::string vPath = desc.jsonPath + ".velocity.grid";
+    const std::string vWhere = strCat(context, ": ", vPath, ": \"", desc.file, "\" grid \"", desc.velocity.grid, "\"");
+    openvdb::GridBase::Ptr base = readGrid(desc.file, desc.velocity.grid, strCat(context, ": ", vPath));
+    if (auto vf = openvdb::gridPtrCast<openvdb::Vec3SGrid>(base)) x.velocity = toCheckedVec3f(*vf, vWhere);
+    else if (auto vd = openvdb::gridPtrCast<openvdb::Vec3DGrid>(base)) x.velocity = toCheckedVec3f(*vd, vWhere);
+    else
+      fail(vWhere, ": grid type is ", base->valueType(), ", expected a vec3 grid (vec3s or vec3d) of velocities");
+    x.staggered = x.velocity->getGridClass() == openvdb::GRID_STAGGERED;
+    x.velocityScale = desc.velocity.scale;
+    const Affine velIndexToWorld = desc.transform * affineFromVdb(x.velocity->transform(), vWhere);
+    x.worldToVelocityIndex = velIndexToWorld.inverse();
+    // Scene velocity = L * V (L: the linear part of `transform`); in density
+    // index space (L A)^-1 L V = A^-1 V.
+    x.velocityToIndex = fileIndexToWorld.inverse();
+  }
   const double s = desc.densityScale;
   return std::make_unique<VdbMedium>(density, indexToWorld, desc.sigmaA * s, desc.sigmaS * s,
-                                     makePhase(desc.phase), strCat(desc.file, ":", desc.grid));
+                                     makePhase(desc.phase), strCat(desc.file, ":", desc.grid), std::move(x));
 }
+
+namespace {
+template <typename VecGridT>
+void magnitudeRange(const VecGridT& g, VdbGridInfo* info) {
+  info->background = double(g.background().length());
+  for (auto it = g.tree().cbeginValueOn(); it; ++it) {
+    const double m = double((*it).length());
+    if (!info->hasMagnitude) info->minMagnitude = info->maxMagnitude = m;
+    info->hasMagnitude = true;
+    info->minMagnitude = std::min(info->minMagnitude, m);
+    info->maxMagnitude = std::max(info->maxMagnitude, m);
+  }
+}
+}  // namespace
 
 std::vector<VdbGridInfo> inspectVdbFile(const std::string& path) {
   initVdb();
@@ -306,6 +577,10 @@ std::vector<VdbGridInfo> inspectVdbFile(const std::string& path) {
         auto mm = openvdb::tools::minMax(dg->tree());
         info.hasRange = true; info.minValue = mm.min(); info.maxValue = mm.max();
       }
+    } else if (auto vs = openvdb::gridPtrCast<openvdb::Vec3SGrid>(g)) {
+      magnitudeRange(*vs, &info);
+    } else if (auto vd = openvdb::gridPtrCast<openvdb::Vec3DGrid>(g)) {
+      magnitudeRange(*vd, &info);
     }
     out.push_back(info);
   }

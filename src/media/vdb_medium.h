@@ -18,7 +18,10 @@ PhaseFunction makePhase(const PhaseDesc& d);
 // (background 0, densities finite and >= 0; errors name file, grid, voxel),
 // and builds the sparse majorant. `displayName` is how the file is named in
 // messages (the path as written in the scene).
-std::unique_ptr<Medium> loadVdbMedium(const MediumDesc& desc, const std::string& context);
+// Format 1.1: also the emission, temperature and velocity grids the desc
+// names; maxAbsTime = max(|open|, |close|) of the shutter dilates the
+// majorant for motion blur.
+std::unique_ptr<Medium> loadVdbMedium(const MediumDesc& desc, const std::string& context, double maxAbsTime = 0);
 
 struct VdbGridInfo {
   std::string name, type, gridClass;
@@ -29,6 +32,9 @@ struct VdbGridInfo {
   bool hasRange = false;
   double minValue = 0, maxValue = 0;
   double background = 0;
+  // vec3 grids (format 1.1 velocity): range of |v| over the active values.
+  bool hasMagnitude = false;
+  double minMagnitude = 0, maxMagnitude = 0;
   size_t memoryBytes = 0;
 };
 std::vector<VdbGridInfo> inspectVdbFile(const std::string& path);

@@ -84,6 +84,10 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
   };
   // Samples [s0, s0 + count) of pixel (x, y): one block of the pixel's sets.
   // Samples of the adaptive margin around a crop are not counted (not output).
+  // Motion blur (format 1.1 camera.shutter): the time takes a 2D set of its
+  // own, past those of PathSamples.
+  const double shutterOpen = scene.desc.camera.shutterOpen, shutterClose = scene.desc.camera.shutterClose;
+  constexpr uint32_t kTimeSet = PathSamples::kSets;
   auto sample = [&](int x, int y, int s0, int count, PixelSums& acc, ThreadState& ts, bool counted = true) {
     const uint64_t pixelHash = hashValues(seed, uint64_t(y) * W + x, 0x70697865ULL);
     for (int s = s0; s < s0 + count; ++s) {
@@ -92,6 +96,13 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
       double jx, jy;
       ps.get2D(0, &jx, &jy);
       PathSamples samples(ps, rng);
+      if (shutterOpen != shutterClose) {  // format 1.1: a time per sample, stratified over the pixel's samples
+        double ut, unused;
+        ps.get2D(kTimeSet, &ut, &unused);
+        scene.media.setTime(*ts.media, shutterOpen + (shutterClose - shutterOpen) * ut);
+      } else if (shutterOpen != 0) {
+        scene.media.setTime(*ts.media, shutterOpen);
+      }
       const RadianceSample r = integrator.Li(cam.generate(x + jx, y + jy), samples, rng, ts);
       if (!r.L.isFinite()) { ++ts.nanSamples; continue; }
       for (int c = 0; c < 3; ++c) acc.L[c] += r.L[c];

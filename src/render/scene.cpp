@@ -20,7 +20,8 @@ std::unique_ptr<Scene> buildScene(const SceneDesc& desc) {
   scene->desc = desc;
   for (const MediumDesc& m : desc.media) {
     if (m.type == MediumDesc::Type::Vdb) {
-      scene->media.add(loadVdbMedium(m, desc.sourceName));
+      scene->media.add(loadVdbMedium(m, desc.sourceName,
+                                     std::max(std::abs(desc.camera.shutterOpen), std::abs(desc.camera.shutterClose))));
     } else {
       BBox box;
       if (m.bounded) { box.lo = m.min; box.hi = m.max; }

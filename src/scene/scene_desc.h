@@ -17,6 +17,7 @@ struct CameraDesc {
   Vec3 position, lookAt, up{0, 1, 0};
   double fov = 40;  // vertical, degrees
   int width = 640, height = 480;
+  double shutterOpen = 0, shutterClose = 0;  // format 1.1: camera.shutter, seconds
 };
 
 struct LightDesc {
@@ -59,6 +60,26 @@ struct PhaseDesc {
   double param = 0;  // g for hg, k for schlick
 };
 
+// Format 1.1: "emission" of a vdb medium. eps(x) = G(x) * scale * color, or
+// G(x) * scale * b(T(x) * temperatureScale + temperatureOffset).
+struct EmissionDesc {
+  bool enabled = false;
+  std::string grid;              // G
+  double scale = 1;
+  RGB color{1.0};
+  bool blackbody = false;
+  std::string temperatureGrid;   // T
+  double temperatureScale = 1, temperatureOffset = 0;
+  bool physical = false;
+};
+
+// Format 1.1: "velocity" of a vdb medium (a vec3 grid, file units per second).
+struct VelocityDesc {
+  bool enabled = false;
+  std::string grid;
+  double scale = 1;
+};
+
 struct MediumDesc {
   enum class Type { Vdb, Homogeneous };
   Type type = Type::Vdb;
@@ -70,6 +91,8 @@ struct MediumDesc {
   Affine transform;           // vdb: applied after the grid's index-to-world
   bool bounded = false;       // homogeneous: min/max given
   Vec3 min, max;              // homogeneous box
+  EmissionDesc emission;      // vdb only
+  VelocityDesc velocity;      // vdb only
   std::string jsonPath;       // "media[0]"
 };
 

@@ -624,6 +624,13 @@ CameraDesc parseCamera(const Value& v) {
     c.width = (*res)[0].intIn(1);
     c.height = (*res)[1].intIn(1);
   }
+  if (auto sh = o.optional("shutter")) {
+    if (!sh->json().is_array() || sh->json().size() != 2) sh->expected("[open, close], two numbers in seconds");
+    c.shutterOpen = (*sh)[0].number();
+    c.shutterClose = (*sh)[1].number();
+    if (c.shutterOpen > c.shutterClose)
+      sh->fail("expected open <= close, got open " + fmtNumber(c.shutterOpen) + " > close " + fmtNumber(c.shutterClose));
+  }
   o.finish();
 
   const Vec3 forward = c.lookAt - c.position;
@@ -753,6 +760,40 @@ PhaseDesc parsePhase(const Value& v) {
   return p;
 }
 
+// Format 1.1: media[i].emission and media[i].velocity.
+EmissionDesc parseEmission(const Value& v) {
+  Object o = v.object();
+  EmissionDesc e;
+  e.enabled = true;
+  e.grid = o.required("grid", "the name of a scalar grid in the medium's file").string();
+  if (auto s = o.optional("scale")) e.scale = s->number(Range::atLeast(0));
+  const auto color = o.optional("color");
+  const auto bb = o.optional("blackbody");
+  if (color && bb) v.fail("\"color\" and \"blackbody\" are exclusive; give one of them");
+  if (color) e.color = color->colour(Range::atLeast(0));
+  if (bb) {
+    Object b = bb->object();
+    e.blackbody = true;
+    e.temperatureGrid = b.required("grid", "the name of a scalar temperature grid in the medium's file").string();
+    if (auto s = b.optional("scale")) e.temperatureScale = s->number();
+    if (auto off = b.optional("offset")) e.temperatureOffset = off->number();
+    if (auto ph = b.optional("physical")) e.physical = ph->boolean();
+    b.finish();
+  }
+  o.finish();
+  return e;
+}
+
+VelocityDesc parseVelocity(const Value& v) {
+  Object o = v.object();
+  VelocityDesc d;
+  d.enabled = true;
+  d.grid = o.required("grid", "the name of a vec3 grid in the medium's file").string();
+  if (auto s = o.optional("scale")) d.scale = s->number();
+  o.finish();
+  return d;
+}
+
 MediumDesc parseMedium(const Value& v) {
   Object o = v.object();
   MediumDesc m;
@@ -764,6 +805,8 @@ MediumDesc parseMedium(const Value& v) {
     if (auto grid = o.optional("grid")) m.grid = grid->string();
     if (auto scale = o.optional("density_scale")) m.densityScale = scale->number(Range::atLeast(0));
     if (auto t = o.optional("transform")) m.transform = parseTransform(*t);
+    if (auto e = o.optional("emission")) m.emission = parseEmission(*e);
+    if (auto vel = o.optional("velocity")) m.velocity = parseVelocity(*vel);
   } else {
     m.type = MediumDesc::Type::Homogeneous;
     const auto lo = o.optional("min"), hi = o.optional("max");

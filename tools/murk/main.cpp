@@ -414,6 +414,8 @@ int cmdInfo(const std::vector<std::string>& args) {
     }
     std::printf("    voxel size    %g %g %g\n", g.voxelSize.x, g.voxelSize.y, g.voxelSize.z);
     if (g.hasRange) std::printf("    values        [%g, %g], background %g\n", g.minValue, g.maxValue, g.background);
+    if (g.hasMagnitude)
+      std::printf("    magnitude     [%g, %g], background |v| %g\n", g.minMagnitude, g.maxMagnitude, g.background);
     std::printf("    memory        %s\n", humanBytes(double(g.memoryBytes)).c_str());
   }
   return 0;

@@ -71,6 +71,9 @@ scene_data() {
   if [[ ! -f "$ROOT/scenes/generated/cloud.vdb" ]]; then
     "$BUILD/tools/murk" gen-cloud "$ROOT/scenes/generated/cloud.vdb"
   fi
+  if [[ ! -f "$ROOT/scenes/generated/fireball.vdb" ]]; then
+    "$BUILD/tools/murk" gen-fireball "$ROOT/scenes/generated/fireball.vdb"
+  fi
 }
 
 install_packages

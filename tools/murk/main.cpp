@@ -21,6 +21,7 @@
 #include "image/heatmap.h"
 #include "image/metrics.h"
 #include "integrators/integrator.h"
+#include "media/fireball.h"
 #include "media/procedural.h"
 #include "media/vdb_medium.h"
 #include "render/metadata.h"
@@ -63,6 +64,7 @@ const char* kMainHelp =
     "  render SCENE.json -o OUT.exr   render a scene\n"
     "  info FILE.vdb                  list the grids of a VDB file\n"
     "  gen-cloud OUT.vdb              write the procedural test cloud\n"
+    "  gen-fireball OUT.vdb           write the procedural fireball (density, temperature, flame, vel)\n"
     "  compare A.exr B.exr            error metrics of A against reference B\n"
     "  reference SCENE.json           converged path-traced reference with its noise, cached\n"
     "  sweep SCENE.json               error against time and memory over method settings, charts, report\n"
@@ -560,6 +562,30 @@ int cmdCompare(const std::vector<std::string>& args) {
   return 0;
 }
 
+int cmdGenFireball(const std::vector<std::string>& args) {
+  std::string path;
+  FireballParams p;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "-h" || a == "--help") {
+      std::fputs("usage: murk gen-fireball OUT.vdb [--resolution N] [--seed S]\n\nWrites a deterministic fireball "
+                 "about 2 wide at the origin: float grids density, temperature (0..1), flame (0..1) and a vec3 grid "
+                 "vel (units/s). Default resolution 96.\n", stdout);
+      return 0;
+    } else if (a == "--resolution") {
+      p.resolution = int(parseInt(a, needValue(args, i)));
+      if (p.resolution < 4 || p.resolution > 1024) throw UsageError("--resolution must be in [4, 1024]");
+      p.voxelSize = 2.0 / p.resolution;
+    } else if (a == "--seed") p.seed = uint64_t(parseInt(a, needValue(args, i)));
+    else if (!a.empty() && a[0] == '-') throw UsageError("unknown option " + a);
+    else path = a;
+  }
+  if (path.empty()) throw UsageError("murk gen-fireball: no output file given");
+  const uint64_t active = writeFireballVdb(path, p);
+  logLine(strCat("wrote ", path, ": ", active, " active density voxels"));
+  return 0;
+}
+
 int cmdGenCloud(const std::vector<std::string>& args) {
   std::string path;
   CloudParams p;
@@ -595,6 +621,7 @@ int main(int argc, char** argv) {
     if (cmd == "render") return cmdRender(rest);
     if (cmd == "info") return cmdInfo(rest);
     if (cmd == "gen-cloud") return cmdGenCloud(rest);
+    if (cmd == "gen-fireball") return cmdGenFireball(rest);
     if (cmd == "compare") return cmdCompare(rest);
     if (cmd == "reference") return cmdReference(rest);
     if (cmd == "sweep") return forwardToPython("murk.sweep", rest, " and matplotlib");

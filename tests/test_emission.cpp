@@ -287,7 +287,19 @@ TEST(EmissionRender, EmittingAbsorbingSlabClosedForm) {
   for (const char* integrator : {"path", "photon"}) {
     const std::string json = slabScene(R"("sigma_a": [1, 2, 3], "sigma_s": 0, "emission": {"grid": "heat", "scale": 2, "color": [1, 0.5, 0.25]})",
                                        integrator, 256);
-    const RenderResult r = renderJson(json, slab.dir);
+    const SceneDesc desc = parseSceneText(json, "test.json", slab.dir);
+    auto scene = buildScene(desc);
+    auto integ = makeIntegrator(*scene);
+    RenderOptions opt;
+    opt.threads = 2;
+    opt.passes = true;  // the emission seen by the camera is all in the "emission" layer
+    const RenderResult r = render(*scene, *integ, opt);
+    ASSERT_GE(r.image.layers.size(), size_t(kPassCount));
+    ASSERT_EQ(r.image.layers[kPassEmission].name, "emission");
+    for (size_t i = 0; i < r.image.rgb.size(); ++i) {
+      ASSERT_NEAR(r.image.layers[kPassEmission].data[i], r.image.rgb[i], 1e-5 * (1 + r.image.rgb[i])) << integrator;
+      for (int p = 1; p < kPassCount; ++p) ASSERT_EQ(r.image.layers[p].data[i], 0.0f) << integrator << " pass " << p;
+    }
     const ImageStats s = imageStats(r.image);
     for (int c = 0; c < 3; ++c) {
       const double eps = scale * color[c];
@@ -487,8 +499,19 @@ TEST(MotionBlur, TranslatingMediumEqualsAverageOfShiftedStaticRenders) {
 TEST(MotionBlur, ZeroShutterIsBitIdenticalToNoVelocity) {
   const std::string dir = tempDir();
   writeMovingBox(dir, openvdb::Vec3s(2, 0, 0));
-  const RenderResult a = renderJson(boxScene(R"(, "shutter": [0, 0])", R"(, "velocity": {"grid": "vel"})", 16), dir);
-  const RenderResult b = renderJson(boxScene("", "", 16), dir);
-  ASSERT_EQ(a.image.rgb.size(), b.image.rgb.size());
-  EXPECT_EQ(0, std::memcmp(a.image.rgb.data(), b.image.rgb.data(), a.image.rgb.size() * sizeof(float)));
+  for (const char* integrator : {"path", "photon"}) {
+    auto withIntegrator = [&](std::string json) {
+      json.replace(json.find("\"path\""), 6, std::string("\"") + integrator + "\"");
+      return json;
+    };
+    // A light too, so the photon integrator traces photons through the medium.
+    auto lit = [](std::string json) {
+      json.replace(json.find("\"media\""), 8, R"("lights": [{"type": "point", "position": [0.3, 2, 0.3], "intensity": 3}], "media":)");
+      return json;
+    };
+    const RenderResult a = renderJson(withIntegrator(lit(boxScene(R"(, "shutter": [0, 0])", R"(, "velocity": {"grid": "vel"})", 16))), dir);
+    const RenderResult b = renderJson(withIntegrator(lit(boxScene("", "", 16))), dir);
+    ASSERT_EQ(a.image.rgb.size(), b.image.rgb.size());
+    EXPECT_EQ(0, std::memcmp(a.image.rgb.data(), b.image.rgb.data(), a.image.rgb.size() * sizeof(float))) << integrator;
+  }
 }

@@ -157,6 +157,13 @@ void tracePath(const Scene& scene, const PhotonTraceSettings& s, const Pass& pas
   const bool causticPass = pass.kind == Pass::kCaustic;
   static constexpr uint64_t kTags[3] = {0x70686f746f6e73ULL, 0x6d65646961ULL, 0x636175737469637ULL};
   RNG rng(hashValues(s.seed, kTags[pass.kind], uint64_t(e)));
+  // Format 1.1 motion blur: each photon path at its own time in the shutter,
+  // so the maps hold the fluence averaged over the shutter.
+  const CameraDesc& cam = scene.desc.camera;
+  if (cam.shutterOpen != cam.shutterClose)
+    scene.media.setTime(mctx, cam.shutterOpen + (cam.shutterClose - cam.shutterOpen) * rng.uniform());
+  else if (cam.shutterOpen != 0)
+    scene.media.setTime(mctx, cam.shutterOpen);
   PhotonRay pr;
   if (pass.targets) {
     if (!emitTargetedPhoton(scene, *pass.targets, rng, &pr)) return;

@@ -515,3 +515,48 @@ TEST(MotionBlur, ZeroShutterIsBitIdenticalToNoVelocity) {
     EXPECT_EQ(0, std::memcmp(a.image.rgb.data(), b.image.rgb.data(), a.image.rgb.size() * sizeof(float))) << integrator;
   }
 }
+
+// ---------------------------------------------------------------------------
+// Emission lighting a surface
+
+// A diffuse floor under an emitting, non-absorbing slab: irradiance at the
+// floor point o is E = integral of eps(x) cos(theta) / r^2 dV over the slab
+// (each direction's radiance is the integral of eps along it), and the floor
+// reflects L = albedo / pi * E. The integral is a fine deterministic
+// quadrature of the same trilinear field; the camera sits below the slab.
+TEST(EmissionRender, EmittingSlabLightsADiffuseFloor) {
+  const std::string dir = tempDir();
+  auto g = makeBoxGrid(40, 4, 40, 1.0, 0.05, openvdb::Vec3d(-0.975, 1.0, -0.975));
+  writeGrids(dir + "/slab.vdb", {g});
+  const std::string json = std::string("{") + camera("[0, 0.5, 2.5]", "[0, 0, 0]", 4, 4, 0.5) +
+      R"(, "materials": {"floor": {"type": "diffuse", "albedo": 0.8}},
+         "shapes": [{"type": "quad", "corner": [-5, 0, 5], "u": [10, 0, 0], "v": [0, 0, -10], "material": "floor"}],
+         "media": [{"type": "vdb", "file": "slab.vdb", "sigma_a": 0, "sigma_s": 0, "emission": {"grid": "density", "scale": 3, "color": [1, 0.5, 0.25]}}],
+         "render": {"integrator": "path", "spp": 2048, "max_depth": 1}})";
+  const SceneDesc desc = parseSceneText(json, "test.json", dir);
+  auto scene = buildScene(desc);
+  // Quadrature of E at the origin over the slab's support (voxel 0.05, 4 points per voxel edge).
+  auto ctx = scene->media.makeContext();
+  const double h = 0.0125;
+  double E = 0;
+  for (double x = -1.05 + 0.5 * h; x < 1.05; x += h)
+    for (double z = -1.05 + 0.5 * h; z < 1.05; z += h)
+      for (double y = 0.95 + 0.5 * h; y < 1.2; y += h) {
+        const double eps = scene->media.emission(Vec3(x, y, z), *ctx).r;
+        if (eps <= 0) continue;
+        const double r2 = x * x + y * y + z * z;
+        E += eps * (y / std::sqrt(r2)) / r2 * h * h * h;
+      }
+  ASSERT_GT(E, 0.1);
+  auto integ = makeIntegrator(*scene);
+  RenderOptions opt;
+  opt.threads = 2;
+  const RenderResult r = render(*scene, *integ, opt);
+  const ImageStats s = imageStats(r.image);
+  const RGB color(1, 0.5, 0.25);
+  for (int c = 0; c < 3; ++c) {
+    const double expect = 0.8 / kPi * E * color[c];
+    EXPECT_NEAR(s.mean[c] / expect, 1.0, 0.01 + 4 * s.stderr_[c] / expect) << "channel " << c;
+  }
+  std::printf("floor under emitting slab: mean %.5f expect %.5f, stderr %.5f\n", s.mean[0], 0.8 / kPi * E, s.stderr_[0]);
+}

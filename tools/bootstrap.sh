@@ -44,9 +44,15 @@ setup_venv() {
     say "creating Python venv in $VENV"
     /usr/bin/python3 -m venv "$VENV"
   fi
-  if ! "$VENV/bin/python" -c "import pytest, numpy, distributed, matplotlib, pxr, playwright" 2>/dev/null; then
+  # Reinstall whenever the requirements file changed since the last install,
+  # so an existing venv picks up newly added packages.
+  local stamp="$VENV/.murk-requirements.sha256" want
+  want="$(sha256sum "$ROOT/python/requirements-dev.txt" | cut -d' ' -f1)"
+  if [[ "$(cat "$stamp" 2>/dev/null)" != "$want" ]] ||
+     ! "$VENV/bin/python" -c "import pytest, numpy, distributed, matplotlib, pxr, playwright" 2>/dev/null; then
     say "installing Python packages"
     "$VENV/bin/pip" install -q --disable-pip-version-check -r "$ROOT/python/requirements-dev.txt"
+    echo "$want" > "$stamp"
   fi
 }
 

@@ -28,6 +28,11 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# CI builds (.ci/run) turn warnings into errors; a user's build does not.
+option(MURK_WERROR "Treat compiler warnings as errors" OFF)
+if(MURK_WERROR)
+  add_compile_options(-Werror)
+endif()
 
 add_subdirectory(src)
 add_subdirectory(tools)

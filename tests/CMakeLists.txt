@@ -2,6 +2,12 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # One executable per file keeps rebuilds small and lets ctest run them in parallel.
+# gtest filter (patterns joined by ':') of the tests labelled slow: those
+# over ~1 s on 2 busy cores (renders, photon-map brute-force checks).
+set(MURK_SLOW_TESTS "Adaptive.EdgePixels*:Determinism.*:Furnace.*:IrradianceCache.*:Passes.*:PhotonCaustics.*"
+  ":PhotonMap.*BruteForce:PhotonMap.HugeExtent*:PhotonMediaPass.*:PhotonIntegrator.*:RadianceCache.*"
+  ":RayMarcher.*:Scenes/Stability.*:SingleLightImages.*:MultiLightImages.*:Slab.*:StabilityTrend.*:Surfaces.*")
+string(REPLACE ";" "" MURK_SLOW_TESTS "${MURK_SLOW_TESTS}")
 file(GLOB MURK_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(src ${MURK_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
@@ -11,6 +17,10 @@ foreach(src ${MURK_TEST_SOURCES})
   target_compile_definitions(${name} PRIVATE
     MURK_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     MURK_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+  # Tests that take more than about a second (renders, brute-force checks)
+  # carry the label "slow": `ctest -LE slow` runs the rest in seconds.
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "${MURK_SLOW_TESTS}"
+    PROPERTIES ENVIRONMENT "MURK_BIN=$<TARGET_FILE:murk>" LABELS slow)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-${MURK_SLOW_TESTS}"
     PROPERTIES ENVIRONMENT "MURK_BIN=$<TARGET_FILE:murk>")
 endforeach()

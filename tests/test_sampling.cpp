@@ -372,7 +372,9 @@ TEST(GlassBSDF, RefractionReportsEtaSquared) {
     BSDFSample out;
     const Vec3 woIn = -in.wi;
     if (!sampleBSDF(glass, woIn, n, n, 0.999, 0.5, 0.5, TransportMode::Radiance, &out)) continue;
-    if (out.wi.z > 0) EXPECT_NEAR(in.weight.r * out.weight.r * in.etaSq * out.etaSq, 1.0, 1e-12);
+    if (out.wi.z > 0) {
+      EXPECT_NEAR(in.weight.r * out.weight.r * in.etaSq * out.etaSq, 1.0, 1e-12);
+    }
   }
   EXPECT_GT(refractions, 32);
 }

@@ -146,3 +146,55 @@ TEST(Progressive, FurnaceConverges) {
     EXPECT_LT(std::abs(mean[2] - 1), 0.04) << what;
   }
 }
+
+// A small cloud (a ball of falling density, HG 0.6, sun and sky over a
+// floor) against the path tracer: with exact gathers in every pass the RMSE
+// at 4x and 16x the passes falls by about the variance rate (30% slack: the
+// reference's own noise and the first pass's bias are in it too), and the
+// image mean moves towards the reference's.
+TEST(Progressive, SmallCloudApproachesThePathReference) {
+  const std::string dir = tempDir();
+  initVdb();
+  auto g = openvdb::FloatGrid::create(0.0f);
+  {
+    auto acc = g->getAccessor();
+    for (int x = -8; x <= 8; ++x)
+      for (int y = -8; y <= 8; ++y)
+        for (int z = -8; z <= 8; ++z) {
+          const double r = std::sqrt(double(x * x + y * y + z * z)) / 8;
+          if (r < 1) acc.setValue(openvdb::Coord(x, y, z), float(1 - r * r));
+        }
+  }
+  g->setTransform(openvdb::math::Transform::createLinearTransform(0.0625));
+  g->setName("density");
+  writeGrids(dir + "/c.vdb", {g});
+  auto json = [](const std::string& render) {
+    return "{\"camera\": {\"position\": [0, 0.2, 2.2], \"look_at\": [0, 0, 0], \"fov\": 40, \"resolution\": [16, 12]},"
+           " \"lights\": [{\"type\": \"directional\", \"direction\": [-0.3, -1, -0.2], \"irradiance\": 3},"
+           " {\"type\": \"environment\", \"radiance\": 0.3}],"
+           " \"shapes\": [{\"type\": \"quad\", \"corner\": [-2, -0.6, 2], \"u\": [4, 0, 0], \"v\": [0, 0, -4]}],"
+           " \"media\": [{\"type\": \"vdb\", \"file\": \"c.vdb\", \"sigma_s\": 10, \"sigma_a\": 0.5,"
+           " \"phase\": {\"type\": \"hg\", \"g\": 0.6}}], \"render\": {" + render + "}}";
+  };
+  const RenderResult ref = renderJson(json("\"integrator\": \"path\", \"spp\": 512, \"seed\": 5"), dir);
+  const double refMean = imageStats(ref.image).mean[0];
+  double err[3], mean[3];
+  const int passes[3] = {1, 4, 16};
+  for (int i = 0; i < 3; ++i) {
+    const RenderResult r = renderJson(
+        json("\"spp\": 1, \"photons\": {\"volume\": 4000, \"indirect\": 2000}, \"gather\": {\"cache\": false},"
+             " \"progressive\": {\"passes\": " + std::to_string(passes[i]) + "}"),
+        dir);
+    err[i] = rmse(r.image, ref.image);
+    mean[i] = imageStats(r.image).mean[0];
+  }
+  const double alpha = 2.0 / 3.0;
+  auto rate = [&](int n) { return std::sqrt(std::pow(n, -alpha) / (2 - alpha)); };
+  const std::string what = "errors " + std::to_string(err[0]) + " " + std::to_string(err[1]) + " " +
+                           std::to_string(err[2]) + " means " + std::to_string(mean[0]) + " " +
+                           std::to_string(mean[1]) + " " + std::to_string(mean[2]) + " ref " + std::to_string(refMean);
+  std::printf("%s\n", what.c_str());
+  EXPECT_LT(err[1], err[0] * rate(4) * 1.3) << what;
+  EXPECT_LT(err[2], err[0] * rate(16) * 1.3) << what;
+  EXPECT_LT(std::abs(mean[2] / refMean - 1), std::max(0.02, std::abs(mean[0] / refMean - 1))) << what;
+}

@@ -148,17 +148,18 @@ void PhotonIntegrator::preprocess(int threads, bool progress) {
 
 // Pass `pass` >= 1 of a progressive render (photons/progressive.h): fresh
 // photons from the pass's seed into maps of the first pass's cell sizes, no
-// caches (their interpolation bias would not shrink with the radius; the
-// first pass's cache bias weighs 1/N in the mean), and the radius factors
-// for r_i(x) = r_1(x) (r_i^d / r_1^d)^(1/d), where r_1(x) is the first
-// pass's k-NN radius at x. The first pass's maps stay as the pilot that
-// gives r_1(x): independent of this pass's photons, as the rule needs.
+// cached estimates (their bias would not shrink with the radius; the first
+// pass's cache bias weighs 1/N in the mean), and the radius factors for
+// r_i(x) = r_1(x) (r_i^d / r_1^d)^(1/d), where r_1(x) is the first pass's
+// k-NN radius at x: interpolated on the first pass's volume cache lattice
+// where it has one, else from a k-NN query in the first pass's maps, which
+// stay as the pilot. Both are independent of this pass's photons, as the
+// rule needs.
 void PhotonIntegrator::beginPass(int pass, int threads) {
   if (pass <= 0) return;
   if (pass_ == 0) {
     for (int k = 0; k < kNumMaps; ++k) pilot_[k] = std::move(maps_[k]);
-    caches_ = {};
-    irradiance_ = {};
+    irradiance_ = {};  // the volume caches stay, for their interpolated k-NN radius only
   }
   pass_ = pass;
   const double ratio = progressiveRadiusRatio(pass, scene_.desc.render.progressiveAlpha);
@@ -281,8 +282,10 @@ const Neighbors* PhotonIntegrator::gather(int kind, const Vec3& x, ThreadState& 
   thread_local Neighbors nb;
   if (pass_ > 0) {  // progressive pass: r_i(x) = r_1(x) x the pass's factor
     const bool volume = kind == kVolume || kind == kVolumeCaustic || kind == kVolumeDirect;
-    double r = s_.maxRadius;
-    if (!pilot_[kind].empty()) {
+    double r = s_.maxRadius, r1 = 0;
+    if (volume && caches_[kind].evalRadius(x, &r1)) {
+      r = r1;  // r_1(x) interpolated on the first pass's lattice (where it is smooth enough)
+    } else if (!pilot_[kind].empty()) {
       pilot_[kind].knn(x, s_.k, s_.maxRadius, &nb);
       if (int(nb.size()) >= s_.k) r = std::sqrt(double(nb.dist2.back()));
     }
@@ -305,7 +308,7 @@ const Neighbors* PhotonIntegrator::gather(int kind, const Vec3& x, ThreadState& 
 RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, const PhaseFunction& ph,
                                      const RGB& sigmaS, ThreadState& ts) const {
   RGB cached;
-  if (!caches_[kind].empty() && caches_[kind].eval(x, -d, ph, &cached)) {
+  if (pass_ == 0 && !caches_[kind].empty() && caches_[kind].eval(x, -d, ph, &cached)) {
     ++ts.cacheLookups;
     return sigmaS * cached;
   }

@@ -22,6 +22,7 @@ struct Record {
   float f0[3];
   float f1[3][3];
   bool fine;  // the kernel here is under half the spacing: not interpolable
+  float radius;  // the kernel radius (progressive passes' r_1, evalRadius)
 };
 
 }  // namespace
@@ -101,9 +102,11 @@ void VolumeRadianceCache::build(const PhotonMap& map, int k, double maxRadius, d
     Record& r = impl_->records[i];
     double f0[3] = {0, 0, 0}, f1[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
     r.fine = false;
+    r.radius = float(maxRadius);
     if (nb.size() > 0) {
       const bool full = int(nb.size()) >= k;
       const double r2 = full ? double(nb.dist2.back()) : maxRadius * maxRadius;
+      r.radius = float(std::sqrt(r2));
       r.fine = 9 * r2 < h * h;
       // Same kernel as PhotonIntegrator::volumeEstimate.
       const double frac = support ? support(x, std::sqrt(r2)) : 1.0;
@@ -175,6 +178,31 @@ bool VolumeRadianceCache::eval(const Vec3& x, const Vec3& wo, const PhaseFunctio
     (*result)[c] = std::max(0.0, v);
   }
   return true;
+}
+
+bool VolumeRadianceCache::evalRadius(const Vec3& x, double* radius) const {
+  if (points_ == 0) return false;
+  const double u[3] = {x.x / h_, x.y / h_, x.z / h_};
+  int i0[3];
+  double f[3];
+  for (int a = 0; a < 3; ++a) {
+    const double fl = std::floor(u[a]);
+    if (!(std::abs(fl) < double(1 << 30))) return false;
+    i0[a] = int(fl);
+    f[a] = u[a] - fl;
+  }
+  openvdb::tree::ValueAccessor<const IndexTree, false> acc(impl_->tree);
+  double r = 0;
+  for (int corner = 0; corner < 8; ++corner) {
+    const int dx = corner & 1, dy = (corner >> 1) & 1, dz = corner >> 2;
+    const int32_t idx = acc.getValue(openvdb::Coord(i0[0] + dx, i0[1] + dy, i0[2] + dz));
+    if (idx < 0) return false;
+    const Record& rec = impl_->records[size_t(idx)];
+    if (rec.fine) return false;
+    r += (dx ? f[0] : 1 - f[0]) * (dy ? f[1] : 1 - f[1]) * (dz ? f[2] : 1 - f[2]) * rec.radius;
+  }
+  *radius = r;
+  return r > 0;
 }
 
 }  // namespace murk

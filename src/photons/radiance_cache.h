@@ -81,6 +81,10 @@ class VolumeRadianceCache {
   // than the lattice, as near a light inside a medium); the caller then
   // gathers exactly. Thread-safe.
   bool eval(const Vec3& x, const Vec3& wo, const PhaseFunction& ph, RGB* out) const;
+  // The k-NN kernel radius at x, interpolated like the estimate (the first
+  // pass's r_1(x) for progressive passes); false where eval would be, or
+  // where a lattice point is missing. Thread-safe.
+  bool evalRadius(const Vec3& x, double* radius) const;
 
  private:
   struct Impl;

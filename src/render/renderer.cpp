@@ -168,14 +168,34 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
     // the adaptive rounds do; the depth layer's counts are kept per pixel.
     std::vector<uint32_t> depthCounts;
     if (opt.passes && maxPasses > 1) depthCounts.assign(size_t(W) * H, 0);
-    forPixels(cx0, cy0, cx1, cy1, [&](int x, int y, ThreadState& ts) {
-      PixelSums acc;
-      sample(x, y, 0, spp, acc, ts);
-      store(x, y, acc, ts);
-      if (!depthCounts.empty()) depthCounts[size_t(y) * W + x] = uint32_t(acc.depthCount);
-    });
-    passesDone = 1;
+    if (opt.resume) {
+      if (opt.passes) fail("resuming a render with passes (image layers) is not supported");
+      if (opt.resume->width != W || opt.resume->height != H || opt.resume->rgb.size() != img.rgb.size() ||
+          opt.resume->alpha.size() != img.alpha.size())
+        fail("the image to resume is ", opt.resume->width, "x", opt.resume->height, ", the scene renders ", W, "x", H);
+      if (opt.resumePasses < 1) fail("the image to resume records ", opt.resumePasses, " passes");
+      img.rgb = opt.resume->rgb;
+      img.alpha = opt.resume->alpha;
+      passesDone = opt.resumePasses;
+    } else {
+      forPixels(cx0, cy0, cx1, cy1, [&](int x, int y, ThreadState& ts) {
+        PixelSums acc;
+        sample(x, y, 0, spp, acc, ts);
+        store(x, y, acc, ts);
+        if (!depthCounts.empty()) depthCounts[size_t(y) * W + x] = uint32_t(acc.depthCount);
+      });
+      passesDone = 1;
+    }
     double lastPass = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    auto lastCheckpoint = std::chrono::steady_clock::now();
+    auto maybeCheckpoint = [&] {
+      if (!opt.checkpoint || std::chrono::duration<double>(std::chrono::steady_clock::now() - lastCheckpoint).count() <
+                                 opt.checkpointSeconds)
+        return;
+      opt.checkpoint(img, passesDone, elapsed());
+      lastCheckpoint = std::chrono::steady_clock::now();
+    };
+    if (!opt.resume) maybeCheckpoint();
     while (passesDone < maxPasses && !(opt.cancel && opt.cancel->load())) {
       if (timeLimit && elapsed() + lastPass > *timeLimit) break;
       const auto tp = std::chrono::steady_clock::now();
@@ -205,6 +225,7 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
       if (opt.cancel && opt.cancel->load()) break;
       ++passesDone;
       lastPass = std::chrono::duration<double>(std::chrono::steady_clock::now() - tp).count();
+      if (passesDone < maxPasses) maybeCheckpoint();
     }
   } else {
     // Round one over the crop and its margin: the crop's pixels are stored

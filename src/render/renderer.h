@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -29,6 +30,16 @@ struct RenderOptions {
   // rest stays 0. Pixels do not depend on the crop, so tiles rendered
   // apart (on a cluster) assemble into exactly the full image.
   int crop[4] = {0, 0, -1, -1};
+  // Progressive renders (render.progressive, render.time_limit): after a
+  // pass, when checkpointSeconds have passed since the last call, checkpoint
+  // gets the running image (the mean of `passes` passes) to write out.
+  double checkpointSeconds = 0;
+  std::function<void(const Image& image, int passes, double wallSeconds)> checkpoint;
+  // Continue from `resume`, the image of the first resumePasses passes of
+  // the same scene (a checkpoint or a finished render): the result is the
+  // image of an uninterrupted render. Not with passes (layers) or adaptive.
+  const Image* resume = nullptr;
+  int resumePasses = 0;
 };
 
 struct Interrupted : Error {

@@ -61,3 +61,31 @@ def test_time_budget_is_recorded_and_deterministic_in_its_passes(murk_bin, tmp_p
                 "--set", f"render.progressive.passes={passes}")
         assert r.returncode == 0, r.stderr
         np.testing.assert_array_equal(rgb, murk.read_exr(str(p))[0])
+
+
+def test_checkpoint_and_resume_give_the_uninterrupted_image(murk_bin, tmp_path):
+    s = write(tmp_path, SCENE)
+    full = tmp_path / "full.exr"
+    r = run(murk_bin, "render", s, "-o", str(full), "-q", "--set", "render.progressive.passes=4")
+    assert r.returncode == 0, r.stderr
+    # Checkpoints after every pass; the finished file is the full render's.
+    ck = tmp_path / "ck.exr"
+    r = run(murk_bin, "render", s, "-o", str(ck), "-q", "--threads", "1", "--checkpoint", "0.0001",
+            "--set", "render.progressive.passes=4")
+    assert r.returncode == 0, r.stderr
+    np.testing.assert_array_equal(murk.read_exr(str(ck))[0], murk.read_exr(str(full))[0])
+    assert "murk:checkpoint" not in murk.read_exr(str(ck))[2]
+    # Two passes, then resumed to four: the same image as four at once.
+    part = tmp_path / "part.exr"
+    r = run(murk_bin, "render", s, "-o", str(part), "-q", "--set", "render.progressive.passes=2")
+    assert r.returncode == 0, r.stderr
+    r = run(murk_bin, "render", s, "-o", str(part), "-q", "--resume", "--set", "render.progressive.passes=4")
+    assert r.returncode == 0, r.stderr
+    rgb, _, meta = murk.read_exr(str(part))
+    assert meta["murk:stats:passes"] == "4"
+    np.testing.assert_array_equal(rgb, murk.read_exr(str(full))[0])
+    # A different seed cannot be resumed.
+    r = run(murk_bin, "render", s, "-o", str(part), "-q", "--resume", "--seed", "3")
+    assert r.returncode == 1 and "cannot resume" in r.stderr and "murk:seed" in r.stderr
+    r = run(murk_bin, "render", s, "-o", str(part), "--checkpoint", "0")
+    assert r.returncode == 2 and "--checkpoint" in r.stderr

@@ -83,6 +83,12 @@ const char* kRenderHelp =
     "  --time SECONDS        wall-time budget for the whole render (same as --set\n"
     "                        render.time_limit=SECONDS): photon: more progressive passes, path:\n"
     "                        more rounds of render.spp samples; not with --spp\n"
+    "  --checkpoint SECONDS  progressive renders: write the running image (the mean of the\n"
+    "                        passes so far, pass count in the header) to -o every SECONDS,\n"
+    "                        atomically, so a killed job leaves a valid image\n"
+    "  --resume              continue from the image at -o (a checkpoint or a finished\n"
+    "                        progressive render of the same scene, seed and spp) up to the\n"
+    "                        scene's render.progressive.passes or time budget\n"
     "  --threads N           worker threads (default: all cores); the image does not depend on it\n"
     "  --set KEY=VALUE       override any scene setting by dotted path, e.g.\n"
     "                        --set render.integrator=path --set media.0.sigma_s=[1,2,3];\n"
@@ -144,6 +150,8 @@ struct RenderJob {
   std::string scenePath, output, preview;
   int threads = 0;
   bool passes = false;
+  double checkpointSeconds = 0;  // 0 = none
+  bool resume = false;
 };
 
 // Renders one frame of an already validated description and writes it.
@@ -158,6 +166,41 @@ void renderFrame(const SceneDesc& desc, const RenderJob& job, const std::string&
   opt.threads = job.threads;
   opt.passes = job.passes;
   opt.progress = verbosity > 0 && isatty(STDERR_FILENO);
+  Image resumed;
+  if (job.resume) {
+    if (job.passes) throw UsageError("--resume cannot be combined with --passes");
+    if (desc.render.adaptive) throw UsageError("--resume needs a progressive render; the scene uses render.adaptive");
+    std::map<std::string, std::string> rm;
+    resumed = readImage(output, &rm);
+    auto need = [&](const char* key, const std::string& want) {
+      const auto it = rm.find(key);
+      if (it == rm.end()) fail(output, ": cannot resume: no ", key, " in its header");
+      if (it->second != want) fail(output, ": cannot resume: its ", key, " is ", it->second, ", the scene's ", want);
+      return it->second;
+    };
+    need("murk:integrator", desc.render.integrator);
+    need("murk:seed", std::to_string(desc.render.seed));
+    need("murk:spp", std::to_string(desc.render.spp));
+    const auto it = rm.find("murk:stats:passes");
+    if (it == rm.end()) fail(output, ": cannot resume: no murk:stats:passes in its header");
+    opt.resume = &resumed;
+    opt.resumePasses = std::atoi(it->second.c_str());
+  }
+  if (job.checkpointSeconds > 0) {
+    opt.checkpointSeconds = job.checkpointSeconds;
+    opt.checkpoint = [&](const Image& img, int passes, double wallSeconds) {
+      RenderResult part;
+      part.stats.passes = passes;
+      part.stats.wallSeconds = wallSeconds;
+      part.stats.threads = job.threads;
+      if (desc.render.timeLimit) part.stats.timeLimit = *desc.render.timeLimit;
+      part.settings = integrator->effectiveSettings();
+      part.settings["progressive.passes"] = std::to_string(passes);
+      std::map<std::string, std::string> meta = renderMetadata(desc, part, job.scenePath);
+      meta["murk:checkpoint"] = "1";
+      writeImage(output, img, meta);
+    };
+  }
   const RenderResult res = render(*scene, *integrator, opt);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
 
@@ -350,6 +393,14 @@ int cmdRender(const std::vector<std::string>& args) {
       overrides.push_back("render.time_limit=" + v);
       timeGiven = true;
     }
+    else if (a == "--checkpoint") {
+      const auto v = needValue(args, i);
+      char* end = nullptr;
+      job.checkpointSeconds = std::strtod(v.c_str(), &end);
+      if (v.empty() || *end != '\0' || !(job.checkpointSeconds > 0) || !std::isfinite(job.checkpointSeconds))
+        throw UsageError("option --checkpoint expects a number of seconds > 0, got \"" + v + "\"");
+    }
+    else if (a == "--resume") job.resume = true;
     else if (a == "--frames") frameSpec = needValue(args, i);
     else if (a == "--skip-existing") skipExisting = true;
     else if (a == "--passes") job.passes = true;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -35,6 +36,16 @@ struct RenderOptions {
   // tile is reported after each round). It must be quick (a live display
   // copies the pixels and returns); it may read only that rectangle.
   std::function<void(const Image& img, int x0, int y0, int x1, int y1)> onTile;
+  // Progressive renders (render.progressive, render.time_limit): after a
+  // pass, when checkpointSeconds have passed since the last call, checkpoint
+  // gets the running image (the mean of `passes` passes) to write out.
+  double checkpointSeconds = 0;
+  std::function<void(const Image& image, int passes, double wallSeconds)> checkpoint;
+  // Continue from `resume`, the image of the first resumePasses passes of
+  // the same scene (a checkpoint or a finished render): the result is the
+  // image of an uninterrupted render. Not with passes (layers) or adaptive.
+  const Image* resume = nullptr;
+  int resumePasses = 0;
 };
 
 struct Interrupted : Error {

@@ -14,6 +14,7 @@
 #include "geometry/geometry.h"
 #include "scene/json_reader.h"
 #include "scene/obj.h"
+#include "render/resources.h"
 #include "scene/scene_desc.h"
 
 namespace murk {
@@ -156,6 +157,23 @@ TEST(ObjReader, IndicesAreWholeIntegersAndCoordinatesFitFloat) {
   EXPECT_EQ(objError("v 0 0 0\nv 3.4028236e38 0 0\nv 0 1 0\nf 1 2 3\n"),
             "obj:2: vertex coordinate out of float range or not finite");
   EXPECT_EQ(objError("v 0 0 0\nv 3.4028234e38 0 0\nv 0 1 0\nf 1 2 3\n"), "(no error)");
+}
+
+}  // namespace
+}  // namespace murk
+
+namespace murk {
+namespace {
+
+TEST(Resources, ByteSizes) {
+  double b = 0;
+  EXPECT_TRUE(parseByteSize("8G", &b)); EXPECT_EQ(b, 8.0 * (1 << 30));
+  EXPECT_TRUE(parseByteSize("512 MiB", &b)); EXPECT_EQ(b, 512.0 * (1 << 20));
+  EXPECT_TRUE(parseByteSize("1.5gb", &b)); EXPECT_EQ(b, 1.5 * (1 << 30));
+  EXPECT_TRUE(parseByteSize("1000", &b)); EXPECT_EQ(b, 1000.0);
+  for (const char* s : {"", "G", "12X", "-1G", "0", "nan", "inf", "1e400"}) EXPECT_FALSE(parseByteSize(s, &b)) << s;
+  EXPECT_EQ(formatBytes(1536), "1.5 KiB");
+  EXPECT_GT(physicalMemoryBytes(), 0.0);
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "image/image.h"
+#include "render/interrupt.h"
 
 namespace murk {
 
@@ -54,6 +55,7 @@ void writeImage(const std::string& path, const Image& img, const std::map<std::s
   } else {
     spec.attribute("oiio:ColorSpace", "sRGB");
   }
+  const PendingOutput pending(tmp.string());  // removed if a signal ends the process now
   if (!out->open(tmp.string(), spec)) fail(path, ": cannot open for writing: ", out->geterror());
   const bool ok = out->write_image(OIIO::TypeDesc::FLOAT, data.data());
   const bool closed = out->close();
@@ -74,6 +76,10 @@ Image readImage(const std::string& path, std::map<std::string, std::string>* met
   if (!in) fail(path, ": cannot read image: ", OIIO::geterror());
   const OIIO::ImageSpec& spec = in->spec();
   if (spec.nchannels < 3) fail(path, ": expected at least 3 channels (RGB), found ", spec.nchannels);
+  // A corrupt header must not make us allocate without bound.
+  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels > 1024 ||
+      double(spec.width) * spec.height * spec.nchannels > double(1u << 31))
+    fail(path, ": image of ", spec.width, "x", spec.height, " with ", spec.nchannels, " channels is not readable here");
   Image img;
   img.width = spec.width;
   img.height = spec.height;

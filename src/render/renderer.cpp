@@ -13,6 +13,7 @@
 #include "core/lowdiscrepancy.h"
 #include "core/progress.h"
 #include "integrators/integrator.h"
+#include "render/resources.h"
 #include "render/scene.h"
 
 namespace murk {
@@ -29,6 +30,8 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
   const int threads = opt.threads > 0 ? opt.threads : int(tbb::info::default_concurrency());
   res.stats.threads = threads;
   res.stats.loadSeconds = scene.loadSeconds;
+  // Before any work: refuse a render whose memory would pass the limit.
+  checkMemory(scene, integrator.effectiveSettings(), opt.passes);
   tbb::task_arena arena(threads);
 
   const auto t0 = std::chrono::steady_clock::now();

@@ -95,6 +95,9 @@ struct RenderDesc {
   bool adaptive = false;
   std::optional<int> adaptiveMaxSpp;  // default 16 x spp
   double adaptiveThreshold = 0.05;
+  // Extension: render.memory_limit (bytes; --memory-limit). Absent = a
+  // fraction of physical memory (render/resources.h).
+  std::optional<double> memoryLimit;
 };
 
 struct SceneDesc {

@@ -22,6 +22,7 @@
 
 #include "core/error.h"
 #include "core/limits.h"
+#include "render/resources.h"
 #include "scene/json_reader.h"
 #include "scene/scene_desc.h"
 #include "scene/validate_limits.h"
@@ -795,6 +796,13 @@ RenderDesc parseRender(const Value& v) {
               " and max_step " + fmtNumber(*r.marchMaxStep));
   }
   if (auto x = o.optional("volume_direct")) r.volumeDirect = x->oneOf({"explicit", "photons"});
+  if (auto x = o.optional("memory_limit")) {
+    double bytes = 0;
+    if (x->json().is_number()) bytes = x->number(Range::above(0), "a size in bytes");
+    else if (!x->json().is_string() || !parseByteSize(x->json().get<std::string>(), &bytes))
+      x->expected("a size: bytes, or a string such as \"8G\" or \"512MiB\"");
+    r.memoryLimit = bytes;
+  }
   o.finish();
   return r;
 }

@@ -292,3 +292,30 @@ def test_vdb_errors_name_file_and_grid(murk_bin, tmp_path, keep, cloud_vdb):
     p.write_text(json.dumps(with_("media", [{"type": "vdb", "file": str(cut)}])))
     r = run(murk_bin, "render", str(p), "-o", str(keep), "-q")
     assert_clean_failure(r, keep, before, "bad.json", "media[0]", "cut.vdb", '"density"')
+
+
+def test_memory_estimate_before_work(murk_bin, tmp_path, keep):
+    before = keep.read_bytes()
+    good = tmp_path / "good.json"
+    # 20000^2 pixels: about 12 GiB of image, refused at once under a 1 GiB limit.
+    t0 = time.monotonic()
+    r = run(murk_bin, "render", str(good), "-o", str(keep), "-q", "--set", "camera.resolution=[20000,20000]",
+            "--memory-limit", "1G")
+    assert_clean_failure(r, keep, before, "good.json", "render.memory_limit", "11.9 GiB", "20000x20000", "1.0 GiB")
+    assert time.monotonic() - t0 < 30
+    # The scene key works the same; a limit that fits renders.
+    r = run(murk_bin, "render", str(good), "-o", str(keep), "-q", "--set", 'render.memory_limit="100 B"')
+    assert_clean_failure(r, keep, before, "render.memory_limit", "more than render.memory_limit (or --memory-limit) 100 B")
+    r = run(murk_bin, "render", str(good), "-o", str(tmp_path / "fits.exr"), "-q", "--memory-limit", "64M")
+    assert r.returncode == 0, r.stderr
+    # 10^10 photons against the default limit (75% of physical memory).
+    scene = with_("render", {"integrator": "photon", "spp": 1, "photons": {"volume": 10 ** 10}},
+                  with_("media", [bounded_fog()]))
+    p = tmp_path / "bad.json"
+    p.write_text(json.dumps(scene))
+    r = run(murk_bin, "render", str(p), "-o", str(keep), "-q")
+    assert_clean_failure(r, keep, before, "bad.json", "render.memory_limit", "photon maps 100001", "894.1 GiB",
+                         "physical memory")
+    for bad in ("12X", "-5", "0"):
+        r = run(murk_bin, "render", str(good), "-o", str(keep), "-q", "--memory-limit", bad)
+        assert_clean_failure(r, keep, before, "render.memory_limit")

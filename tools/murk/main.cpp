@@ -1,5 +1,6 @@
 // The murk command: a thin shell over the library.
 #include <fcntl.h>
+#include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -20,11 +21,13 @@
 #include "core/rng.h"
 #include "image/image.h"
 #include "image/heatmap.h"
+#include "image/image_check.h"
 #include "image/metrics.h"
 #include "integrators/integrator.h"
 #include "media/procedural.h"
 #include "media/vdb_medium.h"
 #include "render/metadata.h"
+#include "render/interrupt.h"
 #include "render/renderer.h"
 #include "render/scene.h"
 #include "scene/frames.h"
@@ -89,7 +92,9 @@ const char* kRenderHelp =
     "  --scheduler ADDR      render on a Dask cluster (tcp://HOST:PORT): frames as tasks with\n"
     "                        --frames, else one frame split in tiles; runs python3 -m murk.cluster\n"
     "                        (MURK_PYTHON overrides the interpreter); paths must be shared\n"
-    "  --passes              add layers to the EXR: emission, volume_direct, volume_indirect,\n"
+    "  --memory-limit SIZE   refuse a render whose estimated memory passes SIZE (8G, 512MiB,\n"
+    "                        bytes; same as --set render.memory_limit=SIZE; default 75% of RAM)\n"
+  "  --passes              add layers to the EXR: emission, volume_direct, volume_indirect,\n"
     "                        surface_direct, surface_indirect, caustics (they sum to the beauty)\n"
     "                        and depth\n"
     "  -q, --quiet           no progress bar, no summary\n"
@@ -162,6 +167,7 @@ void renderFrame(const SceneDesc& desc, const RenderJob& job, const std::string&
   opt.threads = job.threads;
   opt.passes = job.passes;
   opt.progress = verbosity > 0 && isatty(STDERR_FILENO);
+  opt.cancel = installInterruptHandlers();  // SIGINT/SIGTERM stop the render (render/interrupt.h)
   const RenderResult res = render(*scene, *integrator, opt);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
 
@@ -324,6 +330,18 @@ bool computeFlip(const std::string& a, const std::string& b, double* flip, std::
   return false;
 }
 
+// --skip-existing: an output that exists and reads back whole is kept; an
+// unreadable or truncated one (a killed writer, a full disk) is rendered
+// again, and the log says so.
+bool keepExisting(const std::string& out) {
+  std::error_code ec;
+  if (!std::filesystem::exists(out, ec)) return false;
+  std::string why;
+  if (imageFileComplete(out, &why)) return true;
+  std::fprintf(stderr, "murk: %s exists but is not a complete image (%s); rendering it again\n", out.c_str(), why.c_str());
+  return false;
+}
+
 int cmdRender(const std::vector<std::string>& args) {
   for (const auto& a : args)
     if (a == "--scheduler") return forwardToCluster(args);
@@ -340,6 +358,7 @@ int cmdRender(const std::vector<std::string>& args) {
     else if (a == "--seed") { const auto v = needValue(args, i); parseInt(a, v); overrides.push_back("render.seed=" + v); }
     else if (a == "--threads") job.threads = parseThreads(a, needValue(args, i));
     else if (a == "--set") overrides.push_back(needValue(args, i));
+    else if (a == "--memory-limit") overrides.push_back("render.memory_limit=" + needValue(args, i));
     else if (a == "--frames") frameSpec = needValue(args, i);
     else if (a == "--skip-existing") skipExisting = true;
     else if (a == "--passes") job.passes = true;
@@ -354,7 +373,7 @@ int cmdRender(const std::vector<std::string>& args) {
 
   const SceneDesc desc = loadSceneFile(job.scenePath, overrides);
   if (frameSpec.empty()) {
-    if (skipExisting && std::filesystem::exists(job.output)) {
+    if (skipExisting && keepExisting(job.output)) {
       logLine(strCat("skipping ", job.output, ": it exists"));
       return 0;
     }
@@ -375,7 +394,7 @@ int cmdRender(const std::vector<std::string>& args) {
   int rendered = 0, skipped = 0;
   for (int f : frames) {
     const std::string out = substituteFrame(job.output, f);
-    if (skipExisting && std::filesystem::exists(out)) {
+    if (skipExisting && keepExisting(out)) {
       ++skipped;
       if (verbosity > 1) logLine(strCat("frame ", f, ": skipping ", out, ": it exists"));
       continue;
@@ -386,6 +405,8 @@ int cmdRender(const std::vector<std::string>& args) {
     try {
       renderFrame(fd, job, out, job.preview.empty() ? "" : substituteFrame(job.preview, f));
       ++rendered;
+    } catch (const Interrupted&) {
+      throw;  // a signal stops the sequence
     } catch (const std::exception& e) {
       std::fprintf(stderr, "murk: error: frame %d: %s\n", f, e.what());
       failed.push_back(std::to_string(f));
@@ -610,6 +631,10 @@ int main(int argc, char** argv) {
   } catch (const UsageError& e) {
     std::fprintf(stderr, "murk: %s\n", e.what());
     return kExitUsage;
+  } catch (const Interrupted& e) {
+    const int sig = interruptSignal();
+    std::fprintf(stderr, "murk: interrupted by %s; the output was not written\n", sig == SIGTERM ? "SIGTERM" : "SIGINT");
+    return 128 + (sig ? sig : SIGINT);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "murk: error: %s\n", e.what());
     return kExitError;

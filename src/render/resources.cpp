@@ -1,0 +1,89 @@
+#include "render/resources.h"
+
+#include <unistd.h>
+
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include "core/error.h"
+#include "integrators/integrator.h"
+#include "photons/photon_map.h"
+#include "render/scene.h"
+
+namespace murk {
+
+std::string formatBytes(double b) {
+  const char* units[] = {"B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB"};
+  int u = 0;
+  while (b >= 1024 && u < 6) b /= 1024, ++u;
+  char buf[48];
+  std::snprintf(buf, sizeof buf, u == 0 ? "%.0f %s" : "%.1f %s", b, units[u]);
+  return buf;
+}
+
+bool parseByteSize(const std::string& s, double* bytes) {
+  const char* p = s.c_str();
+  char* end = nullptr;
+  const double v = std::strtod(p, &end);
+  if (end == p || !std::isfinite(v) || v <= 0) return false;
+  std::string unit;
+  for (const char* q = end; *q; ++q)
+    if (!std::isspace(static_cast<unsigned char>(*q))) unit += char(std::toupper(static_cast<unsigned char>(*q)));
+  static const std::pair<const char*, int> units[] = {
+      {"", 0}, {"B", 0}, {"K", 1}, {"KB", 1}, {"KIB", 1}, {"M", 2}, {"MB", 2}, {"MIB", 2},
+      {"G", 3}, {"GB", 3}, {"GIB", 3}, {"T", 4}, {"TB", 4}, {"TIB", 4}};
+  for (const auto& [name, power] : units)
+    if (unit == name) {
+      *bytes = v * std::pow(1024.0, power);
+      return std::isfinite(*bytes);
+    }
+  return false;
+}
+
+double physicalMemoryBytes() {
+  const long pages = sysconf(_SC_PHYS_PAGES), size = sysconf(_SC_PAGESIZE);
+  return pages > 0 && size > 0 ? double(pages) * double(size) : 0.0;
+}
+
+MemoryEstimate estimateMemory(const Scene& scene, const std::map<std::string, std::string>& settings, bool passes) {
+  MemoryEstimate e;
+  const double pixels = double(scene.desc.camera.width) * double(scene.desc.camera.height);
+  // RGB + alpha floats, layers if asked; adaptive sampling keeps 24 bytes a
+  // pixel between rounds; writing the file makes one interleaved copy.
+  const int channels = 4 + (passes ? 3 * kPassCount + 1 : 0);
+  e.image = pixels * (2.0 * 4 * channels + (scene.desc.render.adaptive ? 24 : 0));
+  // Each stored photon: the traced record, the map's sorted copy while it is
+  // built, and about 8 bytes of cell index and cache.
+  double photons = 0;
+  for (const auto& [key, value] : settings)
+    if (key.rfind("photons.", 0) == 0 && key.find('.', 8) == std::string::npos)
+      photons += std::strtod(value.c_str(), nullptr);
+  e.photons = photons * (2.0 * sizeof(Photon) + 8);
+  e.media = double(scene.media.memoryBytes());
+  e.surfaces = scene.geometry ? double(scene.geometry->triangleCount()) * 160.0 : 0.0;
+  char dims[64];
+  std::snprintf(dims, sizeof dims, "%dx%d", scene.desc.camera.width, scene.desc.camera.height);
+  e.text = strCat("image ", dims, " x ", channels, " channels ", formatBytes(e.image));
+  if (photons > 0) e.text += strCat(", photon maps ", int64_t(photons), " photons ", formatBytes(e.photons));
+  if (e.media > 0) e.text += ", media " + formatBytes(e.media);
+  if (e.surfaces > 0) e.text += ", surfaces " + formatBytes(e.surfaces);
+  return e;
+}
+
+void checkMemory(const Scene& scene, const std::map<std::string, std::string>& settings, bool passes) {
+  const MemoryEstimate e = estimateMemory(scene, settings, passes);
+  const std::optional<double>& set = scene.desc.render.memoryLimit;
+  const double physical = physicalMemoryBytes();
+  const double limit = set ? *set : kDefaultMemoryFraction * physical;
+  if (!(limit > 0) || e.total() <= limit) return;
+  const std::string which =
+      set ? "render.memory_limit (or --memory-limit) " + formatBytes(limit)
+          : strCat("the default limit ", formatBytes(limit), " (", int(kDefaultMemoryFraction * 100), "% of ",
+                   formatBytes(physical), " physical memory; raise it with render.memory_limit or --memory-limit)");
+  fail(scene.desc.sourceName, ": render.memory_limit: the render needs about ", formatBytes(e.total()), " (", e.text,
+       "), more than ", which);
+}
+
+}  // namespace murk

@@ -29,6 +29,17 @@ pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
+# libFuzzer targets (tests/fuzz): everything built with ASan + UBSan and
+# libFuzzer's coverage, which needs clang (CC=clang-14 CXX=clang++-14).
+option(MURK_FUZZ "Build the libFuzzer targets in tests/fuzz (clang, ASan + UBSan)" OFF)
+if(MURK_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "MURK_FUZZ=ON needs clang: CC=clang-14 CXX=clang++-14 (apt-get install clang-14 libclang-rt-14-dev)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 add_subdirectory(src)
 add_subdirectory(tools)
 
@@ -36,6 +47,7 @@ if(MURK_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+add_subdirectory(tests/fuzz)
 
 option(MURK_BUILD_BENCH "Build the C++ micro-benchmarks in bench/" ON)
 if(MURK_BUILD_BENCH AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)

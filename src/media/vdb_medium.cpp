@@ -1,7 +1,17 @@
 #include "media/vdb_medium.h"
 
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <fstream>
+#include <functional>
 #include <mutex>
 
 #include <openvdb/openvdb.h>
@@ -224,10 +234,81 @@ void checkVdbHeader(const std::string& path, const std::string& where) {
   if (!std::equal(magic, magic + 8, expected)) fail(where, ": \"", path, "\" is not a VDB file (no VDB magic number)");
 }
 
+// OpenVDB 10 overruns a heap buffer in bloscFromStream (readCompressedValues)
+// on some corrupt files, and allocates without bound on corrupt counts in a
+// header: murk must not die with the farm job. So the read is first done in
+// a forked child, with CPU and address-space limits; if it crashes or runs
+// out, the parent reports the file as corrupt and never reads it itself.
+// MURK_VDB_CHILD=0 skips this (trusted files; the cost is one extra read).
+void readInChildFirst(const std::string& path, const std::string& where, const std::function<void()>& read) {
+  if (const char* e = std::getenv("MURK_VDB_CHILD"); e && std::string(e) == "0") return;
+  int fds[2];
+  if (::pipe(fds) != 0) return;  // cannot isolate: read in process
+  std::fflush(nullptr);
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    ::close(fds[0]);
+    ::close(fds[1]);
+    return;
+  }
+  if (pid == 0) {
+    ::close(fds[0]);
+    // glibc's "malloc(): corrupted top size" and the like: the parent reports.
+    const int devnull = ::open("/dev/null", O_WRONLY);
+    if (devnull >= 0) ::dup2(devnull, STDERR_FILENO);
+    const rlim_t cpu = 300;
+    struct rlimit rc = {cpu, cpu};
+    ::setrlimit(RLIMIT_CPU, &rc);
+    const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGESIZE);
+    if (pages > 0 && page > 0) {
+      const rlim_t as = rlim_t(0.75 * double(pages) * double(page));
+      struct rlimit ra = {as, as};
+      ::setrlimit(RLIMIT_AS, &ra);
+    }
+    int code = 0;
+    std::string msg;
+    try {
+      read();
+    } catch (const std::bad_alloc&) {
+      msg = "OpenVDB ran out of memory reading it (a corrupt size in the file?)", code = 1;
+    } catch (const std::exception& e) {
+      msg = e.what(), code = 1;
+    } catch (...) {
+      msg = "unknown error", code = 1;
+    }
+    if (code) [[maybe_unused]] const ssize_t n = ::write(fds[1], msg.data(), std::min<size_t>(msg.size(), 2000));
+    ::_exit(code);
+  }
+  ::close(fds[1]);
+  std::string msg;
+  char buf[512];
+  for (ssize_t n; (n = ::read(fds[0], buf, sizeof buf)) > 0;) msg.append(buf, size_t(n));
+  ::close(fds[0]);
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (WIFSIGNALED(status)) {
+    const int sig = WTERMSIG(status);
+    fail(where, ": OpenVDB failed reading \"", path, "\" (", sig == SIGXCPU ? "out of CPU time" : strsignal(sig),
+         " in the reading process): the file is corrupt or not a VDB file");
+  }
+  if (WIFEXITED(status) && WEXITSTATUS(status) != 0) fail(where, ": cannot read VDB file \"", path, "\": ", cleanMessage(msg));
+}
+
+openvdb::GridBase::Ptr readGridUnchecked(const std::string& path, const std::string& gridName,
+                                         const std::string& where);
+
 openvdb::GridBase::Ptr readGrid(const std::string& path, const std::string& gridName,
                                 const std::string& where) {
   initVdb();
   checkVdbHeader(path, where);
+  readInChildFirst(path, strCat(where, " grid \"", gridName, "\""),
+                   [&] { readGridUnchecked(path, gridName, where); });
+  return readGridUnchecked(path, gridName, where);
+}
+
+openvdb::GridBase::Ptr readGridUnchecked(const std::string& path, const std::string& gridName,
+                                         const std::string& where) {
   openvdb::io::File file(path);
   try {
     file.open(false);
@@ -319,6 +400,9 @@ std::vector<VdbGridInfo> inspectVdbFileUnchecked(const std::string& path);
 
 std::vector<VdbGridInfo> inspectVdbFile(const std::string& path) {
   try {
+    initVdb();
+    checkVdbHeader(path, path);
+    readInChildFirst(path, path, [&] { inspectVdbFileUnchecked(path); });
     return inspectVdbFileUnchecked(path);
   } catch (const Error& e) {
     throw;

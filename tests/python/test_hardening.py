@@ -319,3 +319,21 @@ def test_memory_estimate_before_work(murk_bin, tmp_path, keep):
     for bad in ("12X", "-5", "0"):
         r = run(murk_bin, "render", str(good), "-o", str(keep), "-q", "--memory-limit", bad)
         assert_clean_failure(r, keep, before, "render.memory_limit")
+
+
+REGRESSIONS = pathlib.Path(__file__).resolve().parents[1] / "fuzz" / "regressions" / "vdb"
+
+
+@pytest.mark.parametrize("vdb", sorted(REGRESSIONS.glob("openvdb10-*.vdb")), ids=lambda p: p.name)
+def test_corrupt_vdb_that_crashes_openvdb_fails_cleanly(murk_bin, tmp_path, keep, vdb):
+    # One flipped bit in a murk cloud: OpenVDB 10 overruns a heap buffer
+    # (bloscFromStream / readCompressedValues) and aborts the process; murk
+    # reads in a child first and reports the file.
+    r = run(murk_bin, "info", str(vdb))
+    assert r.returncode == 1, r.stderr
+    assert vdb.name in r.stderr and "corrupt" in r.stderr and r.stderr.count("\n") == 1, r.stderr
+    before = keep.read_bytes()
+    p = tmp_path / "bad.json"
+    p.write_text(json.dumps(with_("media", [{"type": "vdb", "file": str(vdb)}])))
+    r = run(murk_bin, "render", str(p), "-o", str(keep), "-q")
+    assert_clean_failure(r, keep, before, "bad.json", "media[0]", vdb.name, '"density"', "corrupt")

@@ -1,0 +1,20 @@
+# Fuzz targets (issue 14). With MURK_FUZZ=ON (clang 14 + libclang-rt-14-dev:
+#   CC=clang-14 CXX=clang++-14 cmake -S . -B build-fuzz -DMURK_FUZZ=ON
+# ) each is a libFuzzer binary built with ASan + UBSan, like the library.
+# On every build, replay_<target> runs the seed corpus and every crashing
+# input kept in regressions/<target> through the same code (CTest FuzzReplay.*).
+set(MURK_FUZZ_TARGETS scene obj vdb exr)
+foreach(t ${MURK_FUZZ_TARGETS})
+  if(MURK_FUZZ)
+    add_executable(fuzz_${t} fuzz_${t}.cpp)
+    target_link_libraries(fuzz_${t} PRIVATE murk_lib OpenVDB::openvdb)
+    target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer)
+  endif()
+  add_executable(replay_${t} fuzz_${t}.cpp replay_main.cpp)
+  target_link_libraries(replay_${t} PRIVATE murk_lib OpenVDB::openvdb)
+  if(MURK_BUILD_TESTS)
+    add_test(NAME FuzzReplay.${t}
+             COMMAND replay_${t} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${t} ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${t})
+    set_tests_properties(FuzzReplay.${t} PROPERTIES TIMEOUT 120)
+  endif()
+endforeach()

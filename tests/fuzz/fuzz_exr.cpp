@@ -1,0 +1,24 @@
+// libFuzzer target: the image reader that `murk compare` uses (EXR, PNG).
+#include <unistd.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <string>
+
+#include "core/error.h"
+#include "image/image.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  static const std::string path = "/tmp/murk-fuzz-exr-" + std::to_string(::getpid()) + ".exr";
+  if (FILE* f = std::fopen(path.c_str(), "wb")) {
+    std::fwrite(data, 1, size, f);
+    std::fclose(f);
+  }
+  try {
+    const murk::Image img = murk::readImage(path);
+    if (img.rgb.size() != size_t(img.width) * img.height * 3) __builtin_trap();
+  } catch (const murk::Error&) {
+  }
+  return 0;
+}

@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Builds murk's libFuzzer targets (tests/fuzz; MURK_FUZZ=ON: clang 14, ASan +
+# UBSan) and runs one of them. Needs clang-14 and libclang-rt-14-dev, which
+# this script installs (the normal build and CI do not need them).
+#   bash tools/fuzz.sh TARGET [SECONDS] [libFuzzer options...]
+#   TARGET: scene | obj | vdb | exr
+# The corpus grows in $BUILD/corpus/TARGET (seeded from tests/fuzz/corpus);
+# crashing inputs land in $BUILD/artifacts/TARGET: fix the bug, then copy the
+# input into tests/fuzz/regressions/TARGET so CTest (FuzzReplay.TARGET)
+# replays it on every build.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+BUILD="${MURK_FUZZ_BUILD_DIR:-$ROOT/build-fuzz}"
+TARGET="${1:?usage: fuzz.sh scene|obj|vdb|exr [SECONDS] [libFuzzer options]}"
+SECONDS_TO_RUN="${2:-600}"
+shift $(( $# >= 2 ? 2 : 1 ))
+
+PKGS=(clang-14 libclang-rt-14-dev)
+missing=()
+for p in "${PKGS[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  apt-get update -q
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi
+
+CC=clang-14 CXX=clang++-14 cmake -S "$ROOT" -B "$BUILD" -G Ninja -DMURK_FUZZ=ON -DMURK_BUILD_TESTS=OFF \
+  -DMURK_BUILD_BENCH=OFF -DMURK_BUILD_PYTHON=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+cmake --build "$BUILD" --target "fuzz_$TARGET" -j "${MURK_JOBS:-1}"
+
+mkdir -p "$BUILD/corpus/$TARGET" "$BUILD/artifacts/$TARGET"
+cp -n "$ROOT/tests/fuzz/corpus/$TARGET/"* "$BUILD/corpus/$TARGET/" 2>/dev/null || true
+DICT=()
+[[ "$TARGET" == scene ]] && DICT=(-dict="$ROOT/tests/fuzz/scene.dict")
+export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}"
+export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
+exec "$BUILD/tests/fuzz/fuzz_$TARGET" "$BUILD/corpus/$TARGET" "${DICT[@]}" \
+  -artifact_prefix="$BUILD/artifacts/$TARGET/" -max_total_time="$SECONDS_TO_RUN" \
+  -timeout=20 -rss_limit_mb=4096 -max_len=65536 -print_final_stats=1 "$@"

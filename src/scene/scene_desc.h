@@ -124,6 +124,9 @@ struct RenderDesc {
   int progressivePasses = 1;
   double progressiveAlpha = 2.0 / 3.0;
   std::optional<double> timeLimit;
+  // Extension: render.memory_limit (bytes; --memory-limit). Absent = a
+  // fraction of physical memory (render/resources.h).
+  std::optional<double> memoryLimit;
 };
 
 struct SceneDesc {

@@ -1,5 +1,6 @@
 // The murk command: a thin shell over the library.
 #include <fcntl.h>
+#include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -23,12 +24,14 @@
 #include "core/rng.h"
 #include "image/image.h"
 #include "image/heatmap.h"
+#include "image/image_check.h"
 #include "image/metrics.h"
 #include "integrators/integrator.h"
 #include "media/fireball.h"
 #include "media/procedural.h"
 #include "media/vdb_medium.h"
 #include "render/metadata.h"
+#include "render/interrupt.h"
 #include "render/renderer.h"
 #include "render/scene.h"
 #include "scene/frames.h"
@@ -105,6 +108,8 @@ const char* kRenderHelp =
     "  --scheduler ADDR      render on a Dask cluster (tcp://HOST:PORT): frames as tasks with\n"
     "                        --frames, else one frame split in tiles; runs python3 -m murk.cluster\n"
     "                        (MURK_PYTHON overrides the interpreter); paths must be shared\n"
+    "  --memory-limit SIZE   refuse a render whose estimated memory passes SIZE (8G, 512MiB,\n"
+    "                        bytes; same as --set render.memory_limit=SIZE; default 75% of RAM)\n"
     "  --passes              add layers to the EXR: emission, volume_direct, volume_indirect,\n"
     "                        surface_direct, surface_indirect, caustics (they sum to the beauty)\n"
     "                        and depth\n"
@@ -227,6 +232,7 @@ void renderFrame(const SceneDesc& desc, const RenderJob& job, const std::string&
       writeImage(output, img, meta);
     };
   }
+  opt.cancel = installInterruptHandlers();  // SIGINT/SIGTERM stop the render (render/interrupt.h)
   const RenderResult res = render(*scene, *integrator, opt);
   if (display) display->finish();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
@@ -409,7 +415,7 @@ int forwardUsdRender(const std::vector<std::string>& args) {
     const std::string& a = args[i];
     if (a == "-o" || a == "--output" || a == "--preview" || a == "--spp" || a == "--seed" || a == "--threads" ||
         a == "--set" || a == "--frames" || a == "--display" || a == "--time" || a == "--tile" ||
-        a == "--camera") { ++i; continue; }
+        a == "--camera" || a == "--memory-limit" || a == "--checkpoint") { ++i; continue; }
     if (a.empty() || a[0] == '-') continue;
     std::string ext = std::filesystem::path(a).extension().string();
     for (auto& c : ext) c = char(std::tolower(c));
@@ -418,6 +424,18 @@ int forwardUsdRender(const std::vector<std::string>& args) {
     return -1;
   }
   return -1;
+}
+
+// --skip-existing: an output that exists and reads back whole is kept; an
+// unreadable or truncated one (a killed writer, a full disk) is rendered
+// again, and the log says so.
+bool keepExisting(const std::string& out) {
+  std::error_code ec;
+  if (!std::filesystem::exists(out, ec)) return false;
+  std::string why;
+  if (imageFileComplete(out, &why)) return true;
+  std::fprintf(stderr, "murk: %s exists but is not a complete image (%s); rendering it again\n", out.c_str(), why.c_str());
+  return false;
 }
 
 int cmdRender(const std::vector<std::string>& args) {
@@ -455,6 +473,7 @@ int cmdRender(const std::vector<std::string>& args) {
         throw UsageError("option --checkpoint expects a number of seconds > 0, got \"" + v + "\"");
     }
     else if (a == "--resume") job.resume = true;
+    else if (a == "--memory-limit") overrides.push_back("render.memory_limit=" + needValue(args, i));
     else if (a == "--frames") frameSpec = needValue(args, i);
     else if (a == "--skip-existing") skipExisting = true;
     else if (a == "--passes") job.passes = true;
@@ -472,7 +491,7 @@ int cmdRender(const std::vector<std::string>& args) {
 
   const SceneDesc desc = loadSceneFile(job.scenePath, overrides);
   if (frameSpec.empty()) {
-    if (skipExisting && std::filesystem::exists(job.output)) {
+    if (skipExisting && keepExisting(job.output)) {
       logLine(strCat("skipping ", job.output, ": it exists"));
       return 0;
     }
@@ -493,7 +512,7 @@ int cmdRender(const std::vector<std::string>& args) {
   int rendered = 0, skipped = 0;
   for (int f : frames) {
     const std::string out = substituteFrame(job.output, f);
-    if (skipExisting && std::filesystem::exists(out)) {
+    if (skipExisting && keepExisting(out)) {
       ++skipped;
       if (verbosity > 1) logLine(strCat("frame ", f, ": skipping ", out, ": it exists"));
       continue;
@@ -504,6 +523,8 @@ int cmdRender(const std::vector<std::string>& args) {
     try {
       renderFrame(fd, job, out, job.preview.empty() ? "" : substituteFrame(job.preview, f));
       ++rendered;
+    } catch (const Interrupted&) {
+      throw;  // a signal stops the sequence
     } catch (const std::exception& e) {
       std::fprintf(stderr, "murk: error: frame %d: %s\n", f, e.what());
       failed.push_back(std::to_string(f));
@@ -759,6 +780,10 @@ int main(int argc, char** argv) {
   } catch (const UsageError& e) {
     std::fprintf(stderr, "murk: %s\n", e.what());
     return kExitUsage;
+  } catch (const Interrupted& e) {
+    const int sig = interruptSignal();
+    std::fprintf(stderr, "murk: interrupted by %s; the output was not written\n", sig == SIGTERM ? "SIGTERM" : "SIGINT");
+    return 128 + (sig ? sig : SIGINT);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "murk: error: %s\n", e.what());
     return kExitError;

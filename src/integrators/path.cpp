@@ -14,6 +14,34 @@ std::map<std::string, std::string> PathIntegrator::effectiveSettings() const {
   return {{"integrator", "path"}, {"max_depth", std::to_string(maxDepth_)}};
 }
 
+template <typename F>
+RGB PathIntegrator::directEmission(const Vec3& origin, const F& fPdf, RNG& rng, ThreadState& ts) const {
+  const MediaSystem& media = scene_.media;
+  Vec3 x;
+  double pdfV = 0;
+  const double uSel = rng.uniform(), u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform();
+  if (!media.sampleEmission(uSel, u0, u1, u2, u3, &x, &pdfV)) return RGB(0.0);
+  const Vec3 dv = x - origin;
+  const double s2 = length2(dv);
+  if (!(s2 > 0)) return RGB(0.0);
+  const double s = std::sqrt(s2);
+  const Vec3 wi = dv / s;
+  double dirPdf = 0;
+  const RGB f = fPdf(wi, &dirPdf);
+  if (f.isBlack()) return RGB(0.0);
+  const RGB eps = media.emission(x, *ts.media);
+  if (eps.isBlack()) return RGB(0.0);
+  const Ray ray{origin, wi};
+  ++ts.rays;
+  if (scene_.geometry->occluded(ray, s)) return RGB(0.0);
+  const RGB Tr = media.transmittance(ray, s, rng, *ts.media);
+  if (Tr.isBlack()) return RGB(0.0);
+  // Densities over direction and distance: NEE pdf_V(x) s^2, pick-up p_dir sigma_maj(x).
+  const double pNee = pdfV * s2, pPick = dirPdf * media.majorantAt(x, *ts.media);
+  const double w = pNee * pNee / (pNee * pNee + pPick * pPick);
+  return f * Tr * eps * (w / pNee);
+}
+
 RGB PathIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, PathSamples& samples,
                                  RNG& rng, ThreadState& ts) const {
   LightSample ls;
@@ -78,6 +106,7 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
     return firstInVolume ? kPassVolumeIndirect : kPassSurfaceIndirect;
   };
   SpectralMIS spectral;
+  const bool emissiveNee = media.emissive();  // format 1.1: NEE towards emissive media
   const int hero = int(rng.uniformInt(3));
   int depth = 0;
   bool specularBounce = true;  // emitters seen directly or via delta BSDFs take full weight
@@ -98,7 +127,8 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
 
     if (!media.empty()) {
       const FreeFlight ff = media.sampleFreeFlight(ray, tMax, rng, *ts.media, hero,
-                                                   media.emissive() ? &spectral.rMedium : nullptr);
+                                                   media.emissive() ? &spectral.rMedium : nullptr,
+                                                   emissiveNee && !specularBounce ? prevPdf : 0.0);
       // Format 1.1: volume emission picked up along the flight.
       if (!ff.Le.isBlack()) out.add(passOf(false), beta * ff.Le);
       if (primary && ff.event != FreeFlight::Event::Escaped) out.depth = ff.t;
@@ -110,6 +140,14 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
         if (++nonSpecular == 1) firstInVolume = true;
         const Vec3 p = ray.at(ff.t);
         out.add(passOf(true), beta * directMedium(p, ray.d, *ff.phase, samples, rng, ts));
+        if (emissiveNee) {
+          const PhaseFunction& ph = *ff.phase;
+          const Vec3 d = ray.d;
+          out.add(passOf(true), beta * directEmission(p, [&](const Vec3& wi, double* pdf) {
+            *pdf = ph.eval(dot(d, wi));
+            return RGB(*pdf);
+          }, rng, ts));
+        }
         double pdf = 0;
         double u1, u2;
         samples.get2D(&u1, &u2);
@@ -146,6 +184,13 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
       if (m.type == MaterialDesc::Type::Diffuse) {
         if (++nonSpecular == 1) firstInVolume = false;
         out.add(passOf(true), beta * directSurface(hit.p, wo, hit.ns, hit.ng, hit.material, samples, rng, ts));
+        if (emissiveNee) {
+          out.add(passOf(true), beta * directEmission(offsetRayOrigin(hit.p, hit.ng, wo),
+                                                      [&](const Vec3& wi, double* pdf) {
+            *pdf = pdfDiffuse(wo, wi, hit.ns, hit.ng);
+            return evalDiffuse(m, wo, wi, hit.ns, hit.ng);
+          }, rng, ts));
+        }
       } else if (nonSpecular > 0) {
         specularSinceFirst = true;
       }

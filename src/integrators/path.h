@@ -17,6 +17,11 @@ class PathIntegrator final : public Integrator {
   std::map<std::string, std::string> effectiveSettings() const override;
 
  private:
+  // Format 1.1: NEE towards emissive media from `origin` (p, possibly offset
+  // off a surface); fPdf(wi, &pdf) gives the phase value or BSDF * cos and
+  // its sampling pdf. Power heuristic against the free-flight pick-up.
+  template <typename F>
+  RGB directEmission(const Vec3& origin, const F& fPdf, RNG& rng, ThreadState& ts) const;
   RGB directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, PathSamples& samples, RNG& rng,
                    ThreadState& ts) const;
   RGB directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng, int material,

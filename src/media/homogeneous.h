@@ -15,6 +15,11 @@ class HomogeneousMedium final : public Medium {
   void beginSegments(const Ray& r, double tMin, double tMax, SegmentCursor* c) const override;
   bool nextSegment(SegmentCursor* c, MediumThreadState*, MajorantSegment* out) const override;
   std::string describe() const override;
+  double majorantAt(const Vec3& p, MediumThreadState*) const override {
+    const bool inside = infinite_ || (p.x >= box_.lo.x && p.x <= box_.hi.x && p.y >= box_.lo.y && p.y <= box_.hi.y &&
+                                      p.z >= box_.lo.z && p.z <= box_.hi.z);
+    return inside ? sigmaT_.maxComponent() : 0.0;
+  }
 
  private:
   RGB sigmaA_, sigmaS_, sigmaT_;

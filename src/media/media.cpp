@@ -52,7 +52,16 @@ bool MajorantIterator::next(MajorantSegment* out) {
 void MediaSystem::add(std::unique_ptr<Medium> m) {
   if (media_.size() >= size_t(kMaxMedia)) fail("at most ", kMaxMedia, " media are supported");
   emissive_ = emissive_ || m->emissive();
+  if (m->emissive() && m->emissionPower() > 0) {
+    emitters_.push_back(int(media_.size()));
+    emitterProb_.push_back(0);  // normalised below
+  }
   media_.push_back(std::move(m));
+  if (!emitters_.empty()) {
+    double sum = 0;
+    for (int i : emitters_) sum += media_[i]->emissionPower();
+    for (size_t k = 0; k < emitters_.size(); ++k) emitterProb_[k] = media_[emitters_[k]]->emissionPower() / sum;
+  }
 }
 
 RGB MediaSystem::emission(const Vec3& p, MediaContext& ctx) const {
@@ -63,7 +72,31 @@ RGB MediaSystem::emission(const Vec3& p, MediaContext& ctx) const {
 }
 
 void MediaSystem::setTime(MediaContext& ctx, double time) const {
-  for (auto& s : ctx.states) s->time = time;
+  for (auto& s : ctx.states)
+    if (s) s->time = time;  // homogeneous media keep no state
+}
+
+bool MediaSystem::sampleEmission(double uSel, double u0, double u1, double u2, double u3, Vec3* x,
+                                 double* pdfV) const {
+  if (emitters_.empty()) return false;
+  size_t k = 0;
+  for (double c = emitterProb_[0]; uSel >= c && k + 1 < emitters_.size(); c += emitterProb_[++k]) {}
+  if (!media_[emitters_[k]]->sampleEmissionPoint(u0, u1, u2, u3, x, pdfV)) return false;
+  *pdfV *= emitterProb_[k];
+  return *pdfV > 0;
+}
+
+double MediaSystem::emissionPdf(const Vec3& x, MediaContext& ctx) const {
+  double pdf = 0;
+  for (size_t k = 0; k < emitters_.size(); ++k)
+    pdf += emitterProb_[k] * media_[emitters_[k]]->emissionPointPdf(x, ctx.states[emitters_[k]].get());
+  return pdf;
+}
+
+double MediaSystem::majorantAt(const Vec3& p, MediaContext& ctx) const {
+  double m = 0;
+  for (size_t i = 0; i < media_.size(); ++i) m += media_[i]->majorantAt(p, ctx.states[i].get());
+  return m;
 }
 
 BBox MediaSystem::bounds() const {
@@ -102,7 +135,7 @@ const PhaseFunction& MediaSystem::phaseAt(const Vec3& p, MediaContext& ctx) cons
 }
 
 FreeFlight MediaSystem::sampleFreeFlight(const Ray& r, double tMax, RNG& rng, MediaContext& ctx,
-                                         int hero, const RGB* rMedium) const {
+                                         int hero, const RGB* rMedium, double misDirPdf) const {
   FreeFlight f;
   if (media_.empty()) return f;
   ++ctx.flights;
@@ -123,7 +156,12 @@ FreeFlight MediaSystem::sampleFreeFlight(const Ray& r, double tMax, RNG& rng, Me
         const RGB eps = emission(p, ctx);
         if (!eps.isBlack()) {
           const double avg = (*rMedium * f.weight).average();
-          if (avg > 0) f.Le += f.weight * eps * (1.0 / (sigmaMaj * avg));
+          double w = 1;
+          if (misDirPdf > 0) {  // power heuristic against NEE towards emission
+            const double pPick = misDirPdf * sigmaMaj, pNee = emissionPdf(p, ctx) * t * t;
+            w = pPick * pPick / (pPick * pPick + pNee * pNee);
+          }
+          if (avg > 0) f.Le += f.weight * eps * (w / (sigmaMaj * avg));
         }
       }
       RGB sigmaA, sigmaS;

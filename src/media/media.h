@@ -108,12 +108,21 @@ class MediaSystem {
   // added to FreeFlight::Le (an unbiased estimate of the integral of
   // T(s) eps(x(s)) ds over the flight; the per-unit-length form of pbrt-v4's
   // VolPathIntegrator pick-up beta * sigma_a * Le / sigma_maj).
+  // With misDirPdf > 0 (the solid-angle pdf the ray's direction was sampled
+  // with at r.o), each pick-up is weighted against next-event estimation
+  // towards emission by the power heuristic on p_dir sigma_maj and
+  // emissionPdf(x) t^2 (both densities over direction and distance).
   FreeFlight sampleFreeFlight(const Ray& r, double tMax, RNG& rng, MediaContext& ctx, int hero = 0,
-                              const RGB* rMedium = nullptr) const;
+                              const RGB* rMedium = nullptr, double misDirPdf = 0) const;
 
   // Format 1.1 emission.
   bool emissive() const { return emissive_; }
   RGB emission(const Vec3& p, MediaContext& ctx) const;  // sum of eps(x) over media
+  // NEE towards emission: a medium chosen by emissionPower(), a point in it;
+  // pdfV is the volume pdf (with the choice) and equals emissionPdf(x).
+  bool sampleEmission(double uSel, double u0, double u1, double u2, double u3, Vec3* x, double* pdfV) const;
+  double emissionPdf(const Vec3& x, MediaContext& ctx) const;
+  double majorantAt(const Vec3& p, MediaContext& ctx) const;  // sum over media
   // Sets the time every medium's lookups see (motion blur).
   void setTime(MediaContext& ctx, double time) const;
 
@@ -128,6 +137,8 @@ class MediaSystem {
  private:
   std::vector<std::unique_ptr<Medium>> media_;
   bool emissive_ = false;
+  std::vector<int> emitters_;         // indices of emissive media
+  std::vector<double> emitterProb_;   // chosen in proportion to emissionPower()
 };
 
 }  // namespace murk

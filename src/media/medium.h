@@ -65,6 +65,16 @@ class Medium {
   // sigma_a). Zero for media without an "emission" key.
   virtual bool emissive() const { return false; }
   virtual RGB emission(const Vec3& p, MediumThreadState* ts) const { return RGB(0.0); }
+  // Next-event estimation towards emission: a point x drawn in proportion to
+  // a bound of the emitted power (per voxel), its volume pdf (world units),
+  // the pdf of any x, and the power bound the media are chosen by.
+  virtual double emissionPower() const { return 0; }
+  virtual bool sampleEmissionPoint(double u0, double u1, double u2, double u3, Vec3* x, double* pdfV) const {
+    return false;
+  }
+  virtual double emissionPointPdf(const Vec3& x, MediumThreadState* ts) const { return 0; }
+  // The majorant sigma_maj that nextSegment gives at p (0 outside pieces).
+  virtual double majorantAt(const Vec3& p, MediumThreadState* ts) const { return 0; }
   virtual std::string describe() const = 0;
   // Smallest length over which the coefficients vary (a voxel edge), or
   // infinity for constant media; march defaults derive from it.

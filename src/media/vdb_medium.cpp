@@ -1,6 +1,8 @@
 #include "media/vdb_medium.h"
 
 #include <mutex>
+#include <algorithm>
+#include <array>
 #include <optional>
 
 #include <openvdb/openvdb.h>
@@ -50,6 +52,7 @@ struct VdbThreadState final : MediumThreadState {
   // Format 1.1 grids, present when the medium has them.
   std::optional<openvdb::FloatGrid::ConstAccessor> emission, temperature;
   std::optional<openvdb::Vec3fGrid::ConstAccessor> velocity;
+  std::optional<openvdb::FloatGrid::ConstAccessor> emissionPdf;
   VdbThreadState(const openvdb::FloatGrid& d, const openvdb::FloatGrid& m)
       : density(d.getConstAccessor()), majorant(m.getConstAccessor()) {}
 };
@@ -87,6 +90,42 @@ class VdbMedium final : public Medium {
                 (x_.blackbody || x_.color.maxComponent() > 0);
     moving_ = bool(x_.velocity) && x_.velocityScale != 0;
     buildMajorant();
+    if (emissive_) buildEmissionSampler();
+  }
+
+  // NEE towards emission: voxel i is chosen with probability w_i / W, w_i
+  // the largest channel of eps at the voxel (G_i scale b(T'_i) or G_i scale
+  // color), then a point uniformly in its dual cell [i - 1/2, i + 1/2]^3.
+  // Points near the grid's edge where eps > 0 but no voxel was chosen have
+  // pdf 0; there the free-flight pick-up takes the full MIS weight.
+  double emissionPower() const override { return emissionPower_; }
+  bool sampleEmissionPoint(double u0, double u1, double u2, double u3, Vec3* x, double* pdfV) const override {
+    if (emitVoxels_.empty()) return false;
+    const size_t i = std::min(emitVoxels_.size() - 1,
+                              size_t(std::upper_bound(emitCdf_.begin(), emitCdf_.end(), u0) - emitCdf_.begin()));
+    const double p = emitCdf_[i] - (i ? emitCdf_[i - 1] : 0.0);
+    if (!(p > 0)) return false;
+    const auto& c = emitVoxels_[i];
+    const Vec3 q(c[0] + u1 - 0.5, c[1] + u2 - 0.5, c[2] + u3 - 0.5);
+    *x = indexToWorld_.point(q);
+    *pdfV = double(pdfGridValue(c)) / voxelVolume_;
+    return *pdfV > 0;
+  }
+  double emissionPointPdf(const Vec3& x, MediumThreadState* mts) const override {
+    if (!pdfGrid_) return 0;
+    const Vec3 q = worldToIndex_.point(x);
+    const openvdb::Coord c(int(std::floor(q.x + 0.5)), int(std::floor(q.y + 0.5)), int(std::floor(q.z + 0.5)));
+    return double(static_cast<VdbThreadState*>(mts)->emissionPdf->getValue(c)) / voxelVolume_;
+  }
+  double majorantAt(const Vec3& p, MediumThreadState* mts) const override {
+    if (empty_) return 0;
+    const Vec3 q = worldToIndex_.point(p);
+    for (int a = 0; a < 3; ++a)
+      if (!(q[a] >= indexClip_.lo[a] && q[a] <= indexClip_.hi[a])) return 0;
+    openvdb::Coord c;
+    for (int a = 0; a < 3; ++a) c[a] = std::max(cellLo_[a], std::min(cellHi_[a], int(std::floor(q[a] / kCell))));
+    const float maj = static_cast<VdbThreadState*>(mts)->majorant.getValue(c);
+    return maj > 0 ? double(maj) * sigmaTMax_ : -double(maj);
   }
 
   BBox bounds() const override { return worldBounds_; }
@@ -96,6 +135,7 @@ class VdbMedium final : public Medium {
     if (x_.emission) ts->emission.emplace(x_.emission->getConstAccessor());
     if (x_.temperature) ts->temperature.emplace(x_.temperature->getConstAccessor());
     if (x_.velocity) ts->velocity.emplace(x_.velocity->getConstAccessor());
+    if (pdfGrid_) ts->emissionPdf.emplace(pdfGrid_->getConstAccessor());
     return ts;
   }
 
@@ -356,6 +396,58 @@ class VdbMedium final : public Medium {
   }
 
   static constexpr double kEmissiveCollisionsPerVoxel = 0.5;
+
+  float pdfGridValue(const std::array<int, 3>& c) const {
+    return pdfGrid_->tree().getValue(openvdb::Coord(c[0], c[1], c[2]));
+  }
+
+  void buildEmissionSampler() {
+    auto eacc = x_.emission->getConstAccessor();
+    std::optional<openvdb::FloatGrid::ConstAccessor> tacc;
+    if (x_.temperature) tacc.emplace(x_.temperature->getConstAccessor());
+    std::vector<double> w;
+    auto add = [&](const openvdb::Coord& c, double G) {
+      if (!(G > 0)) return;
+      double e = G * x_.emissionScale;
+      if (x_.blackbody) {
+        const double T = tacc->getValue(c) * x_.temperatureScale + x_.temperatureOffset;
+        e *= Blackbody::instance().eval(T, x_.physical).maxComponent();
+      } else {
+        e *= x_.color.maxComponent();
+      }
+      if (!(e > 0)) return;
+      emitVoxels_.push_back({c.x(), c.y(), c.z()});
+      w.push_back(e);
+    };
+    for (auto it = x_.emission->tree().cbeginValueOn(); it; ++it) {
+      if (it.isVoxelValue()) {
+        add(it.getCoord(), *it);
+      } else {  // a tile: every voxel of it
+        const openvdb::CoordBBox b = it.getBoundingBox();
+        for (auto c = b.begin(); c; ++c) add(*c, *it);
+      }
+    }
+    double W = 0;
+    for (double v : w) W += v;
+    voxelVolume_ = std::abs(indexToWorld_.determinant());
+    if (!(W > 0)) { emitVoxels_.clear(); return; }
+    emissionPower_ = 4 * kPi * W * voxelVolume_;  // isotropic emission: 4 pi eps per unit volume
+    emitCdf_.resize(w.size());
+    pdfGrid_ = openvdb::FloatGrid::create(0.0f);
+    auto pacc = pdfGrid_->getAccessor();
+    double cum = 0;
+    for (size_t i = 0; i < w.size(); ++i) {
+      cum += w[i] / W;
+      emitCdf_[i] = cum;
+      pacc.setValue(openvdb::Coord(emitVoxels_[i][0], emitVoxels_[i][1], emitVoxels_[i][2]), float(w[i] / W));
+    }
+    emitCdf_.back() = 1.0;
+  }
+
+  std::vector<std::array<int, 3>> emitVoxels_;
+  std::vector<double> emitCdf_;
+  openvdb::FloatGrid::Ptr pdfGrid_;  // w_i / W at the emitting voxels
+  double emissionPower_ = 0, voxelVolume_ = 1;
 
   openvdb::FloatGrid::Ptr density_, majorant_;
   Affine indexToWorld_, worldToIndex_;

@@ -560,3 +560,54 @@ TEST(EmissionRender, EmittingSlabLightsADiffuseFloor) {
   }
   std::printf("floor under emitting slab: mean %.5f expect %.5f, stderr %.5f\n", s.mean[0], 0.8 / kPi * E, s.stderr_[0]);
 }
+
+// The emissive-voxel sampler of NEE: voxels chosen in proportion to their
+// largest eps channel (chi-square over voxels), points uniform in the dual
+// cell, the returned pdf equal to emissionPdf(x), and pdf integrating to 1.
+#include "chi2.h"
+TEST(EmissionNee, VoxelSamplerChiSquareAndPdf) {
+  const std::string dir = tempDir();
+  initVdb();
+  auto d = makeBoxGrid(1, 1, 1, 1.0, 0.2, openvdb::Vec3d(0.1, 0, 0));
+  auto e = openvdb::FloatGrid::create(0.0f);
+  e->setTransform(d->transform().copy());
+  e->setName("flame");
+  const float vals[6] = {1, 2, 0.5f, 4, 3, 0.25f};
+  for (int i = 0; i < 6; ++i) e->tree().setValue(openvdb::Coord(i % 3, i / 3, 0), vals[i]);
+  writeGrids(dir + "/e.vdb", {d, e});
+  const std::string json = std::string("{") + kCam +
+      R"(, "media": [{"type": "vdb", "file": "e.vdb", "emission": {"grid": "flame", "color": [0.5, 2, 1]}}]})";
+  auto scene = buildScene(parseSceneText(json, "test.json", dir));
+  auto ctx = scene->media.makeContext();
+  RNG rng(42);
+  const int n = 60000;
+  std::vector<double> counts(6, 0.0);
+  const double vox = 0.2 * 0.2 * 0.2;
+  for (int k = 0; k < n; ++k) {
+    Vec3 x;
+    double pdf = 0;
+    ASSERT_TRUE(scene->media.sampleEmission(rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), &x, &pdf));
+    ASSERT_NEAR(pdf, scene->media.emissionPdf(x, *ctx), 1e-9 * pdf);
+    // Index of the dual cell (origin (0.1, 0, 0), voxel 0.2).
+    const int ix = int(std::floor((x.x - 0.1) / 0.2 + 0.5)), iy = int(std::floor(x.y / 0.2 + 0.5));
+    ASSERT_TRUE(ix >= 0 && ix < 3 && iy >= 0 && iy < 2) << x.x << " " << x.y;
+    counts[iy * 3 + ix] += 1;
+    ASSERT_NEAR(pdf * vox, vals[iy * 3 + ix] / 10.75, 1e-6);
+  }
+  double chi2 = 0;
+  for (int i = 0; i < 6; ++i) {
+    const double expect = n * vals[i] / 10.75;
+    chi2 += sqr(counts[i] - expect) / expect;
+  }
+  EXPECT_GT(chi2PValue(chi2, 5), 1e-3) << "chi2 " << chi2;
+  // Integral of the pdf over a box around the grid, by uniform sampling.
+  double sum = 0;
+  const int m = 200000;
+  const Vec3 lo(-0.2, -0.2, -0.2), hi(0.8, 0.6, 0.2);
+  const double V = (hi.x - lo.x) * (hi.y - lo.y) * (hi.z - lo.z);
+  for (int k = 0; k < m; ++k) {
+    const Vec3 x(lo.x + (hi.x - lo.x) * rng.uniform(), lo.y + (hi.y - lo.y) * rng.uniform(), lo.z + (hi.z - lo.z) * rng.uniform());
+    sum += scene->media.emissionPdf(x, *ctx) * V;
+  }
+  EXPECT_NEAR(sum / m, 1.0, 0.02);
+}

@@ -100,7 +100,7 @@ TEST(Blackbody, MaxComponentBoundIsAnUpperBound) {
         seen = std::max(seen, bb.eval(T, phys).maxComponent());
       }
       EXPECT_GE(bound, seen * (1 - 1e-12)) << rg[0] << " .. " << rg[1] << " physical " << phys;
-      if (!phys) EXPECT_LE(bound, seen * 1.05 + 1e-9) << "loose bound " << rg[0] << " .. " << rg[1];
+      if (!phys) { EXPECT_LE(bound, seen * 1.05 + 1e-9) << "loose bound " << rg[0] << " .. " << rg[1]; }
     }
 }
 

@@ -60,7 +60,9 @@ build() {
   say "configuring and building (Release, $JOBS jobs)"
   # The Python module must be built for the venv's interpreter (Debian's),
   # not whichever python3 comes first on PATH.
-  # MURK_WERROR=ON (as .ci/run sets it) makes warnings errors; unset keeps the build's setting.
+  # The test command (what CI runs) treats warnings as errors; MURK_WERROR
+  # overrides that either way.
+  if [[ "$MODE" == test && -z "${MURK_WERROR:-}" ]]; then MURK_WERROR=ON; fi
   cmake -S "$ROOT" -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release -DPython_EXECUTABLE=/usr/bin/python3 \
     ${MURK_WERROR:+-DMURK_WERROR=$MURK_WERROR} >/dev/null
   cmake --build "$BUILD" -j "$JOBS"

@@ -9,6 +9,10 @@
 // A change that is meant to alter these images (a new sampler, a different
 // random-number use) changes them legitimately: the failure message prints
 // the new hash, to be pasted here with the reason in the commit message.
+// The photon hashes of the quad, environment and directional cases were
+// re-pinned after the marcher's agreement-counter fix (issue 11, item 5,
+// integrators/march_rule.h), which changes where photon-mode steps double;
+// the path hashes and the point light's are unchanged from d489276.
 // Multi-light scenes are covered by the variance benchmark
 // (bench/variance.py) and by MultiLightMeanUnchanged below.
 
@@ -63,13 +67,13 @@ struct Case {
 
 const Case kCases[] = {
     {"quad", R"({"type": "quad", "corner": [-0.5, 2.5, -0.5], "u": [1, 0, 0], "v": [0, 0, 1], "radiance": 8})",
-     0x56d8fe02f999075dULL, 0xae441d0da287a355ULL},
+     0x56d8fe02f999075dULL, 0x4c0d9107db80ebc5ULL},
     {"environment", R"({"type": "environment", "radiance": [0.4, 0.5, 0.6]})", 0x3ccee6737864a927ULL,
-     0x91e4c97a4bca8095ULL},
+     0x5ccdc6b5a1503681ULL},
     {"point", R"({"type": "point", "position": [1, 2, 1], "intensity": 6})", 0x947e3050b0eea019ULL,
      0x40d77e6638da01d1ULL},
     {"directional", R"({"type": "directional", "direction": [-0.3, -1, -0.2], "irradiance": 2})", 0x51173a8683de5d91ULL,
-     0x128643b141a9a518ULL},
+     0xd2fa188250213111ULL},
 };
 
 TEST(SingleLightImages, BitIdenticalToTheBranchPoint) {

@@ -21,6 +21,12 @@ constexpr double kMaxPower = 1e30;
 // unit; the optical depth across a medium's bounding box (majorant x
 // diagonal) is bounded so free-flight sampling takes bounded steps.
 constexpr double kMaxSigma = 1e12;
+// Format 1.1: shutter times (seconds), blackbody temperature scale/offset
+// (kelvin), and motion blur's displacement over the shutter in voxels (the
+// majorant grid is dilated by it, so its cost grows with its cube).
+constexpr double kMaxShutterSeconds = 1e6;
+constexpr double kMaxTemperature = 1e9;
+constexpr double kMaxDisplacementVoxels = 4096;
 constexpr double kMaxOpticalDepth = 1e7;
 // Ray-march steps across a medium's bounding box diagonal.
 constexpr double kMaxMarchSteps = 1e6;

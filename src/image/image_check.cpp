@@ -1,5 +1,7 @@
 #include "image/image_check.h"
 
+#include <map>
+
 #include "core/error.h"
 #include "image/image.h"
 
@@ -7,9 +9,15 @@ namespace murk {
 
 bool imageFileComplete(const std::string& path, std::string* why) {
   try {
-    const Image img = readImage(path);
+    std::map<std::string, std::string> meta;
+    const Image img = readImage(path, &meta);
     if (img.width <= 0 || img.height <= 0) {
       *why = "it has no pixels";
+      return false;
+    }
+    // A progressive render's checkpoint is whole but not finished.
+    if (const auto it = meta.find("murk:checkpoint"); it != meta.end() && it->second == "1") {
+      *why = "it is a checkpoint of an unfinished render; --resume continues it";
       return false;
     }
     return true;

@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -352,6 +353,10 @@ class VdbMedium final : public Medium {
         maxDisplacement_ = std::max(maxDisplacement_, disp[a]);
       }
     }
+    if (!(maxDisplacement_ <= limits::kMaxDisplacementVoxels))
+      fail(name_, ": velocity \"", x_.velocity->getName(), "\": the largest displacement over the shutter is ",
+           maxDisplacement_, " voxels (max |V| x velocity.scale x max(|open|, |close|)), more than ",
+           limits::kMaxDisplacementVoxels, "; lower velocity.scale or the shutter");
     const int dilate = int(std::ceil(maxDisplacement_ / kCell));
 
     // Emission bound per cell: max eps component <= max G * scale * max b(T')
@@ -521,6 +526,11 @@ void readInChildFirst(const std::string& path, const std::string& where, const s
   }
   if (pid == 0) {
     ::close(fds[0]);
+    // Not the parent's interrupt handlers (they only set a flag that no one
+    // polls here), and never outlive the parent.
+    ::signal(SIGINT, SIG_DFL);
+    ::signal(SIGTERM, SIG_DFL);
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
     // glibc's "malloc(): corrupted top size" and the like: the parent reports.
     const int devnull = ::open("/dev/null", O_WRONLY);
     if (devnull >= 0) ::dup2(devnull, STDERR_FILENO);
@@ -537,6 +547,10 @@ void readInChildFirst(const std::string& path, const std::string& where, const s
     std::string msg;
     try {
       read();
+    } catch (const Error&) {
+      // murk's own checks (a missing grid, say): the file read safely, and
+      // the parent's own read raises the same message with its full context.
+      ::_exit(2);
     } catch (const std::bad_alloc&) {
       msg = "OpenVDB ran out of memory reading it (a corrupt size in the file?)", code = 1;
     } catch (const std::exception& e) {
@@ -560,6 +574,7 @@ void readInChildFirst(const std::string& path, const std::string& where, const s
     fail(where, ": OpenVDB failed reading \"", path, "\" (", sig == SIGXCPU ? "out of CPU time" : strsignal(sig),
          " in the reading process): the file is corrupt or not a VDB file");
   }
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 2) return;
   if (WIFEXITED(status) && WEXITSTATUS(status) != 0) fail(where, ": cannot read VDB file \"", path, "\": ", cleanMessage(msg));
 }
 

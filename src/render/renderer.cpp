@@ -85,6 +85,11 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
   // (load included) plus the last pass's duration fits the budget; the image
   // depends only on the number of passes completed.
   const std::optional<double> timeLimit = rd.timeLimit;
+  // Tiles rendered apart must assemble into one image, so each must do the
+  // same work: a time budget would give each tile its own pass count.
+  if (timeLimit && (opt.crop[0] > 0 || opt.crop[1] > 0 || opt.crop[2] >= 0 || opt.crop[3] >= 0))
+    fail("render.time_limit cannot be combined with a crop (tiles on a cluster): each tile would run its own number "
+         "of passes; set render.progressive.passes instead");
   const int maxPasses = timeLimit && rd.progressivePasses <= 1 ? INT_MAX : rd.progressivePasses;
   auto progressLabel = [&](int pass, double left) {
     if (maxPasses == 1) return std::string("render");
@@ -214,7 +219,10 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
       lastCheckpoint = std::chrono::steady_clock::now();
     };
     if (!opt.resume) maybeCheckpoint();
-    while (passesDone < maxPasses && !(opt.cancel && opt.cancel->load())) {
+    // Sample indices (and the per-pixel counts) are 32-bit: a time budget
+    // long enough to pass 2^31 samples per pixel stops there.
+    while (passesDone < maxPasses && int64_t(passesDone + 1) * spp <= int64_t(INT_MAX) &&
+           !(opt.cancel && opt.cancel->load())) {
       if (timeLimit && elapsed() + lastPass > *timeLimit) break;
       const auto tp = std::chrono::steady_clock::now();
       const int p = passesDone;

@@ -73,6 +73,11 @@ void validateSceneLimits(const SceneDesc& s) {
   c.count("camera.resolution[1]", cam.height, limits::kMaxResolution, "the largest image side");
   c.count("camera.resolution", int64_t(cam.width) * cam.height, limits::kMaxPixels, "pixels in an image");
 
+  // Format 1.1: a shutter of more than kMaxShutterSeconds only makes motion
+  // blur's majorant dilation (displacement = |V| x scale x time) unbounded.
+  c.coordinate("camera.shutter[0]", cam.shutterOpen, limits::kMaxShutterSeconds, "times (seconds)");
+  c.coordinate("camera.shutter[1]", cam.shutterClose, limits::kMaxShutterSeconds, "times (seconds)");
+
   c.count("lights", int64_t(s.lights.size()), limits::kMaxLights, "lights in a scene");
   for (const LightDesc& l : s.lights) {
     const std::string& p = l.jsonPath;
@@ -125,6 +130,18 @@ void validateSceneLimits(const SceneDesc& s) {
       if (!(m.densityScale <= limits::kMaxSigma))
         c.bad(p + ".density_scale", "expected a number <= " + num(limits::kMaxSigma) + ", got " + num(m.densityScale));
       c.transform(p + ".transform", m.transform);
+      if (m.emission.enabled) {
+        c.coordinate(p + ".emission.scale", m.emission.scale, limits::kMaxRadiance, "an emission scale");
+        c.radiance(p + ".emission.color", m.emission.color);
+        if (m.emission.blackbody) {
+          c.coordinate(p + ".emission.blackbody.scale", m.emission.temperatureScale, limits::kMaxTemperature,
+                       "a temperature scale");
+          c.coordinate(p + ".emission.blackbody.offset", m.emission.temperatureOffset, limits::kMaxTemperature,
+                       "a temperature offset (kelvin)");
+        }
+      }
+      if (m.velocity.enabled)
+        c.coordinate(p + ".velocity.scale", m.velocity.scale, limits::kMaxCoordinate, "a velocity scale");
     } else if (m.bounded) {
       c.point(p + ".min", m.min);
       c.point(p + ".max", m.max);

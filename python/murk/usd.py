@@ -476,8 +476,7 @@ class _Converter:
 
     # -- the stage -------------------------------------------------------
     def convert(self) -> Dict[str, Any]:
-        Usd, UsdGeom, UsdLux, UsdShade, UsdVol = (self.px.Usd, self.px.UsdGeom, self.px.UsdLux, self.px.UsdShade,
-                                                  self.px.UsdVol)
+        Usd, UsdGeom, UsdLux, UsdVol = self.px.Usd, self.px.UsdGeom, self.px.UsdLux, self.px.UsdVol
         self.prims = []
         it = iter(Usd.PrimRange.Stage(self.stage, Usd.TraverseInstanceProxies()))
         for prim in it:

@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-murk = pytest.importorskip("murk")
+pytest.importorskip("murk")
 import murk.cluster  # noqa: E402
 distributed = pytest.importorskip("dask.distributed")
 

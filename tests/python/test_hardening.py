@@ -4,7 +4,6 @@ JSON path, the previous output untouched and no stray files; or, where the
 input is legal, renders without hanging."""
 import copy
 import json
-import os
 import pathlib
 import subprocess
 import time

@@ -113,7 +113,7 @@ def test_kill_9_at_random_moments_never_leaves_a_partial_output(murk_bin, tmp_pa
     scene = scene_file(tmp_path, spp=64)
     rng = random.Random(14)
     outcomes = {"old": 0, "new": 0}
-    for i in range(10):
+    for _ in range(10):
         p = start(murk_bin, scene, old_output, "--threads", "1")
         time.sleep(rng.uniform(0.0, 1.5))
         p.kill()

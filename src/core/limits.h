@@ -27,6 +27,8 @@ constexpr double kMaxSigma = 1e12;
 constexpr double kMaxShutterSeconds = 1e6;
 constexpr double kMaxTemperature = 1e9;
 constexpr double kMaxDisplacementVoxels = 4096;
+// Emitting voxels in one medium's next-event sampler (~20 bytes each).
+constexpr uint64_t kMaxEmissiveVoxels = uint64_t(1) << 28;
 constexpr double kMaxOpticalDepth = 1e7;
 // Ray-march steps across a medium's bounding box diagonal.
 constexpr double kMaxMarchSteps = 1e6;

@@ -274,6 +274,8 @@ class VdbMedium final : public Medium {
     if (x_.emission) b += x_.emission->memUsage();
     if (x_.temperature) b += x_.temperature->memUsage();
     if (x_.velocity) b += x_.velocity->memUsage();
+    b += emitVoxels_.capacity() * sizeof(emitVoxels_[0]) + emitCdf_.capacity() * sizeof(double);
+    if (pdfGrid_) b += pdfGrid_->memUsage();
     return b;
   }
   double featureSize() const override {
@@ -423,6 +425,12 @@ class VdbMedium final : public Medium {
     auto eacc = x_.emission->getConstAccessor();
     std::optional<openvdb::FloatGrid::ConstAccessor> tacc;
     if (x_.temperature) tacc.emplace(x_.temperature->getConstAccessor());
+    // One entry per emitting voxel (tiles expanded): bounded up front, as a
+    // constant tile of a huge grid would otherwise allocate without end.
+    const uint64_t nActive = x_.emission->activeVoxelCount();
+    if (nActive > limits::kMaxEmissiveVoxels)
+      fail(name_, ": emission grid \"", x_.emission->getName(), "\" has ", nActive,
+           " active voxels; the emissive-voxel sampler takes at most ", limits::kMaxEmissiveVoxels);
     std::vector<double> w;
     auto add = [&](const openvdb::Coord& c, double G) {
       if (!(G > 0)) return;

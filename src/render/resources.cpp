@@ -33,6 +33,10 @@ MemoryEstimate estimateMemory(const Scene& scene, const std::map<std::string, st
     if (key.rfind("photons.", 0) == 0 && key.find('.', 8) == std::string::npos)
       photons += std::strtod(value.c_str(), nullptr);
   e.photons = photons * (2.0 * sizeof(Photon) + 8);
+  // Progressive passes keep the first pass's maps (their radii r_1) beside
+  // each later pass's own.
+  const RenderDesc& rd = scene.desc.render;
+  if (rd.integrator == "photon" && (rd.progressivePasses > 1 || rd.timeLimit)) e.photons *= 2;
   e.media = double(scene.media.memoryBytes());
   e.surfaces = scene.geometry ? double(scene.geometry->triangleCount()) * 160.0 : 0.0;
   char dims[64];

@@ -337,6 +337,7 @@ PyRenderResult doRender(const PyScene& scene, int threads, bool progress, bool p
   st["cache_lookups"] = s.cacheLookups;
   st["pixel_samples_max"] = s.maxPixelSamples;
   st["passes"] = s.passes;
+  st["passes_discarded"] = s.passesDiscarded;
   st["wall_seconds"] = s.wallSeconds;
   st["peak_rss_bytes"] = s.peakRssBytes;
   st["media_memory_bytes"] = memoryBytes;

@@ -46,6 +46,7 @@ std::map<std::string, std::string> renderMetadata(const SceneDesc& desc, const R
   meta["murk:stats:photons_per_lookup"] = strCat(double(s.lookupPhotons) / std::max<uint64_t>(1, s.lookups));
   meta["murk:stats:samples"] = std::to_string(s.samples);
   meta["murk:stats:passes"] = std::to_string(s.passes);
+  meta["murk:stats:passes_discarded"] = std::to_string(s.passesDiscarded);
   meta["murk:stats:wall_seconds"] = strCat(s.wallSeconds);
   if (s.timeLimit > 0) meta["murk:time_limit"] = strCat(s.timeLimit);
   meta["murk:stats:pixel_samples_max"] = std::to_string(s.maxPixelSamples);

@@ -164,6 +164,12 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
       img.layers[kPassCount].data[pi] = acc.depthCount ? float(acc.depth / acc.depthCount) : 0.0f;
     }
   };
+  // A later pass that would end past the time budget is cut off at the
+  // next tile and discarded (the image goes back to the passes before it),
+  // so the budget holds to within a tile and the image still depends only
+  // on the number of whole passes.
+  std::atomic<bool> overBudget{false};
+  bool budgetWatch = false;  // true during the later passes of a budgeted render
   // Calls f(x, y, ts) for every pixel of [x0, x1) x [y0, y1), tile by tile.
   auto forPixels = [&](int x0, int y0, int x1, int y1, const auto& f) {
     arena.execute([&] {
@@ -171,6 +177,10 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
         ThreadState& ts = states.local();
         for (int tile = range.begin(); tile != range.end(); ++tile) {
           if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) return;
+          if (budgetWatch && (overBudget.load(std::memory_order_relaxed) || elapsed() > *timeLimit)) {
+            overBudget.store(true, std::memory_order_relaxed);
+            return;
+          }
           const int tx = (tile % tilesX) * kTile, ty = (tile / tilesX) * kTile;
           for (int y = std::max(ty, y0); y < std::min({H, ty + kTile, y1}); ++y)
             for (int x = std::max(tx, x0); x < std::min({W, tx + kTile, x1}); ++x) {
@@ -185,7 +195,7 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
     });
   };
 
-  int passesDone = 0;
+  int passesDone = 0, passesCutOff = 0;
   if (!rd.adaptive) {
     // Later passes: the sums come back from the stored means (mean x n), as
     // the adaptive rounds do; the depth layer's counts are kept per pixel.
@@ -231,6 +241,13 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
                                                progressLabel(p, timeLimit ? *timeLimit - elapsed() : 0));
       progressNow = progressBar.get();
       arena.execute([&] { integrator.beginPass(p, threads); });
+      std::optional<Image> before;
+      std::vector<uint32_t> depthBefore;
+      if (timeLimit) {
+        before = img;
+        depthBefore = depthCounts;
+        budgetWatch = true;
+      }
       forPixels(cx0, cy0, cx1, cy1, [&](int x, int y, ThreadState& ts) {
         PixelSums acc;
         const int n = p * spp;
@@ -248,7 +265,14 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
         if (opt.passes) depthCounts[pi] = uint32_t(acc.depthCount);
         store(x, y, acc, ts);
       });
+      budgetWatch = false;
       if (opt.cancel && opt.cancel->load()) break;
+      if (overBudget.load()) {  // cut off by the budget: back to the whole passes
+        img = std::move(*before);
+        depthCounts = std::move(depthBefore);
+        passesCutOff = 1;
+        break;
+      }
       ++passesDone;
       lastPass = std::chrono::duration<double>(std::chrono::steady_clock::now() - tp).count();
       if (passesDone < maxPasses) maybeCheckpoint();
@@ -306,6 +330,7 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
   progressNow->finish();
   if (opt.cancel && opt.cancel->load()) throw Interrupted();
   res.stats.passes = passesDone;
+  res.stats.passesDiscarded = passesCutOff;
   res.stats.wallSeconds = elapsed();
   if (timeLimit) res.stats.timeLimit = *timeLimit;
   const auto t2 = std::chrono::steady_clock::now();

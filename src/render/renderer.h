@@ -60,6 +60,7 @@ struct RenderStats {
   uint64_t lookups = 0, lookupPhotons = 0, cacheLookups = 0;
   uint64_t maxPixelSamples = 0;  // adaptive sampling: the most any pixel took
   int passes = 1;           // progressive passes completed (render.progressive, render.time_limit)
+  int passesDiscarded = 0;  // a later pass cut off by render.time_limit (its work is not in the image)
   double wallSeconds = 0;   // load + preprocess + camera passes
   double timeLimit = 0;     // render.time_limit, 0 = none
   size_t peakRssBytes = 0;

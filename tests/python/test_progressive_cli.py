@@ -55,6 +55,9 @@ def test_time_budget_is_recorded_and_deterministic_in_its_passes(murk_bin, tmp_p
         assert passes >= 1
         assert float(meta["murk:time_limit"]) == 1.5
         assert float(meta["murk:stats:wall_seconds"]) > 0
+        # A later pass cut off by the budget is discarded (the image below
+        # must still be the image of `passes` whole passes).
+        assert meta["murk:stats:passes_discarded"] in ("0", "1")
         assert json.loads(meta["murk:settings"])["progressive.passes"] == str(passes)
         p = tmp_path / f"p-{integrator}.exr"
         r = run(murk_bin, "render", s, "-o", str(p), "-q", "--threads", "1",

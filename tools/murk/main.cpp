@@ -254,7 +254,8 @@ void renderFrame(const SceneDesc& desc, const RenderJob& job, const std::string&
     o << line;
     if (s.passes > 1 || s.timeLimit > 0) {
       std::snprintf(line, sizeof line, "  progressive    %d passes in %.2f s wall time%s\n", s.passes, s.wallSeconds,
-                    s.timeLimit > 0 ? strCat(" (budget ", s.timeLimit, " s)").c_str() : "");
+                    s.timeLimit > 0 ? strCat(" (budget ", s.timeLimit, " s", s.passesDiscarded ?
+                                             "; the pass cut off by it was discarded" : "", ")").c_str() : "");
       o << line;
     }
     if (scene->desc.render.adaptive) {

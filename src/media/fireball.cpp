@@ -8,29 +8,14 @@
 #include "core/error.h"
 #include "core/math.h"
 #include "core/rng.h"
+#include "media/noise.h"
 #include "media/vdb_medium.h"
 
 namespace murk {
 
 namespace {
 
-double lattice(int x, int y, int z, uint64_t seed) {
-  const uint64_t h = hashValues(seed, uint64_t(uint32_t(x)), uint64_t(uint32_t(y)), uint64_t(uint32_t(z)));
-  return double(h >> 11) * 0x1.0p-53;
-}
-
-double quintic(double t) { return t * t * t * (t * (t * 6 - 15) + 10); }
-
-double valueNoise(double x, double y, double z, uint64_t seed) {
-  const int ix = int(std::floor(x)), iy = int(std::floor(y)), iz = int(std::floor(z));
-  const double fx = quintic(x - ix), fy = quintic(y - iy), fz = quintic(z - iz);
-  double v = 0;
-  for (int c = 0; c < 8; ++c) {
-    const int dx = c & 1, dy = (c >> 1) & 1, dz = (c >> 2) & 1;
-    v += (dx ? fx : 1 - fx) * (dy ? fy : 1 - fy) * (dz ? fz : 1 - fz) * lattice(ix + dx, iy + dy, iz + dz, seed);
-  }
-  return v;
-}
+using noise::valueNoise;
 
 double smoothstep01(double t) {
   t = clamp(t, 0.0, 1.0);

@@ -4,30 +4,14 @@
 
 #include "core/math.h"
 #include "core/rng.h"
+#include "media/noise.h"
 #include "media/vdb_medium.h"
 
 namespace murk {
 
 namespace {
 
-double lattice(int x, int y, int z, uint64_t seed) {
-  const uint64_t h = hashValues(seed, uint64_t(uint32_t(x)), uint64_t(uint32_t(y)), uint64_t(uint32_t(z)));
-  return double(h >> 11) * 0x1.0p-53;
-}
-
-double smooth(double t) { return t * t * t * (t * (t * 6 - 15) + 10); }
-
-double valueNoise(double x, double y, double z, uint64_t seed) {
-  const int ix = int(std::floor(x)), iy = int(std::floor(y)), iz = int(std::floor(z));
-  const double fx = smooth(x - ix), fy = smooth(y - iy), fz = smooth(z - iz);
-  double v = 0;
-  for (int c = 0; c < 8; ++c) {
-    const int dx = c & 1, dy = (c >> 1) & 1, dz = (c >> 2) & 1;
-    const double w = (dx ? fx : 1 - fx) * (dy ? fy : 1 - fy) * (dz ? fz : 1 - fz);
-    v += w * lattice(ix + dx, iy + dy, iz + dz, seed);
-  }
-  return v;  // in [0, 1]
-}
+using noise::valueNoise;
 
 }  // namespace
 

@@ -17,7 +17,7 @@ The scene it builds (and can write with --write-scene for editing):
   (constant blue-grey environment), and a grey diffuse ground plane just under
   the bounding box.
 - grids of the usual names (flame/heat, temperature; vel/velocity with
-  --motion-blur) become the medium's emission and velocity when this build's
+  velocity unless --no-motion-blur) become the medium's emission and velocity when this build's
   scene parser accepts the keys of format 1.1 (checked by validating a scene that uses them; where the
   parser does not, the grids are listed as unused and the preview is the
   density alone).
@@ -170,7 +170,7 @@ def frame_camera(bmin: np.ndarray, bmax: np.ndarray, toward_cam: np.ndarray, up:
 
 
 def build_preview_scene(path: str, view: str = "3q", grid: Optional[str] = None, width: int = 400,
-                        height: int = 300, spp: int = 32, up_axis: str = "y", motion_blur: bool = False) -> Tuple[Dict[str, Any], Dict[str, Any]]:
+                        height: int = 300, spp: int = 32, up_axis: str = "y", motion_blur: bool = True) -> Tuple[Dict[str, Any], Dict[str, Any]]:
     """The preview scene dict for a VDB file and a summary of the choices made
     (density_scale, optical depth, grids used and not used)."""
     path = os.path.abspath(path)
@@ -236,8 +236,7 @@ def build_preview_scene(path: str, view: str = "3q", grid: Optional[str] = None,
         summary["unused_grids"].append(f"{temp} (temperature without a flame/heat grid is not shown)")
     shutter = [0.0, 1.0 / 48.0]  # a 180-degree shutter at 24 fps
     if vel and not motion_blur:
-        summary["unused_grids"].append(f"{vel} (motion blur is off in a preview: it cost 3.5x the CPU time on the "
-                                       "smoke cache; --motion-blur turns it on)")
+        summary["unused_grids"].append(f"{vel} (motion blur is off: --no-motion-blur)")
     elif vel:
         vkey = {"velocity": {"grid": vel, "scale": 1.0}}
         if parser_accepts(vkey, {"shutter": shutter}):
@@ -278,8 +277,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ap.add_argument("--spp", type=int, default=32)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=0)
-    ap.add_argument("--motion-blur", action="store_true", help="use the velocity grid (vel/velocity) for motion "
-                    "blur over a 1/48 s shutter, where this build has it (about 3.5x slower)")
+    ap.add_argument("--no-motion-blur", dest="motion_blur", action="store_false",
+                    help="ignore the velocity grid (vel/velocity); by default it gives motion blur over a 1/48 s "
+                    "shutter, which costs about 3.5x the time of a still preview")
+    ap.add_argument("--motion-blur", dest="motion_blur", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--density-scale", type=float, help="use this density_scale instead of the chosen one")
     ap.add_argument("--display", metavar="HOST:PORT", help="stream the image to the tev viewer as it renders")
     ap.add_argument("--write-scene", metavar="SCENE.json", help="also write the scene for editing "

@@ -170,8 +170,10 @@ def test_preview_uses_flame_temperature_and_velocity_when_the_parser_has_them(mo
         assert ("blackbody" in med["emission"]) == (info["temperature"]["value_range"][1] > 500)
     assert med["velocity"] == {"grid": "velocity", "scale": 1.0}
     assert scene["camera"]["shutter"] == [0.0, 1.0 / 48.0]
-    # Motion blur is opt-in (it costs 3.5x): without --motion-blur the grid is listed as unused.
+    # Motion blur is on by default; --no-motion-blur lists the grid as unused.
     scene, summary = pv.build_preview_scene(str(SMOKE))
+    assert scene["media"][0]["velocity"] == {"grid": "velocity", "scale": 1.0}
+    scene, summary = pv.build_preview_scene(str(SMOKE), motion_blur=False)
     assert "velocity" not in scene["media"][0] and "shutter" not in scene["camera"]
     assert any(u.startswith("velocity (motion blur is off") for u in summary["unused_grids"])
     monkeypatch.setattr(pv, "parser_accepts", lambda medium, camera=None: False)

@@ -274,7 +274,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ap.add_argument("--up", choices=("y", "z"), default="y", help="the world's up axis (Houdini: y, Blender: z)")
     ap.add_argument("--grid", help="density grid (default: 'density', else the first scalar grid)")
     ap.add_argument("--resolution", default="400x300", help="WxH (default 400x300)")
-    ap.add_argument("--spp", type=int, default=32)
+    ap.add_argument("--spp", type=int, default=None,
+                    help="samples per pixel (default 32; 16 with motion blur, which costs more per sample)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=0)
     ap.add_argument("--no-motion-blur", dest="motion_blur", action="store_false",
@@ -295,13 +296,16 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except ValueError:
         print(f"murk preview: --resolution expects WxH, got \"{a.resolution}\"", file=sys.stderr)
         return 2
-    if a.spp < 1:
+    if a.spp is not None and a.spp < 1:
         print("murk preview: --spp must be >= 1", file=sys.stderr)
         return 2
     t0 = time.monotonic()
     try:
-        scene_d, summary = build_preview_scene(a.file, view=a.view, grid=a.grid, width=w, height=h, spp=a.spp,
-                                               up_axis=a.up, motion_blur=a.motion_blur)
+        scene_d, summary = build_preview_scene(a.file, view=a.view, grid=a.grid, width=w, height=h,
+                                               spp=a.spp or 32, up_axis=a.up, motion_blur=a.motion_blur)
+        if a.spp is None and summary.get("velocity"):
+            a.spp = scene_d["render"]["spp"] = 16  # keeps a blurred preview within a few seconds
+        a.spp = scene_d["render"]["spp"]
         if a.density_scale is not None:
             scene_d["media"][0]["density_scale"] = a.density_scale
         scene_d["render"]["seed"] = a.seed

@@ -61,6 +61,7 @@ void MediaSystem::add(std::unique_ptr<Medium> m) {
     double sum = 0;
     for (int i : emitters_) sum += media_[i]->emissionPower();
     for (size_t k = 0; k < emitters_.size(); ++k) emitterProb_[k] = media_[emitters_[k]]->emissionPower() / sum;
+    emitterPower_ = sum;
   }
 }
 
@@ -84,6 +85,18 @@ bool MediaSystem::sampleEmission(double uSel, double u0, double u1, double u2, d
   if (!media_[emitters_[k]]->sampleEmissionPoint(u0, u1, u2, u3, x, pdfV)) return false;
   *pdfV *= emitterProb_[k];
   return *pdfV > 0;
+}
+
+bool MediaSystem::sampleEmittedPhoton(double uSel, double u0, double u1, double u2, double u3, MediaContext& ctx,
+                                      Vec3* x, RGB* flux) const {
+  if (emitters_.empty()) return false;
+  size_t k = 0;
+  for (double c = emitterProb_[0]; uSel >= c && k + 1 < emitters_.size(); c += emitterProb_[++k]) {}
+  if (!(emitterProb_[k] > 0)) return false;
+  const int i = emitters_[k];
+  if (!media_[i]->sampleEmittedPhoton(u0, u1, u2, u3, ctx.states[i].get(), x, flux)) return false;
+  *flux *= 1.0 / emitterProb_[k];
+  return true;
 }
 
 double MediaSystem::emissionPdf(const Vec3& x, MediaContext& ctx) const {

@@ -122,6 +122,11 @@ class MediaSystem {
   // pdfV is the volume pdf (with the choice) and equals emissionPdf(x).
   bool sampleEmission(double uSel, double u0, double u1, double u2, double u3, Vec3* x, double* pdfV) const;
   double emissionPdf(const Vec3& x, MediaContext& ctx) const;
+  // Photon emission: a medium chosen by emissionPower(), a point and the
+  // flux 4 pi eps(x) / (pdf(x) P(medium)); false without emission.
+  bool sampleEmittedPhoton(double uSel, double u0, double u1, double u2, double u3, MediaContext& ctx, Vec3* x,
+                           RGB* flux) const;
+  double emissionPower() const { return emitterPower_; }  // sum of the media's emissionPower()
   double majorantAt(const Vec3& p, MediaContext& ctx) const;  // sum over media
   // Sets the time every medium's lookups see (motion blur).
   void setTime(MediaContext& ctx, double time) const;
@@ -139,6 +144,7 @@ class MediaSystem {
   bool emissive_ = false;
   std::vector<int> emitters_;         // indices of emissive media
   std::vector<double> emitterProb_;   // chosen in proportion to emissionPower()
+  double emitterPower_ = 0;
 };
 
 }  // namespace murk

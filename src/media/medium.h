@@ -73,6 +73,13 @@ class Medium {
     return false;
   }
   virtual double emissionPointPdf(const Vec3& x, MediumThreadState* ts) const { return 0; }
+  // Photon emission (photon integrator): a point x with flux
+  // 4 pi eps(x) / pdf(x), pdf(x) > 0 wherever eps(x) > 0, so that the flux
+  // over many draws is unbiased for the emitted power (per channel).
+  virtual bool sampleEmittedPhoton(double u0, double u1, double u2, double u3, MediumThreadState* ts, Vec3* x,
+                                   RGB* flux) const {
+    return false;
+  }
   // The majorant sigma_maj that nextSegment gives at p (0 outside pieces).
   virtual double majorantAt(const Vec3& p, MediumThreadState* ts) const { return 0; }
   virtual std::string describe() const = 0;

@@ -131,6 +131,43 @@ class VdbMedium final : public Medium {
     const openvdb::Coord c(int(std::floor(q.x + 0.5)), int(std::floor(q.y + 0.5)), int(std::floor(q.z + 0.5)));
     return double(static_cast<VdbThreadState*>(mts)->emissionPdf->getValue(c)) / voxelVolume_;
   }
+  // Photon emission: voxel i with probability w_i / W (as for NEE), then a
+  // point x = i + t with t drawn from the trilinear tent B(t) = prod
+  // (1 - |t_a|) on [-1, 1]^3. eps(x) is the trilinear interpolation sum_i
+  // G_i B(x - i) (times the colour or blackbody), so the density
+  // pdf(x) = sum_i (w_i / W) B(x - i) / V_voxel is > 0 wherever eps(x) > 0
+  // (unlike the dual-cell NEE density, which misses the outer half voxel)
+  // and the flux 4 pi eps(x) / pdf(x) is exact for every draw of a colour
+  // emission. Moving media: the point is drawn and weighted at time 0 and
+  // moved forward by the time-t lookup displacement (exact for uniform
+  // velocity; the Jacobian det(I + t grad V) is taken as 1).
+  bool sampleEmittedPhoton(double u0, double u1, double u2, double u3, MediumThreadState* mts, Vec3* x,
+                           RGB* flux) const override {
+    if (emitVoxels_.empty()) return false;
+    auto* ts = static_cast<VdbThreadState*>(mts);
+    const size_t i = std::min(emitVoxels_.size() - 1,
+                              size_t(std::upper_bound(emitCdf_.begin(), emitCdf_.end(), u0) - emitCdf_.begin()));
+    auto tent = [](double u) { return u < 0.5 ? std::sqrt(2 * u) - 1 : 1 - std::sqrt(2 * (1 - u)); };
+    const auto& c = emitVoxels_[i];
+    const Vec3 q(c[0] + tent(u1), c[1] + tent(u2), c[2] + tent(u3));
+    const openvdb::Coord base(int(std::floor(q.x)), int(std::floor(q.y)), int(std::floor(q.z)));
+    double pdf = 0;
+    for (int k = 0; k < 8; ++k) {
+      const openvdb::Coord v = base.offsetBy(k & 1, (k >> 1) & 1, (k >> 2) & 1);
+      const double b = (1 - std::abs(q.x - v.x())) * (1 - std::abs(q.y - v.y())) * (1 - std::abs(q.z - v.z()));
+      if (b > 0) pdf += b * double(ts->emissionPdf->getValue(v));
+    }
+    pdf /= voxelVolume_;
+    if (!(pdf > 0)) return false;
+    const Vec3 y = indexToWorld_.point(q);
+    const double time = ts->time;
+    ts->time = 0;
+    *flux = emission(y, ts) * (4 * kPi / pdf);
+    ts->time = time;
+    *x = moving_ && time != 0 ? indexToWorld_.point(q + (q - lookupPoint(y, ts))) : y;
+    return !flux->isBlack();
+  }
+
   double majorantAt(const Vec3& p, MediumThreadState* mts) const override {
     if (empty_) return 0;
     const Vec3 q = worldToIndex_.point(p);

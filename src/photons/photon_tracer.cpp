@@ -147,6 +147,9 @@ struct Pass {
   const std::vector<BoundingSphere>* exclude = nullptr;  // main: the media pass's stratum
   std::array<bool, kNumMaps> store{};   // maps this pass contributes to
   std::array<bool, kNumMaps> driver{};  // the pass ends when these are full (or at the cap)
+  // Main pass, format 1.1: probability that an emission leaves an emissive
+  // medium rather than a light (the media's share of the emitted power).
+  double mediaEmitProb = 0;
 };
 
 // Traces emission e of pass `pass`; appends what it stores to `out`. The
@@ -165,18 +168,38 @@ void tracePath(const Scene& scene, const PhotonTraceSettings& s, const Pass& pas
   else if (cam.shutterOpen != 0)
     scene.media.setTime(mctx, cam.shutterOpen);
   PhotonRay pr;
-  if (pass.targets) {
+  bool fromMedium = false;
+  if (pass.mediaEmitProb > 0 && rng.uniform() < pass.mediaEmitProb) {
+    // Emissive media emit photons too: a point x from the medium's sampler
+    // with flux 4 pi eps(x) / pdf(x), isotropic direction (flux already per
+    // 4 pi sr), divided by the probability of choosing the media.
+    const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform(), u4 = rng.uniform();
+    Vec3 x;
+    if (!scene.media.sampleEmittedPhoton(u0, u1, u2, u3, u4, mctx, &x, &pr.flux)) return;
+    pr.flux *= 1.0 / pass.mediaEmitProb;
+    pr.ray = Ray{x, sampleUniformSphere(rng.uniform(), rng.uniform())};
+    pr.light = -1;
+    fromMedium = true;
+  } else if (pass.targets) {
     if (!emitTargetedPhoton(scene, *pass.targets, rng, &pr)) return;
   } else {
     const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform(), u4 = rng.uniform();
     if (!scene.lights->emitPhoton(u0, u1, u2, u3, u4, &pr)) return;
     if (pass.exclude && hitsAny(*pass.exclude, pr.ray)) return;  // the media pass's emission
+    if (pass.mediaEmitProb > 0) pr.flux *= 1.0 / (1 - pass.mediaEmitProb);
   }
   const int hero = int(rng.uniformInt(3));
   RGB flux = pr.flux;
   SpectralMIS spectral;
   Ray ray = pr.ray;
-  bool diffuseOrVolume = false, specular = false;
+  // Light leaving an emissive medium is seen by the camera's marcher (and by
+  // final-gather rays) directly, so a medium's photons store only scattered
+  // light: their first volume event goes to the global volume map (which the
+  // marcher reads as in-scattering; the explicit direct estimate sees only
+  // the lights), and their first surface hit to the direct map where final
+  // gathering reads it at gather hits, or, without final gathering (no
+  // direct map), to the indirect map the camera hit reads.
+  bool diffuseOrVolume = fromMedium && s.budget[kDirect] == 0, specular = false;
   int depth = 0;
   const bool wantVolume = pass.store[kVolume], wantVolCaustic = pass.store[kVolumeCaustic],
              wantVolDirect = pass.store[kVolumeDirect];
@@ -206,7 +229,7 @@ void tracePath(const Scene& scene, const PhotonTraceSettings& s, const Pass& pas
         if (!diffuseOrVolume && specular) {
           if (wantVolCaustic) out.push_back({kVolumeCaustic, makePhoton(p, vflux, ray.d, ss.luminance())});
         } else if (!diffuseOrVolume) {
-          if (s.volumeDirectInGlobal && wantVolume) out.push_back({kVolume, makePhoton(p, vflux, ray.d, ss.luminance())});
+          if ((s.volumeDirectInGlobal || fromMedium) && wantVolume) out.push_back({kVolume, makePhoton(p, vflux, ray.d, ss.luminance())});
           else if (wantVolDirect) out.push_back({kVolumeDirect, makePhoton(p, vflux, ray.d, ss.luminance())});
         } else if (wantVolume) {
           out.push_back({kVolume, makePhoton(p, vflux, ray.d, ss.luminance())});
@@ -353,16 +376,23 @@ std::vector<BoundingSphere> mediaTargets(const Scene& scene) {
 PhotonTraceResult tracePhotons(const Scene& scene, const PhotonTraceSettings& s, int threads) {
   const auto t0 = std::chrono::steady_clock::now();
   PhotonTraceResult res;
-  if (scene.lights->empty()) return res;
+  const bool hasLights = !scene.lights->empty();
+  const double mediaPower = scene.media.emissionPower();
+  if (!hasLights && !(mediaPower > 0)) return res;
   std::vector<BoundingSphere> specular;
-  for (size_t i = 0; i < scene.desc.shapes.size() && s.targetCaustics; ++i)
+  // The targeted passes aim the lights' emission; with no light they have nothing to emit.
+  for (size_t i = 0; i < scene.desc.shapes.size() && s.targetCaustics && hasLights; ++i)
     if (isSpecular(scene.material(scene.desc.shapes[i].material))) specular.push_back(scene.geometry->shapeBounds(i));
   const bool volumeMaps = s.budget[kVolume] > 0 || s.budget[kVolumeDirect] > 0;
-  const std::vector<BoundingSphere> media = s.targetMedia && volumeMaps ? mediaTargets(scene) : std::vector<BoundingSphere>{};
+  const std::vector<BoundingSphere> media = s.targetMedia && volumeMaps && hasLights ? mediaTargets(scene) : std::vector<BoundingSphere>{};
   const bool surfaceMaps = s.budget[kDirect] > 0 || s.budget[kIndirect] > 0;
 
   Pass main, mediaPass, caustic;
   for (int k = 0; k < kNumMaps; ++k) main.store[k] = main.driver[k] = s.budget[k] > 0;
+  if (mediaPower > 0) {
+    const double lightPower = hasLights ? scene.lights->totalPower().luminance() : 0.0;
+    main.mediaEmitProb = mediaPower / (mediaPower + lightPower);
+  }
   if (!specular.empty()) {  // the caustic pass owns the caustic maps
     caustic.kind = Pass::kCaustic;
     caustic.targets = &specular;

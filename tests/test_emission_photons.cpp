@@ -97,7 +97,7 @@ std::string floorScene(const std::string& integrator, bool smoke, int spp) {
       R"([{"type": "vdb", "file": "slab.vdb", "sigma_a": 0, "sigma_s": 0, "emission": {"grid": "density", "scale": 3, "color": [1, 0.5, 0.25]}})";
   if (smoke) media += R"(, {"type": "vdb", "file": "smoke.vdb", "sigma_a": 0.5, "sigma_s": 4})";
   media += "]";
-  return std::string(R"({"camera": {"position": [0, 0.5, 2.5], "look_at": [0, 0, 0], "fov": )") + (smoke ? "40" : "0.5") +
+  return std::string(R"({"camera": {"position": [0, 0.5, 2.5], "look_at": [0, 0, 0], "fov": )") + (smoke ? "40" : "30") +
          R"(, "resolution": [16, 12]}, )" + kFloor + R"(, "media": )" + media +
          R"(, "render": {"integrator": ")" + integrator + R"(", "spp": )" + std::to_string(spp) +
          // The marcher's midpoint rule on the slab's ramps (0.2 by default here) is 10% off on gather rays.
@@ -123,38 +123,19 @@ ImageStats renderStats(const std::string& json, const std::string& dir) {
 }  // namespace
 
 // The floor under the slab, no light at all: before emissive media emitted
-// photons the photon integrator rendered it black. Against the quadrature of
-// the irradiance E = integral eps cos / r^2 dV (L = albedo / pi E, the
-// narrow camera sees a patch where E is flat to 0.1%). Loose: see the known issue below.
-TEST(EmissionPhotons, SlabLightsFloorPhotonMatchesQuadrature) {
+// photons the photon integrator rendered it black. A 30 degree view of the
+// floor (many kernel radii: a narrow view is one density estimate, whose
+// noise at k = 64 is ~12%) against the path tracer, which matches the
+// quadrature irradiance (EmissionRender.EmittingSlabLightsADiffuseFloor).
+TEST(EmissionPhotons, SlabLightsFloorPhotonMatchesPath) {
   const std::string dir = writeFloorGrids();
-  const SceneDesc desc = parseSceneText(floorScene("photon", false, 4), "test.json", dir);
-  auto scene = buildScene(desc);
-  auto ctx = scene->media.makeContext();
-  const double h = 0.0125;
-  double E = 0;
-  for (double x = -1.05 + 0.5 * h; x < 1.05; x += h)
-    for (double z = -1.05 + 0.5 * h; z < 1.05; z += h)
-      for (double y = 0.95 + 0.5 * h; y < 1.2; y += h) {
-        const double eps = scene->media.emission(Vec3(x, y, z), *ctx).r;
-        if (eps <= 0) continue;
-        const double r2 = x * x + y * y + z * z;
-        E += eps * (y / std::sqrt(r2)) / r2 * h * h * h;
-      }
-  ASSERT_GT(E, 0.1);
-  const ImageStats s = renderStats(floorScene(getenv("PATHI") ? "path" : "photon", false, getenv("PATHI") ? 512 : 4), dir);
-  const RGB color(1, 0.5, 0.25);
-  for (int c = 0; c < 3; ++c) {
-    const double expect = 0.8 / kPi * E * color[c];
-    // KNOWN ISSUE, unexplained: photon is 11% above the quadrature here
-    // (0.329 vs 0.2955; path gives 0.2955), and final gathering, which sees
-    // the slab only through the marcher's emission and no photon, is 10% above
-    // too (0.327), so the bias may lie outside the photon emission. The
-    // tolerance is that bias plus margin; without photon emission the floor is
-    // black and this fails. See docs/status.md.
-    EXPECT_NEAR(s.mean[c] / expect, 1.0, 0.15 + 4 * s.stderr_[c] / expect) << "channel " << c;
-  }
-  std::printf("photon floor under emitting slab: mean %.5f expect %.5f\n", s.mean[0], 0.8 / kPi * E);
+  const ImageStats p = renderStats(floorScene("path", false, 256), dir);
+  const ImageStats q = renderStats(floorScene("photon", false, 4), dir);
+  for (int c = 0; c < 3; ++c)
+    // Fixed tolerance: the images' stderr is mostly the floor's variation
+    // over pixels, not noise (path's noise in the mean is ~0.5% here).
+    EXPECT_NEAR(q.mean[c] / p.mean[c], 1.0, 0.03) << "channel " << c;
+  std::printf("floor under slab: path mean %.5f (stderr %.5f), photon mean %.5f\n", p.mean[0], p.stderr_[0], q.mean[0]);
 }
 
 // The slab beside a scattering smoke box, the camera seeing floor, smoke and
@@ -166,6 +147,6 @@ TEST(EmissionPhotons, SlabAndSmokePhotonMatchesPath) {
   const ImageStats p = renderStats(floorScene("path", true, 256), dir);
   const ImageStats q = renderStats(floorScene("photon", true, 4), dir);
   for (int c = 0; c < 3; ++c)
-    EXPECT_NEAR(q.mean[c] / p.mean[c], 1.0, 0.04 + 4 * p.stderr_[c] / p.mean[c]) << "channel " << c;
+    EXPECT_NEAR(q.mean[c] / p.mean[c], 1.0, 0.04) << "channel " << c;  // fixed, as above
   std::printf("slab + smoke: path mean %.5f (stderr %.5f), photon mean %.5f\n", p.mean[0], p.stderr_[0], q.mean[0]);
 }

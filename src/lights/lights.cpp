@@ -179,26 +179,31 @@ RGB Lights::quadEmission(int li, const Vec3& d) const {
   return dot(cross(l.u, l.v), d) < 0 ? l.radiance : RGB(0.0);
 }
 
-double Lights::quadPdf(int li, const Vec3& p, const Vec3& q) const {
-  const LightDesc& l = lights_[li];
+namespace {
+// Area-to-solid-angle terms of a point q on quad light l seen from p:
+// *d2 = |q - p|^2, *denom = cos(theta_l) x area; false when q faces away.
+bool quadSolidAngleTerms(const LightDesc& l, const Vec3& p, const Vec3& q, double* d2, double* denom) {
   const Vec3 nc = cross(l.u, l.v);
   const double area = length(nc);
   const Vec3 d = q - p;
-  const double d2 = length2(d);
-  const double cosL = -dot(nc / area, d / std::sqrt(d2));
-  if (cosL <= 0) return 0;
-  return prob_[li] * d2 / (cosL * area);
+  *d2 = length2(d);
+  const double cosL = -dot(nc / area, d / std::sqrt(*d2));
+  if (cosL <= 0) return false;
+  *denom = cosL * area;
+  return true;
+}
+}  // namespace
+
+double Lights::quadPdf(int li, const Vec3& p, const Vec3& q) const {
+  double d2, denom;
+  if (!quadSolidAngleTerms(lights_[li], p, q, &d2, &denom)) return 0;
+  return prob_[li] * d2 / denom;
 }
 
 double Lights::quadSolidAnglePdf(int li, const Vec3& p, const Vec3& q) const {
-  const LightDesc& l = lights_[li];
-  const Vec3 nc = cross(l.u, l.v);
-  const double area = length(nc);
-  const Vec3 d = q - p;
-  const double d2 = length2(d);
-  const double cosL = -dot(nc / area, d / std::sqrt(d2));
-  if (cosL <= 0) return 0;
-  return d2 / (cosL * area);
+  double d2, denom;
+  if (!quadSolidAngleTerms(lights_[li], p, q, &d2, &denom)) return 0;
+  return d2 / denom;
 }
 
 double Lights::environmentPdf() const {

@@ -2,12 +2,17 @@
 
     murk sweep SCENE.json [--config sweep.json] [-o OUTDIR] [--seeds N] [--threads N]
                [--reference REF.exr] [--ref-spp N] [--set KEY=VALUE ...]
+               [--time 1,2,4,...,120] [--families NAME,...] [--time-axis wall|cpu]
     python -m murk.sweep ...        (the same)
 
 Each family of the config (a method and its settings) is rendered at each
 step of its budget ladder, once per seed, each run a separate ``murk render``
 process (so wall time and peak memory are real), and compared with a
-converged ``murk reference`` (cached). Writes OUTDIR/runs.csv, runs.json,
+converged ``murk reference`` (cached). ``--time`` points replace every
+family's ladder by a time budget ladder (``render.time_limit``): the photon
+integrator runs more progressive passes, the path tracer more rounds of
+samples, and the report gives the times where the families' error curves
+cross. Writes OUTDIR/runs.csv, runs.json,
 summary.csv, the charts (PNG) and report.html. The config format is in
 docs/sweep.md; scenes/sweeps/default.json is used without --config.
 """
@@ -42,7 +47,7 @@ RUN_COLUMNS = [
     "nonfinite_pixels", "nan_samples", "render_s", "load_s", "preprocess_s",
     "stat:photons.trace_seconds", "stat:photons.build_seconds", "stat:photons.memory_bytes", "stat:photons.emitted",
     "stat:march_steps_mean", "stat:march_steps_max", "stat:photon_lookups", "stat:photons_per_lookup",
-    "stat:samples_per_second", "tracking_steps_per_flight", "rays_per_sample", "overrides", "exr",
+    "stat:samples_per_second", "stat:passes", "stat:passes_discarded", "tracking_steps_per_flight", "rays_per_sample", "overrides", "exr",
 ]
 SUMMARY_COLUMNS = ["family", "group", "step", "budget_key", "budget", "runs", "wall_s", "wall_s_min", "wall_s_max",
                    "cpu_s", "peak_rss_mb"] + [f"{m}{s}" for m in METRICS for s in ("", "_sd", "_min", "_max")]
@@ -116,6 +121,98 @@ def load_config(path: str) -> Dict[str, Any]:
                 path, "equal_time.families", "a non-empty list of family names", et["families"])
     cfg["_file"] = path
     return cfg
+
+
+TIME_KEY = "render.time_limit"
+
+
+def parse_time_points(text: str) -> List[float]:
+    """``--time 1,2,4`` -> [1.0, 2.0, 4.0]: seconds > 0, increasing."""
+    try:
+        pts = [float(t) for t in text.split(",") if t.strip()]
+    except ValueError:
+        raise ConfigError(f"--time {text!r}: expected comma-separated seconds such as 1,2,4,8 (or wall / cpu for the "
+                          "charts' time axis, now --time-axis)") from None
+    if not pts or any(not math.isfinite(t) or t <= 0 for t in pts) or pts != sorted(set(pts)):
+        raise ConfigError(f"--time {text!r}: the points must be increasing numbers of seconds > 0")
+    return pts
+
+
+def apply_time_ladder(cfg: Dict[str, Any], points: Sequence[float], families: Optional[Sequence[str]] = None) -> None:
+    """Every family (or the named ones) gets the ladder {render.time_limit: points} in place of its own; a
+    family's budget keys (photon counts, spp) go back to murk's defaults or the family's "set", which
+    then apply per progressive pass (photon) or per round of samples (path)."""
+    select_families(cfg, families)
+    for fam in cfg["families"]:
+        fam["ladder"] = {TIME_KEY: list(points)}
+        fam["set"].pop(TIME_KEY, None)
+    cfg["set"].pop(TIME_KEY, None)
+
+
+def select_families(cfg: Dict[str, Any], families: Optional[Sequence[str]]) -> None:
+    if not families:
+        return
+    names = [f["name"] for f in cfg["families"]]
+    unknown = [f for f in families if f not in names]
+    if unknown:
+        raise ConfigError(f"{cfg['_file']}: --families: no family named {', '.join(map(repr, unknown))} "
+                          f"(the config has {', '.join(map(repr, names))})")
+    cfg["families"] = [f for f in cfg["families"] if f["name"] in families]
+    cfg["baselines"] = [b for b in cfg["baselines"] if b in families]
+    et = cfg.get("equal_time", {})
+    if et.get("families"):
+        et["families"] = [f for f in et["families"] if f in families] or None
+        if et["families"] is None:
+            et.pop("families")
+
+
+def crossovers(summary: List[Dict[str, Any]], a: str, b: str, tkey: str, metric: str) -> List[Dict[str, Any]]:
+    """Times where family a's error curve crosses family b's: log-log interpolation of both mean curves over
+    the time range they share. Each crossing says which family leads after it."""
+    def curve(f):
+        rows = sorted((s for s in summary if s["family"] == f and s.get(metric) and s.get(tkey)), key=lambda s: s[tkey])
+        return np.log([r[tkey] for r in rows]), np.log([r[metric] for r in rows])
+    (ta, ea), (tb, eb) = curve(a), curve(b)
+    if len(ta) < 2 or len(tb) < 2:
+        return []
+    lo, hi = max(ta[0], tb[0]), min(ta[-1], tb[-1])
+    if lo >= hi:
+        return []
+    t = np.unique(np.concatenate([ta[(ta >= lo) & (ta <= hi)], tb[(tb >= lo) & (tb <= hi)], [lo, hi]]))
+    d = np.interp(t, ta, ea) - np.interp(t, tb, eb)
+    out = []
+    for i in range(len(t) - 1):
+        if d[i] == 0 or d[i] * d[i + 1] < 0:
+            x = t[i] if d[i] == 0 else t[i] + (t[i + 1] - t[i]) * d[i] / (d[i] - d[i + 1])
+            after = a if d[i + 1] < 0 else b
+            out.append({"a": a, "b": b, "time_s": float(np.exp(x)), "leads_after": after})
+    return out
+
+
+def crossover_table(summary: List[Dict[str, Any]], cfg: Dict[str, Any]) -> List[Dict[str, Any]]:
+    """Every other family against each baseline (or the first family): where the error curves cross, and who
+    leads over the shared time range."""
+    tkey = TIME_AXES[cfg["time"]][0]
+    metric = cfg["metric"]
+    fams = list(dict.fromkeys(s["family"] for s in summary))
+    bases = [b for b in cfg.get("baselines", []) if b in fams] or fams[:1]
+    rows = []
+    for base in bases:
+        for f in fams:
+            if f == base:
+                continue
+            xs = crossovers(summary, f, base, tkey, metric)
+            ra = [s for s in summary if s["family"] == f and s.get(metric)]
+            rb = [s for s in summary if s["family"] == base and s.get(metric)]
+            if not ra or not rb:
+                continue
+            last_a, last_b = max(ra, key=lambda s: s[tkey]), max(rb, key=lambda s: s[tkey])
+            rows.append({"family": f, "baseline": base,
+                         "crossings": "; ".join(f"{x['time_s']:.3g} s (then {x['leads_after']} leads)" for x in xs)
+                         or "none in the shared time range",
+                         "first_ratio": (min(ra, key=lambda s: s[tkey])[metric] / min(rb, key=lambda s: s[tkey])[metric]),
+                         "last_ratio": last_a[metric] / last_b[metric]})
+    return rows
 
 
 def default_config_path() -> str:
@@ -373,6 +470,16 @@ def write_report(outdir: pathlib.Path, scene: str, cfg: Dict[str, Any], runs, su
     body.append(rp.table(summary, cols))
     if equal_time_s:
         body.append(f"<p>Equal-time budget: {equal_time_s:.2f} s.</p>")
+    xo = crossover_table(summary, cfg)
+    if xo:
+        body.append("<h2>Crossovers</h2>")
+        body.append(f"<p class=\"note\">Where each family's mean {rp.esc(metric)} curve crosses the baseline's against "
+                    f"{TIME_AXES[cfg['time']][2]} (log-log interpolation over the times both cover); the ratios are "
+                    "family / baseline error at each curve's cheapest and dearest point (below 1: the family is "
+                    "ahead).</p>")
+        body.append(rp.table(xo, [("family", "family", True), ("baseline", "baseline", True),
+                                  ("crossings", "crossings", True), ("first_ratio", "error ratio, cheapest"),
+                                  ("last_ratio", "error ratio, dearest")]))
     body.append("<h2>All runs</h2><details><summary>each run with its header statistics</summary>")
     rcols = [("run_id", "run", True), ("wall_s", "wall s"), ("cpu_s", "CPU s"), ("load_1min", "load"),
              ("peak_rss_mb", "peak MB"), ("rmse", "rmse"),
@@ -479,7 +586,11 @@ def write_outputs(outdir: pathlib.Path, cfg: Dict[str, Any], meta: Dict[str, Any
     if picks:
         chart_equal_time(picks, secs, ref_file, metric, outdir / "equal_time.png", TIME_AXES[cfg["time"]][0])
         charts.append(("equal_time.png", "images at equal time with their error heatmaps"))
-    result = {**meta, "equal_time_s": secs, "runs": runs, "summary": [_row(s) for s in summary]}
+    xo = crossover_table(summary, cfg) if summary else []
+    for x in xo:
+        log(f"{x['family']} vs {x['baseline']}: crossings {x['crossings']}; error ratio {x['first_ratio']:.3g} "
+            f"(cheapest) -> {x['last_ratio']:.3g} (dearest)")
+    result = {**meta, "equal_time_s": secs, "runs": runs, "summary": [_row(s) for s in summary], "crossovers": xo}
     atomic_write_json(outdir / "runs.json", result)
     write_report(outdir, meta["scene"], cfg, runs, summary, meta["reference"], meta["machine"], charts,
                  meta["seeds"], meta["set"], secs)
@@ -518,7 +629,7 @@ def replot(outdir: pathlib.Path, log, config: Optional[str] = None, time_axis: O
     if cfg["time"] == "cpu" and any(r.get("wall_s") is not None and r.get("cpu_s") is None for r in meta["runs"]):
         raise RunError(f"{outdir / 'runs.json'}: these runs have no CPU times; replot with \"time\": \"wall\"")
     runs = meta.pop("runs")
-    for k in ("summary", "equal_time_s"):
+    for k in ("summary", "equal_time_s", "crossovers"):
         meta.pop(k, None)
     return write_outputs(outdir, cfg, meta, runs, meta["ref_file"], log)
 
@@ -539,22 +650,40 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--replot", action="store_true",
                     help="only redraw the charts and report.html of OUTDIR from its runs.json (with --config: "
                          "that config's metric, baselines and equal_time)")
-    ap.add_argument("--time", choices=["wall", "cpu"], help="the charts' time axis (overrides the config's \"time\")")
+    ap.add_argument("--time", metavar="S1,S2,...",
+                    help="time-budgeted ladders: every family (or those of --families) renders with "
+                         "render.time_limit at each of these seconds, e.g. 1,2,4,8,15,30,60,120 (\"wall\" or "
+                         "\"cpu\" here still set the charts' time axis, as --time-axis does)")
+    ap.add_argument("--time-axis", choices=["wall", "cpu"],
+                    help="the charts' time axis (overrides the config's \"time\")")
+    ap.add_argument("--families", metavar="NAME,...", help="only these families of the config (comma-separated)")
     ap.add_argument("-q", "--quiet", action="store_true")
     a = ap.parse_args(argv)
     if a.seeds is not None and a.seeds < 1:
         ap.error("--seeds must be >= 1")
     if a.threads is not None and a.threads < 1:
         ap.error("--threads must be >= 1")
+    axis, points = a.time_axis, None
+    families = [f.strip() for f in a.families.split(",") if f.strip()] if a.families else None
     try:
+        if a.time in ("wall", "cpu"):
+            axis = axis or a.time
+        elif a.time is not None:
+            points = parse_time_points(a.time)
         if a.replot:
+            if points or families:
+                ap.error("--replot redraws measured runs: --time points and --families do not apply")
             out = pathlib.Path(a.output or pathlib.Path("out") / f"sweep-{pathlib.Path(a.scene).stem}")
             replot(out, (lambda *x: None) if a.quiet else (lambda *x: print("murk sweep:", *x, file=sys.stderr)),
-                   a.config, a.time)
+                   a.config, axis)
             return 0
         cfg = load_config(a.config or default_config_path())
-        if a.time:
-            cfg["time"] = a.time
+        if points:
+            apply_time_ladder(cfg, points, families)
+        else:
+            select_families(cfg, families)
+        if axis:
+            cfg["time"] = axis
         out = pathlib.Path(a.output or pathlib.Path("out") / f"sweep-{pathlib.Path(a.scene).stem}")
         if not os.path.isfile(a.scene):
             raise RunError(f"{a.scene}: cannot open scene file")

@@ -201,3 +201,78 @@ def test_compare_size_mismatch_is_an_error(murk_bin, images):
     r = subprocess.run([murk_bin, "compare", str(images["small"]), str(images["ref"])], capture_output=True,
                        text=True, env=env())
     assert r.returncode == 1 and "sizes differ" in r.stderr and "small.exr" in r.stderr
+
+
+# --------------------------------------------------------------------------
+# Time-budgeted ladders (--time points) and crossovers
+
+
+def _load_sweep_module():
+    from murk import sweep as sw
+    return sw
+
+
+def test_crossovers_of_known_curves():
+    sw = _load_sweep_module()
+    # a: error 1/t^0.5 (slow start, keeps falling); b: flat at 0.2 after 1 s. log-log lines cross at t = 25.
+    ts = [1, 4, 16, 64]
+    summary = [{"family": "a", "step": i, "wall_s": t, "relmse": 1 / math.sqrt(t)} for i, t in enumerate(ts)]
+    summary += [{"family": "b", "step": i, "wall_s": t, "relmse": 0.2} for i, t in enumerate(ts)]
+    xs = sw.crossovers(summary, "a", "b", "wall_s", "relmse")
+    assert len(xs) == 1 and xs[0]["leads_after"] == "a"
+    assert xs[0]["time_s"] == pytest.approx(25.0, rel=1e-9)
+    # No crossing where one curve stays below the other; none where the time ranges do not overlap.
+    below = [{"family": "c", "step": i, "wall_s": t, "relmse": 0.01} for i, t in enumerate(ts)]
+    assert sw.crossovers(summary + below, "c", "b", "wall_s", "relmse") == []
+    late = [{"family": "d", "step": i, "wall_s": 100 + t, "relmse": 0.5} for i, t in enumerate(ts)]
+    assert sw.crossovers(summary + late, "d", "b", "wall_s", "relmse") == []
+    cfg = {"time": "wall", "metric": "relmse", "baselines": ["b"]}
+    rows = sw.crossover_table(summary, cfg)
+    assert rows[0]["family"] == "a" and "25 s (then a leads)" in rows[0]["crossings"]
+    assert rows[0]["first_ratio"] == pytest.approx(5.0) and rows[0]["last_ratio"] == pytest.approx(0.625)
+
+
+def test_time_points_are_checked():
+    sw = _load_sweep_module()
+    assert sw.parse_time_points("1,2,4.5") == [1.0, 2.0, 4.5]
+    for bad in ("0,1", "2,1", "1,1", "x", "", "-1", "inf"):
+        with pytest.raises(sw.ConfigError):
+            sw.parse_time_points(bad)
+
+
+@pytest.mark.slow
+def test_time_ladder_sweep(murk_bin, tmp_path):
+    """--time points replace each family's ladder by render.time_limit; photon runs more passes with more time."""
+    scene = tmp_path / "tiny.json"
+    scene.write_text(json.dumps(TINY))
+    out = tmp_path / "out"
+    r = subprocess.run([murk_bin, "sweep", str(scene), "--config", str(QUICK), "-o", str(out), "--cache",
+                        str(tmp_path / "cache"), "--ref-spp", "64", "--time", "0.5,4", "--families", "path,photon",
+                        # small passes, so the larger budget holds several even on a loaded machine
+                        "--set", "render.photons.volume=4000", "--set", "render.photons.indirect=2000",
+                        "--set", "render.photons.direct=1000",
+                        "--time-axis", "cpu", "-q"], capture_output=True, text=True, env=env(), timeout=300)
+    assert r.returncode == 0, r.stderr
+    rows = read_csv(out / "runs.csv")
+    assert sorted({x["family"] for x in rows}) == ["path", "photon"] and len(rows) == 4
+    for x in rows:
+        assert x["budget_key"] == "render.time_limit" and not x["error"]
+        assert "render.time_limit=" in x["overrides"]
+    # The photon integrator runs whole passes until the budget: more passes at 3 s than at 0.5 s.
+    ph = sorted((x for x in rows if x["family"] == "photon"), key=lambda x: float(x["budget"]))
+    assert int(ph[1]["stat:passes"]) > int(ph[0]["stat:passes"]) >= 1
+    res = json.loads((out / "runs.json").read_text())
+    assert "crossovers" in res and res["crossovers"] and res["crossovers"][0]["baseline"] in ("path", "photon")
+    assert "Crossovers" in (out / "report.html").read_text()
+
+
+def test_time_ladder_cli_errors(murk_bin, tmp_path):
+    scene = tmp_path / "tiny.json"
+    scene.write_text(json.dumps(TINY))
+    r = subprocess.run([murk_bin, "sweep", str(scene), "--config", str(QUICK), "-o", str(tmp_path / "o"),
+                        "--time", "2,1"], capture_output=True, text=True, env=env(), timeout=60)
+    assert r.returncode == 1 and "--time" in r.stderr and "increasing" in r.stderr
+    r = subprocess.run([murk_bin, "sweep", str(scene), "--config", str(QUICK), "-o", str(tmp_path / "o"),
+                        "--time", "1", "--families", "path,nope"], capture_output=True, text=True, env=env(), timeout=60)
+    assert r.returncode == 1 and "'nope'" in r.stderr and str(QUICK) in r.stderr
+    assert not (tmp_path / "o" / "runs.csv").exists()

@@ -262,17 +262,16 @@ def trimmed_relmse(a: np.ndarray, b: np.ndarray) -> float:
 
 def reference(scene: os.PathLike, overrides: Sequence[str], *, spp: int, threads: int, output: os.PathLike,
               cache: Optional[str] = None) -> Dict[str, Any]:
-    """``murk reference`` (cached): returns its JSON (reference, cached, spp, noise_rmse) plus wall_s."""
-    cmd = [murk_bin(), "reference", str(scene), "--spp", str(spp), "--threads", str(threads), "-o", str(output), "-q"]
-    if cache:
-        cmd += ["--cache", cache]
-    for s in overrides:
-        cmd += ["--set", s]
+    """``murk reference`` (cached), in this process through murk.reference: returns its dict (reference, cached,
+    spp, noise_rmse) plus wall_s."""
+    from ._murk import Error, reference as _reference
+
     t0 = time.perf_counter()
-    r = subprocess.run(cmd, capture_output=True, text=True)
-    if r.returncode != 0:
-        raise RunError(f"murk reference {scene} failed: {r.stderr.strip()}")
-    info = json.loads(r.stdout.strip().splitlines()[-1])
+    try:
+        info = _reference(str(scene), spp=spp, overrides=list(overrides), threads=threads, cache=cache or "",
+                          output=str(output))
+    except Error as e:
+        raise RunError(f"murk reference {scene} failed: {e}") from None
     info["wall_s"] = time.perf_counter() - t0
     return info
 

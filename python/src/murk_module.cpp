@@ -27,6 +27,7 @@
 #include "integrators/integrator.h"
 #include "media/vdb_medium.h"
 #include "render/metadata.h"
+#include "render/reference.h"
 #include "render/renderer.h"
 #include "render/scene.h"
 #include "scene/scene_desc.h"
@@ -617,6 +618,44 @@ appears atomically. Raises murk.Error / RuntimeError on I/O failure.
 )doc");
 }
 
+py::dict doReference(const std::string& scene, long long spp, const std::vector<std::string>& overrides, int threads,
+                     const std::string& cache, const std::string& output, bool progress) {
+  ReferenceOptions opt;
+  opt.spp = spp;
+  opt.threads = threads;
+  opt.cacheDir = cache;
+  opt.output = output;
+  opt.progress = progress;
+  ReferenceResult r;
+  {
+    py::gil_scoped_release nogil;
+    r = renderReference(scene, overrides, opt);
+  }
+  py::dict d;
+  d["reference"] = r.path;
+  d["cache_file"] = r.cached;
+  d["cached"] = r.hit;
+  d["spp"] = r.spp;
+  d["noise_rmse"] = r.noiseRmse;
+  return d;
+}
+
+void exportReference(py::module_& m) {
+  m.def("reference", &doReference, py::arg("scene"), py::arg("spp") = 1024,
+        py::arg("overrides") = std::vector<std::string>{}, py::arg("threads") = 0, py::arg("cache") = "",
+        py::arg("output") = "", py::arg("progress") = false, R"doc(
+A converged path-traced reference of a scene file, as `murk reference` makes it
+(in this process, no subprocess): two independent halves of spp / 2 samples
+(seeds 2s+1, 2s+2) averaged, with noise_rmse = RMS of (A - B) / 2, the
+average's standard error. Cached in cache (default ~/.cache/murk/references)
+by the effective scene, spp and murk's version. overrides: "KEY=VALUE" as
+--set. output: also write the EXR there. Returns a dict: reference (output, or
+the cache file), cache_file, cached (it was already there), spp, noise_rmse.
+Raises murk.Error naming the scene file and the place. Not interruptible
+from Python while it renders.
+)doc");
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_murk, m) {
@@ -628,4 +667,5 @@ PYBIND11_MODULE(_murk, m) {
   exportRender(m);
   exportImage(m);
   exportVdb(m);
+  exportReference(m);
 }

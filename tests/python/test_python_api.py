@@ -350,3 +350,37 @@ def test_read_vdb_round_trips_write_vdb(tmp_path):
     np.testing.assert_allclose(np.diag(m)[:3], [0.5, 0.5, 0.5])
     with pytest.raises(murk.Error, match="density"):
         murk.read_vdb(str(path), "nope")
+
+
+def test_reference_in_process_matches_cli(murk_bin, tmp_path):
+    """murk.reference renders in this process what `murk reference` renders, and shares its cache."""
+    import json as _json
+    import subprocess as _sp
+
+    import murk
+
+    scene = tmp_path / "s.json"
+    scene.write_text(_json.dumps({
+        "camera": {"position": [0, 0, 4], "look_at": [0, 0, 0], "fov": 40, "resolution": [12, 9]},
+        "lights": [{"type": "environment", "radiance": 1.0}],
+        "media": [{"type": "homogeneous", "min": [-1, -1, -1], "max": [1, 1, 1], "sigma_s": 1.0, "sigma_a": 0.2}],
+        "render": {"integrator": "photon"}}))
+    cache = tmp_path / "cache"
+    a = murk.reference(str(scene), spp=8, overrides=["render.max_depth=4"], cache=str(cache),
+                       output=str(tmp_path / "a.exr"))
+    assert a["cached"] is False and a["spp"] == 8 and a["noise_rmse"] > 0
+    assert a["reference"] == str(tmp_path / "a.exr") and a["cache_file"].startswith(str(cache))
+    r = _sp.run([murk_bin, "reference", str(scene), "--spp", "8", "--set", "render.max_depth=4", "--cache", str(cache),
+                 "-o", str(tmp_path / "b.exr"), "-q"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    info = _json.loads(r.stdout)
+    assert info["cached"] is True and info["noise_rmse"] == pytest.approx(a["noise_rmse"], rel=1e-6)
+    ia, ib = murk.read_exr(str(tmp_path / "a.exr"))[0], murk.read_exr(str(tmp_path / "b.exr"))[0]
+    assert (ia == ib).all()
+    # A different spp is another cache entry; errors name the scene file.
+    b = murk.reference(str(scene), spp=4, cache=str(cache))
+    assert b["cached"] is False and b["cache_file"] != a["cache_file"]
+    with pytest.raises(murk.Error, match="spp"):
+        murk.reference(str(scene), spp=1, cache=str(cache))
+    with pytest.raises(murk.Error, match="nope.json"):
+        murk.reference(str(tmp_path / "nope.json"), spp=4, cache=str(cache))

@@ -32,6 +32,7 @@
 #include "media/vdb_medium.h"
 #include "render/metadata.h"
 #include "render/interrupt.h"
+#include "render/reference.h"
 #include "render/renderer.h"
 #include "render/scene.h"
 #include "scene/frames.h"
@@ -599,60 +600,15 @@ int cmdReference(const std::vector<std::string>& args) {
     else throw UsageError("unexpected argument \"" + a + "\"");
   }
   if (scenePath.empty()) throw UsageError("murk reference: no scene file given");
-  overrides.push_back("render.integrator=path");
-  overrides.push_back("render.spp=" + std::to_string(spp / 2));
-  SceneDesc desc = loadSceneFile(scenePath, overrides);
-  desc.render.timeLimit.reset();  // a reference is a fixed number of samples
-  desc.render.progressivePasses = 1;
-  if (cacheDir.empty()) {
-    const char* home = std::getenv("HOME");
-    cacheDir = std::string(home ? home : ".") + "/.cache/murk/references";
-  }
-  std::filesystem::create_directories(cacheDir);
-  // The key covers everything that shapes the image (the effective scene
-  // JSON holds every setting) plus the renderer's version.
-  const uint64_t key = hashValues(std::hash<std::string>{}(desc.effectiveJson), std::hash<std::string>{}(MURK_VERSION),
-                                  uint64_t(spp));
-  char name[64];
-  std::snprintf(name, sizeof name, "ref-%016llx.exr", (unsigned long long)key);
-  const std::string cached = (std::filesystem::path(cacheDir) / name).string();
-  std::map<std::string, std::string> meta;
-  Image ref;
-  bool hit = std::filesystem::exists(cached);
-  if (hit) {
-    ref = readImage(cached, &meta);
-    hit = meta.count("murk:reference_noise_rmse") > 0;
-  }
-  if (!hit) {
-    Image half[2];
-    RenderResult last;
-    for (int h = 0; h < 2; ++h) {
-      SceneDesc d = desc;
-      d.render.seed = desc.render.seed * 2 + uint64_t(h) + 1;  // independent halves
-      const auto scene = buildScene(d);
-      auto integrator = makeIntegrator(*scene);
-      RenderOptions opt;
-      opt.threads = threads;
-      opt.progress = verbosity > 0 && isatty(STDERR_FILENO);
-      last = render(*scene, *integrator, opt);
-      half[h] = last.image;
-    }
-    ref = half[0];
-    double se = 0;
-    for (size_t i = 0; i < ref.rgb.size(); ++i) {
-      se += sqr(0.5 * (double(half[0].rgb[i]) - half[1].rgb[i]));
-      ref.rgb[i] = 0.5f * (half[0].rgb[i] + half[1].rgb[i]);
-    }
-    for (size_t i = 0; i < ref.alpha.size(); ++i) ref.alpha[i] = 0.5f * (half[0].alpha[i] + half[1].alpha[i]);
-    meta = renderMetadata(desc, last, scenePath);
-    meta["murk:spp"] = std::to_string(spp);
-    meta["murk:reference_noise_rmse"] = strCat(std::sqrt(se / double(std::max<size_t>(1, ref.rgb.size()))));
-    writeImage(cached, ref, meta);
-  }
-  if (!output.empty()) writeImage(output, ref, meta);
+  ReferenceOptions opt;
+  opt.spp = spp;
+  opt.threads = threads;
+  opt.cacheDir = cacheDir;
+  opt.output = output;
+  opt.progress = verbosity > 0 && isatty(STDERR_FILENO);
+  const ReferenceResult r = renderReference(scenePath, overrides, opt);
   std::printf("{\"reference\": \"%s\", \"cached\": %s, \"spp\": %lld, \"noise_rmse\": %s}\n",
-              jsonEscape(output.empty() ? cached : output).c_str(), hit ? "true" : "false", spp,
-              meta["murk:reference_noise_rmse"].c_str());
+              jsonEscape(r.path).c_str(), r.hit ? "true" : "false", r.spp, r.noiseRmseText.c_str());
   return 0;
 }
 

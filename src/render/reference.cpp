@@ -51,7 +51,12 @@ ReferenceResult renderReference(const std::string& scenePath, const std::vector<
   Image ref;
   out.hit = std::filesystem::exists(out.cached);
   if (out.hit) {
-    ref = readImage(out.cached, &meta);
+    std::map<std::string, std::string> all;
+    ref = readImage(out.cached, &all);
+    // Only murk's own keys go back out: OpenEXR's standard attributes come back as strings and would be
+    // refused (with a warning) as the wrong type on writing.
+    for (auto& [k, v] : all)
+      if (k.rfind("murk:", 0) == 0) meta.emplace(k, v);
     out.hit = meta.count("murk:reference_noise_rmse") > 0;
   }
   if (!out.hit) {

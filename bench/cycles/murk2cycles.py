@@ -88,6 +88,8 @@ class Unsupported(Exception):
 # ---------------------------------------------------------------- small helpers
 
 def vec3(x, name="value"):
+    if isinstance(x, np.ndarray):
+        x = x.tolist()
     if isinstance(x, (int, float)):
         return [float(x)] * 3
     if isinstance(x, list) and len(x) == 3:
@@ -485,7 +487,7 @@ def _emission(nt, med, name, path, blackbody_mode):
             cmax = max(1e-30, max(float(c.max()) for c in cols))
             while len(els) < RAMP_STOPS:
                 els.new(0.5)
-            for k, (t, c) in enumerate(zip(ts, cols)):
+            for k, c in enumerate(cols):
                 els[k].position = k / (RAMP_STOPS - 1)
                 els[k].color = list(c / cmax) + [1.0]
             # (T - t0) / (t1 - t0) into the ramp; colours stored / cmax and multiplied back
@@ -612,7 +614,6 @@ def build(scene_path, overrides=None, threads=2, blackbody="murk", schlick_as_hg
     world.cycles.sampling_method = "AUTOMATIC" if env.max() > 0 else "NONE"
 
     # ---- lights
-    black = None
     for i, l in enumerate(S.get("lights", [])):
         t = l["type"]
         if t == "environment":
@@ -624,6 +625,7 @@ def build(scene_path, overrides=None, threads=2, blackbody="murk", schlick_as_hg
             geo = nt.nodes.new("ShaderNodeNewGeometry")
             _link(nt, _math(nt, "SUBTRACT", 1.0, geo.outputs["Backfacing"]), e.inputs["Strength"])
             _link(nt, e.outputs[0], out.inputs["Surface"])
+            m.cycles.emission_sampling = "FRONT"     # next-event estimation towards the emitting side only
             v, f = _quad_geom(l["corner"], l["u"], l["v"])
             _mesh_object(f"light{i}", v, f, m)
         elif t == "directional":
@@ -718,6 +720,7 @@ def build(scene_path, overrides=None, threads=2, blackbody="murk", schlick_as_hg
             m.cycles.volume_sampling = "MULTIPLE_IMPORTANCE"
             m.cycles.homogeneous_volume = False
             vol.materials.append(m)
+            vol.velocity_grid = ""                  # Blender guesses one from the file's grid names otherwise
             if "velocity" in med:
                 vol.velocity_grid = med["velocity"]["grid"]
                 vol.velocity_unit = "SECOND"

@@ -342,7 +342,22 @@ def _half_voxel(path, grid):
 PAD_VALUE = 1e-30
 
 
-def _padded_vdb(path, scalar_grids, other_grids, cache_dir):
+def _index_to_world(g):
+    """The grid's index-to-world map as a 4x4 matrix (column vectors); refuses non-affine maps."""
+    o = np.array(g.transform.indexToWorld((0.0, 0.0, 0.0)))
+    A = np.eye(4)
+    for k in range(3):
+        e = [0.0, 0.0, 0.0]
+        e[k] = 1.0
+        A[:3, k] = np.array(g.transform.indexToWorld(tuple(e))) - o
+    A[:3, 3] = o
+    p = (3.0, 5.0, 7.0)
+    if np.abs(np.array(g.transform.indexToWorld(p)) - (A @ np.array([*p, 1.0]))[:3]).max() > 1e-6 * (1 + np.abs(A).max()):
+        raise Unsupported(f"grid {g.name}: non-affine index-to-world transform")
+    return A
+
+
+def _padded_vdb(path, scalar_grids, other_grids, cache_dir, xform=None):
     """A copy of the VDB file for Cycles, whose scalar grids have one more layer of active voxels
     (value PAD_VALUE) around their active voxels, 26-connected.
 
@@ -350,12 +365,25 @@ def _padded_vdb(path, scalar_grids, other_grids, cache_dir):
     cells [i - 1/2, i + 1/2] of index space; the trilinear ramp between the last active voxel
     and the background, which murk renders, lies partly outside. Measured on emit-slab (a slab
     20 voxels thick): without the padding Cycles reads 0.5 % low against the closed form, with it
-    1.0000 (docs/checking-against-cycles.md)."""
+    1.0000 (docs/checking-against-cycles.md).
+
+    xform (4x4, column vectors): murk's medium transform, baked into every grid's own transform
+    together with the half-voxel shift (Cycles puts a voxel's value at the centre of the index
+    cell [i, i + 1]; OpenVDB and murk at the index point i), so that Cycles' object is the
+    identity; vec3 (velocity) values are mapped by its linear part, as murk does. Measured: with
+    the Cornell room's transform (scale 0.55) on the Cycles object instead, Cycles read 2.5 %
+    low against murk; baked into the grid, 0.4 % (docs/checking-against-cycles.md)."""
     import hashlib
     import openvdb
     st = os.stat(path)
+    X = np.eye(4) if xform is None else np.asarray(xform, float)
     key = hashlib.sha256(f"{os.path.abspath(path)} {st.st_size} {st.st_mtime_ns} {sorted(scalar_grids)} "
-                         f"{sorted(other_grids)} {PAD_VALUE}".encode()).hexdigest()[:16]
+                         f"{sorted(other_grids)} {PAD_VALUE} {GRID_SHIFT} {X.tolist()}".encode()).hexdigest()[:16]
+    half = np.eye(4)
+    half[:3, 3] = -0.5 * GRID_SHIFT
+
+    def baked(g):
+        return openvdb.createLinearTransform((X @ _index_to_world(g) @ half).T.tolist())
     out = pathlib.Path(cache_dir) / f"{pathlib.Path(path).stem}-padded-{key}.vdb"
     if out.exists():
         return out
@@ -383,11 +411,22 @@ def _padded_vdb(path, scalar_grids, other_grids, cache_dir):
         a[grow & ~act] = PAD_VALUE
         ng = openvdb.FloatGrid()
         ng.name = name
-        ng.transform = g.transform
+        ng.transform = baked(g)
         ng.copyFromArray(a, ijk=tuple(int(v) for v in lo), tolerance=0.0)
         grids.append(ng)
     for name in sorted(other_grids):
-        grids.append(openvdb.read(str(path), name))
+        g = openvdb.read(str(path), name)
+        lo, hi = g.evalActiveVoxelBoundingBox()
+        lo = np.array(lo, int)
+        hi = np.array(hi, int)
+        a = np.zeros((*(hi - lo + 1), 3), np.float32)
+        g.copyToArray(a, ijk=tuple(int(v) for v in lo))
+        a = (a.reshape(-1, 3) @ X[:3, :3].T).reshape(a.shape).astype(np.float32)
+        ng = openvdb.Vec3SGrid()
+        ng.name = name
+        ng.transform = baked(g)
+        ng.copyFromArray(a, ijk=tuple(int(v) for v in lo), tolerance=0.0)
+        grids.append(ng)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(".tmp.vdb")
     openvdb.write(str(tmp), grids=grids)
@@ -704,7 +743,13 @@ def build(scene_path, overrides=None, threads=2, blackbody="murk", schlick_as_hg
                 if "blackbody" in med["emission"]:
                     scalars.add(med["emission"]["blackbody"]["grid"])
             others = {med["velocity"]["grid"]} if "velocity" in med else set()
-            cpath = _padded_vdb(path, scalars, others, cache_dir) if pad_grids else path
+            X = murk_transform(med.get("transform"), name + ".transform")
+            if pad_grids:
+                cpath, obj_matrix = _padded_vdb(path, scalars, others, cache_dir, X), np.eye(4)
+            else:                                   # for the experiment only: the file as it is
+                shift = np.eye(4)
+                shift[:3, 3] = -GRID_SHIFT * _half_voxel(path, med.get("grid", "density"))
+                cpath, obj_matrix = path, X @ shift
             vol = bpy.data.volumes.new(f"vdb{i}")
             vol.filepath = str(cpath)
             vol.render.clipping = 0.0           # Cycles' default 0.001 drops thin voxels from its bounds
@@ -726,12 +771,7 @@ def build(scene_path, overrides=None, threads=2, blackbody="murk", schlick_as_hg
                 vol.velocity_unit = "SECOND"
                 vol.velocity_scale = float(med["velocity"].get("scale", 1.0))
             ob = bpy.data.objects.new(f"vdb{i}", vol)
-            # Cycles puts a voxel's value at the centre of the cell [i, i + 1] of index space; OpenVDB and
-            # murk put it at the index point i: shift the object by half a voxel (GRID_SHIFT) so that
-            # they coincide (measured: emit-slab's edge in bench/cycles/check.py).
-            shift = np.eye(4)
-            shift[:3, 3] = -GRID_SHIFT * _half_voxel(path, med.get("grid", "density"))
-            ob.matrix_world = _to_blender_matrix(murk_transform(med.get("transform"), name + ".transform") @ shift)
+            ob.matrix_world = _to_blender_matrix(obj_matrix)
             sc.collection.objects.link(ob)
             info["media"].append({"type": "vdb", "file": str(path), "emission": einfo,
                                   "velocity": med.get("velocity")})

@@ -29,6 +29,7 @@ import json
 import math
 import os
 import pathlib
+import statistics
 import subprocess
 import sys
 import time
@@ -281,6 +282,40 @@ CASES = {"emit-slab": case_emit_slab, "emit-scatter": case_emit_scatter, "fireba
          "fireball-blur": case_fireball_blur}
 
 
+def report(R):
+    """Markdown tables of check.json."""
+    L = [f"Run of {R['meta']['date']} (Cycles {R['meta']['blender']}, {R['meta']['threads']} threads), "
+         f"1-minute load average {R['meta']['loadavg_start'][0]:.1f} at the start: the machine was shared, "
+         "times are wall times under that load.", ""]
+    L.append("| check | spp | renderer | image mean R, G, B | standard error | (renderer - Cycles) / Cycles | z | "
+             "RMSE to Cycles (noise alone) | s per render |")
+    L.append("|---|---:|---|---|---|---|---|---|---:|")
+    for name in CASES:
+        r = R.get(name)
+        if not r:
+            continue
+        for k, v in r["renders"].items():
+            vc = v.get("vs_cycles")
+            f3 = lambda a, f: ", ".join(format(x, f) for x in a)
+            L.append(f"| {name} | {r['spp']} | {k} | {f3(v['mean'], '.5f')} | {f3(v['se'], '.2g')} | "
+                     + (f"{f3(vc['rel_diff'], '+.4f')} | {f3(vc['z'], '.1f')} | {vc['rmse']:.4g} ({vc['rmse_noise_only']:.4g})"
+                        if vc else "– | – | –") + f" | {statistics.median(v['seconds']):.0f} |")
+    L.append("")
+    if "emit-slab" in R and "closed_form_inside" in R["emit-slab"]:
+        c = R["emit-slab"]["closed_form_inside"]
+        L.append("emit-slab, pixels well inside the slab, image / closed form: " + "; ".join(
+            f"{k} {v['ratio'][1]:.5f}" for k, v in c.items()) + ".")
+        L.append("")
+    if "blur-box" in R and "cycles_static_mean" in R["blur-box"]:
+        b = R["blur-box"]["cycles_static_mean"]
+        L.append(f"blur-box: the mean of {b['shifts']} static Cycles renders at the shifted positions x + t V "
+                 f"(t at the centres of {b['shifts']} equal parts of the shutter): "
+                 f"{', '.join(f'{x:.5f}' for x in b['mean'])}; RMSE to the blurred Cycles image "
+                 f"{b['rmse_to_blurred_cycles']:.4g}.")
+        L.append("")
+    return "\n".join(L)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--murk", default=str(ROOT / "build" / "tools" / "murk"))
@@ -288,7 +323,17 @@ def main():
     ap.add_argument("--scale", type=float, default=1.0, help="multiplies every spp")
     ap.add_argument("--step-rate", type=float, default=1.0, help="Cycles volume step rate (fireball scenes)")
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--report", action="store_true", help="print the tables of out/check.json")
+    ap.add_argument("--write", action="store_true", help="with --report: into docs/checking-against-cycles.md")
     args = ap.parse_args()
+    if args.report:
+        txt = report(json.load(open(OUT / "check.json")))
+        print(txt)
+        if args.write:
+            sys.path.insert(0, str(ROOT / "bench" / "peers"))
+            from docsection import write_section
+            write_section(ROOT / "docs" / "checking-against-cycles.md", "cycles-check", txt)
+        return
     args.spp = lambda n: max(1, int(round(n * args.scale)))
     murk = Murk(args.murk, args.threads)
     OUT.mkdir(parents=True, exist_ok=True)

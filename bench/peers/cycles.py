@@ -181,7 +181,7 @@ def report(R):
          "`cloud-hg` is the cloud with HG of the Schlick phase's mean cosine (Cycles has no Schlick phase), so its "
          "reference is a murk reference of cloud-hg. References here: "
          + ", ".join(f"{n} murk {r['reference']['spp']} spp (noise {float(r['reference']['noise_rmse']):.2g})"
-                     for n, r in R["scenes"].items()) + ".", ""]
+                     for n, r in R["scenes"].items()) + "." + (" " + meta["note"] if meta.get("note") else ""), ""]
     L.append("| scene | spp | murk path / Cycles CPU time (wall-time ratio) | murk path samples per CPU-s | "
              "Cycles samples per CPU-s | murk path samples/s (wall) | Cycles samples/s (wall) | "
              "Cycles sync + first 1-spp render s (wall) |")

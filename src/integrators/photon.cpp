@@ -11,6 +11,7 @@
 #include "core/error.h"
 #include "core/progress.h"
 #include "materials/bsdf.h"
+#include "photons/kernel.h"
 #include "photons/progressive.h"
 #include "render/scene.h"
 
@@ -275,8 +276,7 @@ double PhotonIntegrator::supportFraction(const Vec3& x, double r, MediaContext& 
 // When the k-th photon sets the radius it sits on the kernel's boundary, and
 // k / (volume) overestimates the density by k / (k - 1): scale it out.
 double PhotonIntegrator::kernelScale(size_t found) const {
-  if (pass_ > 0) return 1.0;  // progressive passes after the first: a fixed radius
-  return int(found) >= s_.k && s_.k > 1 ? double(s_.k - 1) / double(s_.k) : 1.0;
+  return PhotonKernel::boundaryFactor(found, s_.k, pass_ > 0);  // later progressive passes: a fixed radius
 }
 
 const Neighbors* PhotonIntegrator::gather(int kind, const Vec3& x, ThreadState& ts, double* r2) const {
@@ -304,7 +304,7 @@ const Neighbors* PhotonIntegrator::gather(int kind, const Vec3& x, ThreadState& 
   ts.lookupPhotons += nb.size();
   if (nb.size() == 0) return nullptr;
   // With fewer than k photons inside max_radius the kernel is the whole ball.
-  *r2 = int(nb.size()) >= s_.k ? double(nb.dist2.back()) : s_.maxRadius * s_.maxRadius;
+  *r2 = PhotonKernel::knnRadius2(nb.size(), s_.k, double(nb.dist2.back()), s_.maxRadius);
   return *r2 > 0 ? &nb : nullptr;
 }
 
@@ -328,7 +328,7 @@ RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, con
     sum += p.flux() * (caps[i] * ph.eval(dot(p.direction(), -d)));
   }
   const double frac = kind == kVolumeCaustic ? 1.0 : supportFraction(x, std::sqrt(r2), *ts.media);
-  return sigmaS * sum * (kernelScale(nb.size()) / (4.0 / 3.0 * kPi * r2 * std::sqrt(r2) * frac));
+  return sigmaS * sum * PhotonKernel::ball(kernelScale(nb.size()), r2, frac);
 }
 
 RGB PhotonIntegrator::surfaceEstimate(int kind, const Vec3& x, const Vec3& ng, const Vec3& wo,
@@ -349,7 +349,7 @@ RGB PhotonIntegrator::surfaceEstimate(int kind, const Vec3& x, const Vec3& ng, c
     const Photon& p = map[nb.index[i]];
     if (dot(p.direction(), ng) * side < 0) sum += p.flux();  // arrived on the viewer's side
   }
-  return albedo * sum * (kernelScale(nb.size()) * kInvPi / (kPi * r2));
+  return albedo * sum * PhotonKernel::disc(kernelScale(nb.size()) * kInvPi, r2);
 }
 
 static void draw2D(RNG& rng, PathSamples* samples, double* u1, double* u2) {

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "photons/kernel.h"
 
 namespace murk {
 
@@ -29,9 +30,9 @@ void SurfaceIrradianceCache::build(const PhotonMap& map, int k, double maxRadius
       const Photon& p = map[nb.index[i]];
       if (dot(p.direction(), nrm) < 0) sum += p.flux();
     }
-    const bool full = int(nb.size()) >= k;
-    const double r2 = full ? double(nb.dist2.back()) : maxRadius * maxRadius;
-    const double scale = r2 > 0 ? (full && k > 1 ? double(k - 1) / k : 1.0) / (kPi * r2) : 0.0;
+    const double r2 = nb.size() > 0 ? PhotonKernel::knnRadius2(nb.size(), k, double(nb.dist2.back()), maxRadius)
+                                    : maxRadius * maxRadius;
+    const double scale = r2 > 0 ? PhotonKernel::disc(PhotonKernel::boundaryFactor(nb.size(), k), r2) : 0.0;
     Photon& q = pts[j];
     for (int c = 0; c < 3; ++c) {
       q.p[c] = src.p[c];

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "photons/kernel.h"
 #include "photons/photon_map.h"
 
 namespace murk {
@@ -104,13 +105,12 @@ void VolumeRadianceCache::build(const PhotonMap& map, int k, double maxRadius, d
     r.fine = false;
     r.radius = float(maxRadius);
     if (nb.size() > 0) {
-      const bool full = int(nb.size()) >= k;
-      const double r2 = full ? double(nb.dist2.back()) : maxRadius * maxRadius;
+      const double r2 = PhotonKernel::knnRadius2(nb.size(), k, double(nb.dist2.back()), maxRadius);
       r.radius = float(std::sqrt(r2));
       r.fine = 9 * r2 < h * h;
-      // Same kernel as PhotonIntegrator::volumeEstimate.
+      // Same kernel as PhotonIntegrator::volumeEstimate (photons/kernel.h).
       const double frac = support ? support(x, std::sqrt(r2)) : 1.0;
-      const double scale = (full && k > 1 ? double(k - 1) / k : 1.0) / (4.0 / 3.0 * kPi * r2 * std::sqrt(r2) * frac);
+      const double scale = PhotonKernel::ball(PhotonKernel::boundaryFactor(nb.size(), k), r2, frac);
       for (size_t j = 0; j < nb.size(); ++j) {
         const Photon& p = map[nb.index[j]];
         for (int c = 0; c < 3; ++c) {

@@ -4,9 +4,9 @@ include(GoogleTest)
 # One executable per file keeps rebuilds small and lets ctest run them in parallel.
 # gtest filter (patterns joined by ':') of the tests labelled slow: those
 # over ~1 s on 2 busy cores (renders, photon-map brute-force checks).
-set(MURK_SLOW_TESTS "Adaptive.EdgePixels*:Determinism.*:Furnace.*:IrradianceCache.*:Passes.*:PhotonCaustics.*"
+set(MURK_SLOW_TESTS "Adaptive.EdgePixels*:Progressive.Furnace*:Progressive.SmallCloud*:Determinism.*:Furnace.*:IrradianceCache.*:Passes.*:PhotonCaustics.*"
   ":PhotonMap.*BruteForce:PhotonMap.HugeExtent*:PhotonMediaPass.*:PhotonIntegrator.*:RadianceCache.*"
-  ":RayMarcher.*:Scenes/Stability.*:SingleLightImages.*:MultiLightImages.*:Slab.*:StabilityTrend.*:Surfaces.*")
+  ":RayMarcher.*:Scenes/Stability.*:SingleLightImages.*:ViewCache.Agrees*:MultiLightImages.*:Slab.*:StabilityTrend.*:Surfaces.*")
 string(REPLACE ";" "" MURK_SLOW_TESTS "${MURK_SLOW_TESTS}")
 file(GLOB MURK_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(src ${MURK_TEST_SOURCES})

@@ -147,6 +147,34 @@ TEST(Progressive, FurnaceConverges) {
   }
 }
 
+// The same furnace with the default caches (the view-direction volume cache
+// rebuilt every pass at the pass's radius, photons/view_cache.h): the error
+// falls at the variance rate too, also for HG 0.9, where the two-band cache
+// left a bias the passes did not remove (RMSE 0.42 at 1 pass, 0.82 at 16).
+TEST(Progressive, FurnaceConvergesWithCaches) {
+  const double alpha = 2.0 / 3.0;
+  auto rate = [&](int n) { return std::sqrt(std::pow(n, -alpha) / (2 - alpha)); };
+  for (const std::string phase : {"{\"type\": \"isotropic\"}", "{\"type\": \"hg\", \"g\": 0.9}"}) {
+    double err[3] = {0, 0, 0}, mean[3] = {0, 0, 0};
+    const int passes[3] = {1, 4, 16};
+    for (int i = 0; i < 3; ++i) {
+      const RenderResult r = renderJson(
+          furnace(phase, "\"spp\": 1, \"photons\": {\"volume\": 4000}, \"march\": {\"mode\": \"fixed\", \"step\": 0.1},"
+                         " \"progressive\": {\"passes\": " + std::to_string(passes[i]) + "}"),
+          ".", 2);
+      EXPECT_GT(r.stats.cacheLookups, 0u);
+      err[i] = furnaceError(r.image, &mean[i]);
+    }
+    const std::string what = phase + " errors " + std::to_string(err[0]) + " " + std::to_string(err[1]) + " " +
+                             std::to_string(err[2]) + " means " + std::to_string(mean[0]) + " " +
+                             std::to_string(mean[1]) + " " + std::to_string(mean[2]);
+    std::printf("%s\n", what.c_str());
+    EXPECT_LT(err[1], err[0] * rate(4) * 1.25) << what;
+    EXPECT_LT(err[2], err[0] * rate(16) * 1.25) << what;
+    EXPECT_LT(std::abs(mean[2] - 1), 0.04) << what;
+  }
+}
+
 // A small cloud (a ball of falling density, HG 0.6, sun and sky over a
 // floor) against the path tracer: with exact gathers in every pass the RMSE
 // at 4x and 16x the passes falls by about the variance rate (30% slack: the

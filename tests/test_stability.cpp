@@ -124,3 +124,37 @@ TEST(StabilityTrend, PathErrorFallsWithBudget) {
     }
   }
 }
+
+// Consistency of the photon integrator with its default caches (issue 11,
+// item 6): on the Schlick -0.9 case, the error against the path tracer at 4x
+// and 16x the progressive passes falls below that at 1x by the variance rate
+// (N^-alpha / (2 - alpha))^(1/2) (alpha = 2/3: 0.55 and 0.34) with 30% slack
+// for noise. The reference's own noise is measured (two independent path
+// references) and taken out of each squared error, so the test sees the
+// photon estimate's error only: a cache bias that outlived the passes would
+// hold the 16x error above the rate (measured: 0.072 -> 0.032 -> 0.021).
+TEST(StabilityTrend, PhotonPassesConverge) {
+  const std::string dir = tempDir();
+  writeCloud(dir, "c.vdb");
+  const Case c = cases()[3];
+  const RenderResult ref = renderJson(withRender(c.scene, "\"integrator\": \"path\", \"spp\": 1024, \"seed\": 77"), dir);
+  const RenderResult ref2 = renderJson(withRender(c.scene, "\"integrator\": \"path\", \"spp\": 1024, \"seed\": 78"), dir);
+  const double refVar = 0.5 * sqr(rmse(ref.image, ref2.image));
+  const double alpha = 2.0 / 3.0;
+  auto rate = [&](int n) { return std::sqrt(std::pow(n, -alpha) / (2 - alpha)); };
+  double err[3];
+  const int passes[3] = {1, 4, 16};
+  for (int i = 0; i < 3; ++i) {
+    const RenderResult r = renderJson(
+        withRender(c.scene, "\"spp\": 1, \"photons\": {\"volume\": 4000, \"indirect\": 2000},"
+                            " \"progressive\": {\"passes\": " + std::to_string(passes[i]) + "}"),
+        dir);
+    err[i] = std::sqrt(std::max(0.0, sqr(rmse(r.image, ref.image)) - refVar));
+  }
+  const std::string what = std::string(c.name) + ": excess errors " + std::to_string(err[0]) + " " +
+                           std::to_string(err[1]) + " " + std::to_string(err[2]) + ", reference noise " +
+                           std::to_string(std::sqrt(refVar));
+  std::printf("%s\n", what.c_str());
+  EXPECT_LT(err[1], err[0] * rate(4) * 1.3) << what;
+  EXPECT_LT(err[2], err[0] * rate(16) * 1.3) << what;
+}

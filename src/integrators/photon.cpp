@@ -147,6 +147,7 @@ void PhotonIntegrator::preprocess(int threads, bool progress) {
   // lookups.
   for (int k : {int(kIndirect), int(kDirect)})
     if (s_.cache && !maps_[k].empty()) irradiance_[k].build(maps_[k], s_.k, s_.maxRadius);
+  buildViewCaches();
   cacheSeconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
 }
 
@@ -163,7 +164,8 @@ void PhotonIntegrator::beginPass(int pass, int threads) {
   if (pass <= 0) return;
   if (pass_ == 0) {
     for (int k = 0; k < kNumMaps; ++k) pilot_[k] = std::move(maps_[k]);
-    irradiance_ = {};  // the volume caches stay, for their interpolated k-NN radius only
+    // The two-band volume caches stay, for their interpolated k-NN radius
+    // only; the view and irradiance caches are rebuilt below at this pass's radius.
   }
   pass_ = pass;
   const double ratio = progressiveRadiusRatio(pass, scene_.desc.render.progressiveAlpha);
@@ -184,7 +186,46 @@ void PhotonIntegrator::beginPass(int pass, int threads) {
     if (tr.photons[k].empty()) continue;
     maps_[k].build(std::move(tr.photons[k]), cellSize_[k] > 0 ? cellSize_[k] : s_.maxRadius);
   }
-  buildSeconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto t1 = std::chrono::steady_clock::now();
+  buildSeconds_ += std::chrono::duration<double>(t1 - t0).count();
+  buildViewCaches();
+  for (int k : {int(kIndirect), int(kDirect)}) {
+    irradiance_[k] = SurfaceIrradianceCache();
+    if (s_.cache && !maps_[k].empty())
+      irradiance_[k].build(maps_[k], [this, k](const Vec3& x) { return passRadius(k, x); }, s_.maxRadius);
+  }
+  cacheSeconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+}
+
+// Camera rays see the volume maps through view-direction caches, rebuilt
+// every pass from its photons at its radius: the first pass with k-NN
+// kernels at the spacing of the two-band cache (or suggestSpacing), later
+// passes with r_i(q) at h_i = h_1 r_i / r_1 (photons/view_cache.h: the
+// interpolated estimate's support shrinks with r_i, so its bias vanishes).
+// The volume-direct map only serves final-gather rays: no view cache.
+void PhotonIntegrator::buildViewCaches() {
+  views_ = {};
+  if (!s_.cache) return;
+  tbb::enumerable_thread_specific<std::unique_ptr<MediaContext>> contexts([&] { return scene_.media.makeContext(); });
+  const ViewRadianceCache::SupportFn support = [&](const Vec3& x, double r) {
+    return supportFraction(x, r, *contexts.local());
+  };
+  ViewRadianceCache::Settings vs;
+  vs.eye = scene_.desc.camera.position;
+  vs.k = s_.k;
+  vs.maxRadius = s_.maxRadius;
+  for (size_t i = 0; i < scene_.media.size(); ++i) vs.phases.push_back(&scene_.media.medium(i).phase());
+  for (int k : {int(kVolume), int(kVolumeCaustic)}) {
+    if (maps_[k].empty()) continue;
+    if (pass_ == 0)
+      viewSpacing_[k] = !caches_[k].empty() ? caches_[k].spacing()
+                                             : VolumeRadianceCache::suggestSpacing(maps_[k], s_.k, s_.maxRadius);
+    if (!(viewSpacing_[k] > 0)) continue;
+    vs.spacing = viewSpacing_[k] * (pass_ > 0 ? radiusScale3D_ : 1.0);
+    ViewRadianceCache::RadiusFn radius;
+    if (pass_ > 0) radius = [this, k](const Vec3& x) { return passRadius(k, x); };
+    views_[k].build(maps_[k], vs, radius, k == kVolumeCaustic ? ViewRadianceCache::SupportFn() : support);
+  }
 }
 
 std::map<std::string, std::string> PhotonIntegrator::effectiveSettings() const {
@@ -228,6 +269,11 @@ std::map<std::string, std::string> PhotonIntegrator::statistics() const {
       m["photons." + n + ".cache_points"] = std::to_string(caches_[k].points());
       m["photons." + n + ".cache_spacing"] = strCat(caches_[k].spacing());
       mem += caches_[k].memoryBytes();
+    }
+    if (!views_[k].empty()) {
+      m["photons." + n + ".view_cache_points"] = std::to_string(views_[k].points());
+      m["photons." + n + ".view_cache_spacing"] = strCat(views_[k].spacing());
+      mem += views_[k].memoryBytes();
     }
     if (!irradiance_[k].empty()) {
       m["photons." + n + ".cache_points"] = std::to_string(irradiance_[k].points());
@@ -279,20 +325,25 @@ double PhotonIntegrator::kernelScale(size_t found) const {
   return PhotonKernel::boundaryFactor(found, s_.k, pass_ > 0);  // later progressive passes: a fixed radius
 }
 
+double PhotonIntegrator::passRadius(int kind, const Vec3& x) const {
+  const bool volume = kind == kVolume || kind == kVolumeCaustic || kind == kVolumeDirect;
+  double r = s_.maxRadius, r1 = 0;
+  if (volume && caches_[kind].evalRadius(x, &r1)) {
+    r = r1;  // r_1(x) interpolated on the first pass's lattice (where it is smooth enough)
+  } else if (!pilot_[kind].empty()) {
+    thread_local Neighbors nb;
+    pilot_[kind].knn(x, s_.k, s_.maxRadius, &nb);
+    if (int(nb.size()) >= s_.k) r = std::sqrt(double(nb.dist2.back()));
+  }
+  return r * (volume ? radiusScale3D_ : radiusScale2D_);
+}
+
 const Neighbors* PhotonIntegrator::gather(int kind, const Vec3& x, ThreadState& ts, double* r2) const {
   const PhotonMap& map = maps_[kind];
   if (map.empty()) return nullptr;
   thread_local Neighbors nb;
   if (pass_ > 0) {  // progressive pass: r_i(x) = r_1(x) x the pass's factor
-    const bool volume = kind == kVolume || kind == kVolumeCaustic || kind == kVolumeDirect;
-    double r = s_.maxRadius, r1 = 0;
-    if (volume && caches_[kind].evalRadius(x, &r1)) {
-      r = r1;  // r_1(x) interpolated on the first pass's lattice (where it is smooth enough)
-    } else if (!pilot_[kind].empty()) {
-      pilot_[kind].knn(x, s_.k, s_.maxRadius, &nb);
-      if (int(nb.size()) >= s_.k) r = std::sqrt(double(nb.dist2.back()));
-    }
-    r *= volume ? radiusScale3D_ : radiusScale2D_;
+    const double r = passRadius(kind, x);
     map.radius(x, r, &nb);
     ++ts.lookups;
     ts.lookupPhotons += nb.size();
@@ -311,6 +362,10 @@ const Neighbors* PhotonIntegrator::gather(int kind, const Vec3& x, ThreadState& 
 RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, const PhaseFunction& ph,
                                      const RGB& sigmaS, ThreadState& ts) const {
   RGB cached;
+  if (!views_[kind].empty() && views_[kind].eval(x, -d, ph, &cached)) {  // camera rays, every pass
+    ++ts.cacheLookups;
+    return sigmaS * cached;
+  }
   if (pass_ == 0 && !caches_[kind].empty() && caches_[kind].eval(x, -d, ph, &cached)) {
     ++ts.cacheLookups;
     return sigmaS * cached;

@@ -15,6 +15,7 @@
 #include "photons/photon_map.h"
 #include "photons/photon_tracer.h"
 #include "photons/radiance_cache.h"
+#include "photons/view_cache.h"
 
 namespace murk {
 
@@ -88,6 +89,11 @@ class PhotonIntegrator final : public Integrator {
   // when none. The buffer is thread-local, valid until the next call.
   const Neighbors* gather(int kind, const Vec3& x, ThreadState& ts, double* r2) const;
   double kernelScale(size_t found) const;
+  // Progressive passes after the first: r_i(x) = r_1(x) x the pass's factor.
+  double passRadius(int kind, const Vec3& x) const;
+  // The view-direction caches of the volume maps (photons/view_cache.h) for
+  // this pass's maps at this pass's radius.
+  void buildViewCaches();
   double supportFraction(const Vec3& x, double r, MediaContext& ctx) const;
   RGB finalGather(const Vec3& p, const Vec3& ns, const Vec3& ng, const Vec3& wo, const MaterialDesc& m,
                   RNG& rng, ThreadState& ts) const;
@@ -100,6 +106,8 @@ class PhotonIntegrator final : public Integrator {
   std::array<double, kNumMaps> cellSize_{};
   std::array<VolumeRadianceCache, kNumMaps> caches_;
   std::array<SurfaceIrradianceCache, kNumMaps> irradiance_;  // indirect and direct maps
+  std::array<ViewRadianceCache, kNumMaps> views_;  // camera rays: volume and volume caustic maps, every pass
+  std::array<double, kNumMaps> viewSpacing_{};    // the first pass's view-cache spacing h_1
   int64_t totalEmitted_ = 0;
   std::array<int64_t, 3> passEmitted_{};  // main, media, caustic pass
   double traceSeconds_ = 0, buildSeconds_ = 0, cacheSeconds_ = 0;

@@ -11,9 +11,20 @@
 namespace murk {
 
 void SurfaceIrradianceCache::build(const PhotonMap& map, int k, double maxRadius, int stride) {
+  buildImpl(map, k, nullptr, maxRadius, stride);
+}
+
+void SurfaceIrradianceCache::build(const PhotonMap& map, const std::function<double(const Vec3&)>& radius,
+                                   double maxRadius, int stride) {
+  buildImpl(map, 1, &radius, maxRadius, stride);
+}
+
+void SurfaceIrradianceCache::buildImpl(const PhotonMap& map, int k, const std::function<double(const Vec3&)>* radius,
+                                       double maxRadius, int stride) {
   if (stride < 1) fail("SurfaceIrradianceCache: the stride must be at least 1, got ", stride);
   points_ = PhotonMap();
   radius_ = maxRadius;
+  fixed_ = radius != nullptr;
   if (map.empty() || k < 1 || !(maxRadius > 0)) return;
   // Map order is cell order, so every stride-th photon samples the surfaces
   // in proportion to photon density (as Christensen's every fourth photon).
@@ -24,21 +35,29 @@ void SurfaceIrradianceCache::build(const PhotonMap& map, int k, double maxRadius
     const Photon& src = map[j * size_t(stride)];
     Vec3 nrm = src.surfaceNormal();
     if (dot(src.direction(), nrm) > 0) nrm = -nrm;  // the side the photon arrived on
-    map.knn(src.position(), k, maxRadius, &nb);
+    double rFixed = 0;
+    if (radius) {
+      rFixed = (*radius)(src.position());
+      map.radius(src.position(), rFixed, &nb);
+    } else {
+      map.knn(src.position(), k, maxRadius, &nb);
+    }
     RGB sum(0.0);
     for (size_t i = 0; i < nb.size(); ++i) {
       const Photon& p = map[nb.index[i]];
       if (dot(p.direction(), nrm) < 0) sum += p.flux();
     }
-    const double r2 = nb.size() > 0 ? PhotonKernel::knnRadius2(nb.size(), k, double(nb.dist2.back()), maxRadius)
-                                    : maxRadius * maxRadius;
-    const double scale = r2 > 0 ? PhotonKernel::disc(PhotonKernel::boundaryFactor(nb.size(), k), r2) : 0.0;
+    const double r2 = radius ? rFixed * rFixed
+                      : nb.size() > 0 ? PhotonKernel::knnRadius2(nb.size(), k, double(nb.dist2.back()), maxRadius)
+                                      : maxRadius * maxRadius;
+    const double scale = r2 > 0 ? PhotonKernel::disc(PhotonKernel::boundaryFactor(nb.size(), k, radius != nullptr), r2) : 0.0;
     Photon& q = pts[j];
     for (int c = 0; c < 3; ++c) {
       q.p[c] = src.p[c];
       q.power[c] = float(sum[c] * scale);
       q.dir[c] = float(nrm[c]);
     }
+    q.sigma = float(rFixed);
   });
   // Cells sized so a cell holds about kLookup points: the map's cell size
   // scaled by the thinning, clamped to the search radius.
@@ -58,7 +77,8 @@ bool SurfaceIrradianceCache::eval(const Vec3& x, const Vec3& n, RGB* E) const {
   for (size_t i = 0; i < nb.size(); ++i) {
     const Photon& q = points_[nb.index[i]];
     if (dot(q.direction(), n) < kMinCos) continue;
-    const double w = 1 - double(nb.dist2[i]) / R2;
+    double w = 1 - double(nb.dist2[i]) / R2;
+    if (fixed_) w *= 1 - double(nb.dist2[i]) / sqr(double(q.sigma));  // only within the point's own r_i
     if (!(w > 0)) continue;
     sum += q.flux() * w;
     wsum += w;

@@ -14,6 +14,7 @@
 #pragma once
 
 #include <cstddef>
+#include <functional>
 
 #include "core/math.h"
 #include "photons/photon_map.h"
@@ -25,6 +26,15 @@ class SurfaceIrradianceCache {
   // k photons within maxRadius per precomputed estimate, (k-1)/k when the
   // k-th sets the radius (as PhotonIntegrator::surfaceEstimate).
   void build(const PhotonMap& map, int k, double maxRadius, int stride = 4);
+  // Progressive passes after the first (photons/progressive.h): each point's
+  // estimate gathers every photon within the pass's radius r_i(q) (no
+  // boundary factor), and a lookup at x interpolates only points q with
+  // |x - q| < r_i(q), weighted by (1 - d^2/R^2)(1 - d^2/r_i(q)^2). The
+  // interpolated estimate's support is then under 2 r_i, so its bias
+  // vanishes with the radius, as the exact gather's does. Called from worker
+  // threads: radius(q) > 0.
+  void build(const PhotonMap& map, const std::function<double(const Vec3&)>& radius, double maxRadius,
+             int stride = 4);
 
   bool empty() const { return points_.empty(); }
   size_t points() const { return points_.size(); }
@@ -40,8 +50,11 @@ class SurfaceIrradianceCache {
   static constexpr double kMinCos = 0.9;
 
  private:
-  PhotonMap points_;  // p: position, power: irradiance E, dir: oriented normal
+  void buildImpl(const PhotonMap& map, int k, const std::function<double(const Vec3&)>* radius, double maxRadius,
+                 int stride);
+  PhotonMap points_;  // p: position, power: irradiance E, dir: oriented normal, sigma: r_i(q) (fixed radii)
   double radius_ = 0;
+  bool fixed_ = false;
 };
 
 }  // namespace murk

@@ -1,0 +1,169 @@
+#include "photons/view_cache.h"
+
+#include <openvdb/openvdb.h>
+#include <openvdb/tools/Morphology.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "core/error.h"
+#include "photons/kernel.h"
+#include "photons/photon_map.h"
+#include "photons/radiance_cache.h"
+
+namespace murk {
+
+namespace {
+using IndexTree = openvdb::tree::Tree4<int32_t, 5, 4, 3>::Type;  // lattice point -> record, -1 = none
+
+bool samePhase(const PhaseFunction& a, const PhaseFunction& b) { return a.type == b.type && a.g == b.g; }
+}  // namespace
+
+struct ViewRadianceCache::Impl {
+  IndexTree tree{-1};
+  std::vector<float> values;  // per point: slots x RGB, already divided by the kernel volume
+  std::vector<uint8_t> fine;  // 1: the lattice cannot represent the estimate here
+};
+
+ViewRadianceCache::ViewRadianceCache() = default;
+ViewRadianceCache::~ViewRadianceCache() = default;
+ViewRadianceCache::ViewRadianceCache(ViewRadianceCache&&) noexcept = default;
+ViewRadianceCache& ViewRadianceCache::operator=(ViewRadianceCache&&) noexcept = default;
+
+int ViewRadianceCache::slot(const PhaseFunction& ph) const {
+  for (size_t i = 0; i < phasePtrs_.size(); ++i)
+    if (phasePtrs_[i] == &ph) return ptrSlots_[i];
+  for (int i = 0; i < slots_; ++i)
+    if (samePhase(phases_[size_t(i)], ph)) return i;
+  return -1;
+}
+
+void ViewRadianceCache::build(const PhotonMap& map, const Settings& s, const RadiusFn& fixedRadius,
+                              const SupportFn& support) {
+  const double h = s.spacing;
+  if (!(h > 0) || !std::isfinite(h)) fail("ViewRadianceCache: the spacing must be positive, got ", h);
+  impl_ = std::make_unique<Impl>();
+  points_ = 0;
+  h_ = h;
+  eye_ = s.eye;
+  // Distinct phase functions, in media order; a pointer maps to its slot.
+  phases_.clear();
+  phasePtrs_ = s.phases;
+  ptrSlots_.clear();
+  for (const PhaseFunction* p : s.phases) {
+    int found = -1;
+    for (size_t i = 0; i < phases_.size(); ++i)
+      if (samePhase(phases_[i], *p)) found = int(i);
+    if (found < 0 && int(phases_.size()) < kMaxPhases) {
+      found = int(phases_.size());
+      phases_.push_back(*p);
+    }
+    ptrSlots_.push_back(found);
+  }
+  slots_ = int(phases_.size());
+  if (map.empty() || slots_ == 0) return;
+  // Lattice points around every photon's cell, dilated twice (as VolumeRadianceCache).
+  openvdb::BoolTree mask(false);
+  {
+    openvdb::tree::ValueAccessor<openvdb::BoolTree> acc(mask);
+    for (const Photon& p : map.photons())
+      acc.setValueOn(openvdb::Coord(int(std::floor(p.p[0] / h)), int(std::floor(p.p[1] / h)),
+                                    int(std::floor(p.p[2] / h))));
+  }
+  openvdb::tools::dilateActiveValues(mask, 2, openvdb::tools::NN_FACE_EDGE_VERTEX, openvdb::tools::IGNORE_TILES);
+  std::vector<openvdb::Coord> coords;
+  coords.reserve(mask.activeVoxelCount());
+  for (auto it = mask.cbeginValueOn(); it; ++it) coords.push_back(it.getCoord());  // tree order: deterministic
+  if (coords.size() >= size_t(INT32_MAX)) fail("ViewRadianceCache: ", coords.size(), " lattice points is too many");
+  {
+    openvdb::tree::ValueAccessor<IndexTree> acc(impl_->tree);
+    for (size_t i = 0; i < coords.size(); ++i) acc.setValueOn(coords[i], int32_t(i));
+  }
+  const size_t S = size_t(slots_);
+  impl_->values.assign(coords.size() * S * 3, 0.0f);
+  impl_->fine.assign(coords.size(), 0);
+  tbb::parallel_for(size_t(0), coords.size(), [&](size_t i) {
+    thread_local Neighbors nb;
+    thread_local std::vector<float> scratch, caps;
+    const Vec3 q(coords[i].x() * h, coords[i].y() * h, coords[i].z() * h);
+    const Vec3 toEye = s.eye - q;
+    const double dist = length(toEye);
+    if (!(dist > kEyeCells * h)) {
+      impl_->fine[i] = 1;
+      return;
+    }
+    const Vec3 wo = toEye / dist;
+    double r2 = 0;
+    bool fixed = false;
+    if (fixedRadius) {
+      const double r = fixedRadius(q);
+      map.radius(q, r, &nb);
+      r2 = r * r;
+      fixed = true;
+    } else {
+      map.knn(q, s.k, s.maxRadius, &nb);
+      if (nb.size() > 0) r2 = PhotonKernel::knnRadius2(nb.size(), s.k, double(nb.dist2.back()), s.maxRadius);
+    }
+    if (9 * r2 < h * h && nb.size() > 0) {
+      impl_->fine[i] = 1;
+      return;
+    }
+    if (nb.size() == 0 || !(r2 > 0)) return;
+    volumeWeightCaps(map, nb, scratch, &caps);
+    const double frac = support ? support(q, std::sqrt(r2)) : 1.0;
+    const double scale = PhotonKernel::ball(PhotonKernel::boundaryFactor(nb.size(), s.k, fixed), r2, frac);
+    float* out = &impl_->values[i * S * 3];
+    for (size_t sl = 0; sl < S; ++sl) {
+      double sum[3] = {0, 0, 0};
+      for (size_t j = 0; j < nb.size(); ++j) {
+        const Photon& p = map[nb.index[j]];
+        const double w = caps[j] * phases_[sl].eval(dot(p.direction(), wo));
+        for (int c = 0; c < 3; ++c) sum[c] += double(p.power[c]) * w;
+      }
+      for (int c = 0; c < 3; ++c) out[sl * 3 + size_t(c)] = float(sum[c] * scale);
+    }
+  });
+  points_ = coords.size();
+}
+
+size_t ViewRadianceCache::memoryBytes() const {
+  return impl_ ? impl_->values.capacity() * sizeof(float) + impl_->fine.capacity() + impl_->tree.memUsage() : 0;
+}
+
+bool ViewRadianceCache::eval(const Vec3& x, const Vec3& wo, const PhaseFunction& ph, RGB* result) const {
+  *result = RGB(0.0);
+  if (points_ == 0) return false;
+  // Only the eye's direction field is stored: wo must point at the eye.
+  const Vec3 toEye = eye_ - x;
+  const double dist = length(toEye);
+  if (!(dot(toEye, wo) > dist * (1 - 1e-9))) return false;
+  const int sl = slot(ph);
+  if (sl < 0) return false;
+  const double u[3] = {x.x / h_, x.y / h_, x.z / h_};
+  int i0[3];
+  double f[3];
+  for (int a = 0; a < 3; ++a) {
+    const double fl = std::floor(u[a]);
+    if (!(std::abs(fl) < double(1 << 30))) return false;
+    i0[a] = int(fl);
+    f[a] = u[a] - fl;
+  }
+  openvdb::tree::ValueAccessor<const IndexTree, false> acc(impl_->tree);
+  const size_t S = size_t(slots_);
+  double v[3] = {0, 0, 0};
+  for (int corner = 0; corner < 8; ++corner) {
+    const int dx = corner & 1, dy = (corner >> 1) & 1, dz = corner >> 2;
+    const int32_t idx = acc.getValue(openvdb::Coord(i0[0] + dx, i0[1] + dy, i0[2] + dz));
+    if (idx < 0) continue;  // more than two cells from every photon: no light here
+    if (impl_->fine[size_t(idx)]) return false;
+    const double w = (dx ? f[0] : 1 - f[0]) * (dy ? f[1] : 1 - f[1]) * (dz ? f[2] : 1 - f[2]);
+    const float* rec = &impl_->values[(size_t(idx) * S + size_t(sl)) * 3];
+    for (int c = 0; c < 3; ++c) v[c] += w * rec[c];
+  }
+  *result = RGB(v[0], v[1], v[2]);
+  return true;
+}
+
+}  // namespace murk

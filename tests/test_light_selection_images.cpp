@@ -13,6 +13,9 @@
 // re-pinned after the marcher's agreement-counter fix (issue 11, item 5,
 // integrators/march_rule.h), which changes where photon-mode steps double;
 // the path hashes and the point light's are unchanged from d489276.
+// All four photon hashes were re-pinned again when camera rays moved to the
+// view-direction volume cache (photons/view_cache.h, issue 11 item 2), which
+// sums the true phase function per photon instead of two SH bands.
 // Multi-light scenes are covered by the variance benchmark
 // (bench/variance.py) and by MultiLightMeanUnchanged below.
 
@@ -67,13 +70,13 @@ struct Case {
 
 const Case kCases[] = {
     {"quad", R"({"type": "quad", "corner": [-0.5, 2.5, -0.5], "u": [1, 0, 0], "v": [0, 0, 1], "radiance": 8})",
-     0x56d8fe02f999075dULL, 0x4c0d9107db80ebc5ULL},
+     0x56d8fe02f999075dULL, 0x24e6cc2231bb6ac5ULL},
     {"environment", R"({"type": "environment", "radiance": [0.4, 0.5, 0.6]})", 0x3ccee6737864a927ULL,
-     0x5ccdc6b5a1503681ULL},
+     0xad1e7775b8f7ffe8ULL},
     {"point", R"({"type": "point", "position": [1, 2, 1], "intensity": 6})", 0x947e3050b0eea019ULL,
-     0x40d77e6638da01d1ULL},
+     0x4a2e9e971a6d7979ULL},
     {"directional", R"({"type": "directional", "direction": [-0.3, -1, -0.2], "irradiance": 2})", 0x51173a8683de5d91ULL,
-     0xd2fa188250213111ULL},
+     0x757b1b54b3961abdULL},
 };
 
 TEST(SingleLightImages, BitIdenticalToTheBranchPoint) {

@@ -5,6 +5,7 @@
 #include "core/error.h"
 #include "core/sampling.h"
 #include "materials/bsdf.h"
+#include "media/emission_line_pdf.h"
 #include "render/scene.h"
 
 namespace murk {
@@ -31,17 +32,17 @@ RGB PathIntegrator::directEmission(const Vec3& origin, const F& fPdf, RNG& rng, 
   double dirPdf = 0;
   const RGB f = fPdf(wi, &dirPdf);
   if (f.isBlack()) return RGB(0.0);
-  const RGB eps = media.emission(x, *ts.media);
-  if (eps.isBlack()) return RGB(0.0);
+  // The direction's pdf is NEE's marginal over the line, P_N; the estimate
+  // is the emission along the whole line up to the first surface.
+  const double pN = media.emissionLinePdf(origin, wi, *ts.media);
+  if (!(pN > 0)) return RGB(0.0);
   const Ray ray{origin, wi};
   ++ts.rays;
-  if (scene_.geometry->occluded(ray, s)) return RGB(0.0);
-  const RGB Tr = media.transmittance(ray, s, rng, *ts.media);
-  if (Tr.isBlack()) return RGB(0.0);
-  // Densities over direction and distance: NEE pdf_V(x) s^2, pick-up p_dir sigma_maj(x).
-  const double pNee = pdfV * s2, pPick = dirPdf * media.majorantAt(x, *ts.media);
-  const double w = pNee * pNee / (pNee * pNee + pPick * pPick);
-  return f * Tr * eps * (w / pNee);
+  SurfaceHit hit;
+  const double tMax = scene_.geometry->intersect(ray, kInfinity, &hit) ? hit.t : kInfinity;
+  const RGB L = media.emissionAlong(ray, tMax, rng, *ts.media);
+  if (L.isBlack()) return RGB(0.0);
+  return f * L * (emissionNeeWeight(pN, dirPdf) / pN);
 }
 
 RGB PathIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, PathSamples& samples,
@@ -128,8 +129,13 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
     }
 
     if (!media.empty()) {
+      // Format 1.1: emission seen from the camera (or through specular
+      // bounces, where no NEE competes) as ratio tracking's expected value
+      // along the whole line; the pick-up along the flight then stays off.
+      const bool lineEmission = media.emissive() && specularBounce;
+      if (lineEmission) out.add(passOf(false), beta * media.emissionAlong(ray, tMax, rng, *ts.media));
       const FreeFlight ff = media.sampleFreeFlight(ray, tMax, rng, *ts.media, hero,
-                                                   media.emissive() ? &spectral.rMedium : nullptr,
+                                                   media.emissive() && !lineEmission ? &spectral.rMedium : nullptr,
                                                    emissiveNee && !specularBounce ? prevPdf : 0.0);
       // Format 1.1: volume emission picked up along the flight.
       if (!ff.Le.isBlack()) out.add(passOf(false), beta * ff.Le);

@@ -21,7 +21,9 @@ class PathIntegrator final : public Integrator {
  private:
   // Format 1.1: NEE towards emissive media from `origin` (p, possibly offset
   // off a surface); fPdf(wi, &pdf) gives the phase value or BSDF * cos and
-  // its sampling pdf. Power heuristic against the free-flight pick-up.
+  // its sampling pdf. A direction from the emissive-voxel sampler, the
+  // emission along its whole line; power heuristic against the free-flight
+  // pick-up on the directional pdfs (media/emission_line_pdf.h).
   template <typename F>
   RGB directEmission(const Vec3& origin, const F& fPdf, RNG& rng, ThreadState& ts) const;
   RGB directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, PathSamples& samples, RNG& rng,

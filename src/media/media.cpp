@@ -1,6 +1,7 @@
 #include "media/media.h"
 
 #include "core/error.h"
+#include "media/emission_line_pdf.h"
 
 namespace murk {
 
@@ -52,6 +53,7 @@ bool MajorantIterator::next(MajorantSegment* out) {
 void MediaSystem::add(std::unique_ptr<Medium> m) {
   if (media_.size() >= size_t(kMaxMedia)) fail("at most ", kMaxMedia, " media are supported");
   emissive_ = emissive_ || m->emissive();
+  if (m->emissive()) emissionBounds_.expand(m->emissionBounds());
   if (m->emissive() && m->emissionPower() > 0) {
     emitters_.push_back(int(media_.size()));
     emitterProb_.push_back(0);  // normalised below
@@ -154,6 +156,7 @@ FreeFlight MediaSystem::sampleFreeFlight(const Ray& r, double tMax, RNG& rng, Me
   ++ctx.flights;
   MajorantIterator segs(*this, r, tMax, ctx);
   MajorantSegment seg;
+  double wPick = -1;  // the pick-up's MIS weight, the same along the line; computed at the first pick-up
   while (segs.next(&seg)) {
     const double sigmaMaj = seg.sigmaMaj;
     double t = seg.t0;
@@ -169,11 +172,9 @@ FreeFlight MediaSystem::sampleFreeFlight(const Ray& r, double tMax, RNG& rng, Me
         const RGB eps = emission(p, ctx);
         if (!eps.isBlack()) {
           const double avg = (*rMedium * f.weight).average();
-          double w = 1;
-          if (misDirPdf > 0) {  // power heuristic against NEE towards emission
-            const double pPick = misDirPdf * sigmaMaj, pNee = emissionPdf(p, ctx) * t * t;
-            w = pPick * pPick / (pPick * pPick + pNee * pNee);
-          }
+          if (wPick < 0)  // MIS against NEE towards emission along lines
+            wPick = misDirPdf > 0 ? 1 - emissionNeeWeight(emissionLinePdf(r.o, r.d, ctx), misDirPdf) : 1.0;
+          const double w = wPick;
           if (avg > 0) f.Le += f.weight * eps * (w / (sigmaMaj * avg));
         }
       }

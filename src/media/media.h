@@ -109,9 +109,9 @@ class MediaSystem {
   // T(s) eps(x(s)) ds over the flight; the per-unit-length form of pbrt-v4's
   // VolPathIntegrator pick-up beta * sigma_a * Le / sigma_maj).
   // With misDirPdf > 0 (the solid-angle pdf the ray's direction was sampled
-  // with at r.o), each pick-up is weighted against next-event estimation
-  // towards emission by the power heuristic on p_dir sigma_maj and
-  // emissionPdf(x) t^2 (both densities over direction and distance).
+  // with at r.o), every pick-up is weighted against next-event estimation
+  // towards emission along lines (emissionAlong), by the power heuristic on
+  // misDirPdf and emissionLinePdf(r.o, r.d) (media/emission_line_pdf.h).
   FreeFlight sampleFreeFlight(const Ray& r, double tMax, RNG& rng, MediaContext& ctx, int hero = 0,
                               const RGB* rMedium = nullptr, double misDirPdf = 0) const;
 
@@ -122,6 +122,14 @@ class MediaSystem {
   // pdfV is the volume pdf (with the choice) and equals emissionPdf(x).
   bool sampleEmission(double uSel, double u0, double u1, double u2, double u3, Vec3* x, double* pdfV) const;
   double emissionPdf(const Vec3& x, MediaContext& ctx) const;
+  // The solid-angle pdf of sampleEmission's direction from p: the integral
+  // of emissionPdf(p + s w) s^2 over s > 0.
+  double emissionLinePdf(const Vec3& p, const Vec3& w, MediaContext& ctx) const;
+  // Unbiased estimate of the emission reaching r.o along r over (0, tMax),
+  // the integral of T(0, s) eps(r(s)) ds: ratio tracking (Novak et al. 2014)
+  // with eps / sigma_maj picked up at every tentative collision in emissive
+  // pieces, times the running transmittance estimate (media/emission_line.cpp).
+  RGB emissionAlong(const Ray& r, double tMax, RNG& rng, MediaContext& ctx) const;
   // Photon emission: a medium chosen by emissionPower(), a point and the
   // flux 4 pi eps(x) / (pdf(x) P(medium)); false without emission.
   bool sampleEmittedPhoton(double uSel, double u0, double u1, double u2, double u3, MediaContext& ctx, Vec3* x,
@@ -144,6 +152,7 @@ class MediaSystem {
   bool emissive_ = false;
   std::vector<int> emitters_;         // indices of emissive media
   std::vector<double> emitterProb_;   // chosen in proportion to emissionPower()
+  BBox emissionBounds_;               // union of the emissive media's emissionBounds()
   double emitterPower_ = 0;
 };
 

@@ -73,6 +73,11 @@ class Medium {
     return false;
   }
   virtual double emissionPointPdf(const Vec3& x, MediumThreadState* ts) const { return 0; }
+  // The solid-angle pdf of that NEE's direction w seen from p: the integral
+  // of emissionPointPdf(p + s w) s^2 over s > 0 (media/emission_line_pdf.h).
+  virtual double emissionLinePdf(const Vec3& p, const Vec3& w, MediumThreadState* ts) const { return 0; }
+  // World box outside which eps is 0 at every time of the shutter.
+  virtual BBox emissionBounds() const { return BBox(); }
   // Photon emission (photon integrator): a point x with flux
   // 4 pi eps(x) / pdf(x), pdf(x) > 0 wherever eps(x) > 0, so that the flux
   // over many draws is unbiased for the emitted power (per channel).

@@ -25,6 +25,7 @@
 #include "core/error.h"
 #include "core/limits.h"
 #include "media/blackbody.h"
+#include "media/emission_line_pdf.h"
 
 namespace murk {
 
@@ -131,6 +132,20 @@ class VdbMedium final : public Medium {
     const openvdb::Coord c(int(std::floor(q.x + 0.5)), int(std::floor(q.y + 0.5)), int(std::floor(q.z + 0.5)));
     return double(static_cast<VdbThreadState*>(mts)->emissionPdf->getValue(c)) / voxelVolume_;
   }
+  double emissionLinePdf(const Vec3& p, const Vec3& w, MediumThreadState* mts) const override {
+    if (!pdfGrid_) return 0;
+    const Vec3 q = worldToIndex_.point(p), d = worldToIndex_.vector(w);
+    if (!densePdf_.empty()) {  // the walk's lookups are most of its cost: an array where the box is small
+      const int nx = emitHi_[0] - emitLo_[0] + 1, ny = emitHi_[1] - emitLo_[1] + 1;
+      return dualCellLineIntegralS2(q, d, emitLo_, emitHi_, [&](int x, int y, int z) {
+               return double(densePdf_[(size_t(z - emitLo_[2]) * ny + size_t(y - emitLo_[1])) * nx + size_t(x - emitLo_[0])]);
+             }) / voxelVolume_;
+    }
+    auto& acc = *static_cast<VdbThreadState*>(mts)->emissionPdf;
+    return dualCellLineIntegralS2(q, d, emitLo_, emitHi_, [&](int x, int y, int z) {
+             return double(acc.getValue(openvdb::Coord(x, y, z)));
+           }) / voxelVolume_;
+  }
   // Photon emission: voxel i with probability w_i / W (as for NEE), then a
   // point x = i + t with t drawn from the trilinear tent B(t) = prod
   // (1 - |t_a|) on [-1, 1]^3. eps(x) is the trilinear interpolation sum_i
@@ -180,6 +195,7 @@ class VdbMedium final : public Medium {
   }
 
   BBox bounds() const override { return worldBounds_; }
+  BBox emissionBounds() const override { return emissionBounds_; }
 
   std::unique_ptr<MediumThreadState> makeThreadState() const override {
     auto ts = std::make_unique<VdbThreadState>(*density_, *majorant_);
@@ -312,6 +328,7 @@ class VdbMedium final : public Medium {
     if (x_.temperature) b += x_.temperature->memUsage();
     if (x_.velocity) b += x_.velocity->memUsage();
     b += emitVoxels_.capacity() * sizeof(emitVoxels_[0]) + emitCdf_.capacity() * sizeof(double);
+    b += densePdf_.capacity() * sizeof(float);
     if (pdfGrid_) b += pdfGrid_->memUsage();
     return b;
   }
@@ -422,6 +439,14 @@ class VdbMedium final : public Medium {
         }
         if (bound > 0) eacc.setValue(it.getCoord(), float(floorMaj));
       }
+      // eps > 0 only inside the open index box (min - 1, max + 1) of the
+      // emission grid's active voxels, widened by the displacement.
+      emissionBounds_ = BBox();
+      for (int i = 0; i < 8 && hasEmission; ++i) {
+        Vec3 q;
+        for (int a = 0; a < 3; ++a) q[a] = (i >> a) & 1 ? ebox.max()[a] + 1 + disp[a] : ebox.min()[a] - 1 - disp[a];
+        emissionBounds_.expand(indexToWorld_.point(q));
+      }
       eBound = dilateMax(eBound, dilate);
       majorant_ = dilateMax(majorant_, dilate);
       // Encode: emissive cells hold -max(sigma_maj, floor) (an extinction),
@@ -498,6 +523,9 @@ class VdbMedium final : public Medium {
     emitCdf_.resize(w.size());
     pdfGrid_ = openvdb::FloatGrid::create(0.0f);
     auto pacc = pdfGrid_->getAccessor();
+    for (int a = 0; a < 3; ++a) { emitLo_[a] = emitVoxels_[0][a]; emitHi_[a] = emitVoxels_[0][a]; }
+    for (const auto& c : emitVoxels_)
+      for (int a = 0; a < 3; ++a) { emitLo_[a] = std::min(emitLo_[a], c[a]); emitHi_[a] = std::max(emitHi_[a], c[a]); }
     double cum = 0;
     for (size_t i = 0; i < w.size(); ++i) {
       cum += w[i] / W;
@@ -505,11 +533,25 @@ class VdbMedium final : public Medium {
       pacc.setValue(openvdb::Coord(emitVoxels_[i][0], emitVoxels_[i][1], emitVoxels_[i][2]), float(w[i] / W));
     }
     emitCdf_.back() = 1.0;
+    const uint64_t boxVoxels = uint64_t(emitHi_[0] - emitLo_[0] + 1) * uint64_t(emitHi_[1] - emitLo_[1] + 1) *
+                               uint64_t(emitHi_[2] - emitLo_[2] + 1);
+    if (boxVoxels <= kMaxDensePdfVoxels) {
+      densePdf_.assign(boxVoxels, 0.0f);
+      const size_t nx = size_t(emitHi_[0] - emitLo_[0] + 1), ny = size_t(emitHi_[1] - emitLo_[1] + 1);
+      for (size_t i = 0; i < w.size(); ++i) {
+        const auto& c = emitVoxels_[i];
+        densePdf_[(size_t(c[2] - emitLo_[2]) * ny + size_t(c[1] - emitLo_[1])) * nx + size_t(c[0] - emitLo_[0])] =
+            float(w[i] / W);
+      }
+    }
   }
 
   std::vector<std::array<int, 3>> emitVoxels_;
   std::vector<double> emitCdf_;
   openvdb::FloatGrid::Ptr pdfGrid_;  // w_i / W at the emitting voxels
+  int emitLo_[3] = {0, 0, 0}, emitHi_[3] = {-1, -1, -1};  // index box of the emitting voxels
+  std::vector<float> densePdf_;  // w_i / W over that box, when it has at most kMaxDensePdfVoxels
+  static constexpr uint64_t kMaxDensePdfVoxels = uint64_t(1) << 22;
   double emissionPower_ = 0, voxelVolume_ = 1;
 
   openvdb::FloatGrid::Ptr density_, majorant_;
@@ -522,7 +564,7 @@ class VdbMedium final : public Medium {
   bool empty_ = true;
   double maxDisplacement_ = 0;
   uint64_t emissiveCells_ = 0;
-  BBox indexClip_, worldBounds_;
+  BBox indexClip_, worldBounds_, emissionBounds_;
   int cellLo_[3] = {0, 0, 0}, cellHi_[3] = {-1, -1, -1};
 };
 

@@ -264,11 +264,25 @@ const std::array<Vec3, kSupportPoints>& unitBallPoints() {
 
 double PhotonIntegrator::supportFraction(const Vec3& x, double r, MediaContext& ctx) const {
   int inside = 0;
+  // Motion blur: the maps hold photons from the whole shutter, so the
+  // support is the ball's space-time fraction inside the medium, point i
+  // seen at the stratified time (13 i mod N + 1/2) / N of the shutter (13
+  // coprime to N: the points run outwards, their times do not; the lookups'
+  // own time is put back after).
+  const double open = scene_.desc.camera.shutterOpen, close = scene_.desc.camera.shutterClose;
+  const bool blur = open != close;
+  double time = 0;
+  if (blur)
+    for (const auto& st : ctx.states)
+      if (st) { time = st->time; break; }
+  int i = 0;
   for (const Vec3& u : unitBallPoints()) {
+    if (blur) scene_.media.setTime(ctx, open + (close - open) * ((13 * i++ % kSupportPoints + 0.5) / kSupportPoints));
     RGB sa, ss;
     scene_.media.coefficients(x + u * r, ctx, &sa, &ss);
     inside += ss.maxComponent() > 0;
   }
+  if (blur) scene_.media.setTime(ctx, time);
   return std::max(1, inside) / double(kSupportPoints);
 }
 

@@ -13,7 +13,7 @@
 #include "integrators/integrator.h"
 #include "media/vdb_medium.h"
 #include "render/renderer.h"
-#include "render/scene.h"
+#include "world/scene.h"
 #include "scene/scene_desc.h"
 
 namespace murk::test {

@@ -28,7 +28,7 @@
 #include "media/vdb_medium.h"
 #include "render/metadata.h"
 #include "render/renderer.h"
-#include "render/scene.h"
+#include "world/scene.h"
 #include "scene/scene_desc.h"
 
 namespace py = pybind11;

@@ -6,7 +6,7 @@
 
 #include "core/error.h"
 #include "image/image.h"
-#include "render/interrupt.h"
+#include "core/interrupt.h"
 
 namespace murk {
 

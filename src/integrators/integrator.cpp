@@ -3,7 +3,7 @@
 #include "core/error.h"
 #include "integrators/path.h"
 #include "integrators/photon.h"
-#include "render/scene.h"
+#include "world/scene.h"
 
 namespace murk {
 

@@ -5,7 +5,7 @@
 #include "core/error.h"
 #include "core/sampling.h"
 #include "materials/bsdf.h"
-#include "render/scene.h"
+#include "world/scene.h"
 
 namespace murk {
 

@@ -12,7 +12,7 @@
 #include "core/progress.h"
 #include "materials/bsdf.h"
 #include "photons/progressive.h"
-#include "render/scene.h"
+#include "world/scene.h"
 
 namespace murk {
 

@@ -1,6 +1,6 @@
 #include "integrators/shadow.h"
 
-#include "render/scene.h"
+#include "world/scene.h"
 
 namespace murk {
 

@@ -7,7 +7,7 @@
 
 #include "core/rng.h"
 #include "materials/bsdf.h"
-#include "render/scene.h"
+#include "world/scene.h"
 
 namespace murk {
 

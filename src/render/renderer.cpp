@@ -18,7 +18,7 @@
 #include "core/progress.h"
 #include "integrators/integrator.h"
 #include "render/resources.h"
-#include "render/scene.h"
+#include "world/scene.h"
 
 namespace murk {
 

@@ -10,7 +10,7 @@
 #include "core/error.h"
 #include "integrators/integrator.h"
 #include "photons/photon_map.h"
-#include "render/scene.h"
+#include "world/scene.h"
 
 namespace murk {
 

@@ -9,6 +9,8 @@
 #include <optional>
 #include <string>
 
+#include "core/byte_size.h"
+
 namespace murk {
 
 struct Scene;
@@ -33,11 +35,5 @@ constexpr double kDefaultMemoryFraction = 0.75;
 // Throws murk::Error "<file>: render.memory_limit: ..." when the estimate
 // is past the limit (the scene's, else the default).
 void checkMemory(const Scene& scene, const std::map<std::string, std::string>& settings, bool passes);
-
-// "8G", "512 MiB", "1.5GB", "1000000" (bytes): binary multiples (K = 1024).
-// False if s is not such a size.
-bool parseByteSize(const std::string& s, double* bytes);
-
-std::string formatBytes(double bytes);
 
 }  // namespace murk

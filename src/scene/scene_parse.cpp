@@ -21,8 +21,8 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/byte_size.h"
 #include "core/limits.h"
-#include "render/resources.h"
 #include "scene/json_reader.h"
 #include "scene/scene_desc.h"
 #include "scene/validate_limits.h"

@@ -31,9 +31,9 @@
 #include "media/procedural.h"
 #include "media/vdb_medium.h"
 #include "render/metadata.h"
-#include "render/interrupt.h"
+#include "core/interrupt.h"
 #include "render/renderer.h"
-#include "render/scene.h"
+#include "world/scene.h"
 #include "scene/frames.h"
 #include "scene/scene_desc.h"
 
@@ -232,7 +232,7 @@ void renderFrame(const SceneDesc& desc, const RenderJob& job, const std::string&
       writeImage(output, img, meta);
     };
   }
-  opt.cancel = installInterruptHandlers();  // SIGINT/SIGTERM stop the render (render/interrupt.h)
+  opt.cancel = installInterruptHandlers();  // SIGINT/SIGTERM stop the render (core/interrupt.h)
   const RenderResult res = render(*scene, *integrator, opt);
   if (display) display->finish();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();

@@ -1,4 +1,4 @@
-#include "render/interrupt.h"
+#include "core/interrupt.h"
 
 #include <semaphore.h>
 #include <signal.h>

@@ -7,7 +7,7 @@
 #include "geometry/geometry.h"
 #include "lights/lights.h"
 #include "media/media.h"
-#include "render/camera.h"
+#include "world/camera.h"
 #include "scene/scene_desc.h"
 
 namespace murk {

@@ -2,7 +2,7 @@
 // of homogeneous media, ray-march step counts (core/limits.h).
 #pragma once
 
-#include "render/scene.h"
+#include "world/scene.h"
 
 namespace murk {
 

@@ -1,4 +1,4 @@
-#include "render/validate_scene.h"
+#include "world/validate_scene.h"
 
 #include <cmath>
 

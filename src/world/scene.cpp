@@ -1,11 +1,11 @@
-#include "render/scene.h"
+#include "world/scene.h"
 
 #include <chrono>
 
 #include "core/error.h"
 #include "media/homogeneous.h"
 #include "media/vdb_medium.h"
-#include "render/validate_scene.h"
+#include "world/validate_scene.h"
 
 namespace murk {
 

@@ -1,12 +1,11 @@
-// Byte sizes for render.memory_limit and messages (render/resources.h); apart
-// from the estimate so that the scene parser needs nothing else.
+// Byte sizes for render.memory_limit and messages (core/byte_size.h).
 #include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
 
-#include "render/resources.h"
+#include "core/byte_size.h"
 
 namespace murk {
 

@@ -14,6 +14,7 @@
 
 #include <cmath>
 #include <string>
+#include <memory>
 #include <vector>
 
 #include "chi2.h"
@@ -465,18 +466,18 @@ TEST(LightSelectionNegative, MixtureWithPowerSelectionFails) {
 // Diffuse BSDF
 // ---------------------------------------------------------------------------
 
-MaterialDesc diffuse(double albedo) {
+std::shared_ptr<const Material> diffuse(double albedo) {
   MaterialDesc m;
   m.type = MaterialDesc::Type::Diffuse;
   m.albedo = RGB(albedo);
-  return m;
+  return makeMaterial(m);
 }
 
-auto diffuseSampler(const MaterialDesc& m, const Vec3& wo, const Vec3& ns, const Vec3& ng) {
+auto diffuseSampler(const std::shared_ptr<const Material>& m, const Vec3& wo, const Vec3& ns, const Vec3& ng) {
   return [m, wo, ns, ng](RNG& rng) {
     const double uc = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
     BSDFSample s;
-    return sampleBSDF(m, wo, ns, ng, uc, u1, u2, TransportMode::Radiance, &s) ? s.wi : Vec3(0, 0, 0);
+    return m->sample(wo, ns, ng, uc, u1, u2, TransportMode::Radiance, &s) ? s.wi : Vec3(0, 0, 0);
   };
 }
 
@@ -496,31 +497,31 @@ std::vector<DiffuseCase> diffuseCases() {
 }
 
 TEST(DiffuseBSDFSampling, ChiSquareCosineLobe) {
-  const MaterialDesc m = diffuse(0.7);
+  const auto m = diffuse(0.7);
   uint64_t seed = 500;
   for (const DiffuseCase& c : diffuseCases()) {
     const Chi2Result r = test::chi2TestSphere(
-        diffuseSampler(m, c.wo, c.ns, c.ng), [&](const Vec3& w) { return pdfDiffuse(c.wo, w, c.ns, c.ng); },
+        diffuseSampler(m, c.wo, c.ns, c.ng), [&](const Vec3& w) { return m->pdf(c.wo, w, c.ns, c.ng); },
         towards(c.ns, seed++, false));
     EXPECT_TRUE(r.passes(kAlpha)) << c.name << ": " << r.message;
   }
 }
 
 TEST(DiffuseBSDFSampling, PdfEqualsValueAndWeight) {
-  const MaterialDesc m = diffuse(0.7);
+  const auto m = diffuse(0.7);
   RNG rng(510);
   for (const DiffuseCase& c : diffuseCases()) {
     int ok = 0;
     for (int i = 0; i < 20000; ++i) {
       const double uc = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
       BSDFSample s;
-      if (!sampleBSDF(m, c.wo, c.ns, c.ng, uc, u1, u2, TransportMode::Radiance, &s)) continue;
+      if (!m->sample(c.wo, c.ns, c.ng, uc, u1, u2, TransportMode::Radiance, &s)) continue;
       ++ok;
       ASSERT_FALSE(s.specular);
-      const double pdf = pdfDiffuse(c.wo, s.wi, c.ns, c.ng);
+      const double pdf = m->pdf(c.wo, s.wi, c.ns, c.ng);
       ASSERT_NEAR(s.pdf, pdf, 1e-9 * pdf) << c.name;
-      // weight = f |cos| / pdf, f |cos| from evalDiffuse.
-      const RGB f = evalDiffuse(m, c.wo, s.wi, c.ns, c.ng);
+      // weight = f |cos| / pdf, f |cos| from Material::eval.
+      const RGB f = m->eval(c.wo, s.wi, c.ns, c.ng);
       ASSERT_NEAR(s.weight.g, f.g / pdf, 1e-9) << c.name;
     }
     EXPECT_GT(ok, 15000) << c.name;
@@ -528,7 +529,7 @@ TEST(DiffuseBSDFSampling, PdfEqualsValueAndWeight) {
 }
 
 TEST(DiffuseBSDFSamplingNegative, CosineLobeIsNotUniformHemisphere) {
-  const MaterialDesc m = diffuse(0.7);
+  const auto m = diffuse(0.7);
   const Vec3 n(0, 0, 1), wo = normalize(Vec3(0.3, 0.1, 0.9));
   const Chi2Result r = test::chi2TestSphere(
       diffuseSampler(m, wo, n, n), [](const Vec3& w) { return w.z > 0 ? 1 / (2 * kPi) : 0.0; }, towards(n, 520, false));
@@ -552,16 +553,17 @@ double fresnelReference(double cosI, double eta) {
 
 // Counts reflections among n samples of glass from wo (ng = ns = +z).
 double reflectedFraction(double ior, const Vec3& wo, int n, uint64_t seed, std::vector<double>* counts) {
-  MaterialDesc g;
-  g.type = MaterialDesc::Type::Glass;
-  g.ior = ior;
+  MaterialDesc gd;
+  gd.type = MaterialDesc::Type::Glass;
+  gd.ior = ior;
+  const std::unique_ptr<Material> g = makeMaterial(gd);
   const Vec3 nrm(0, 0, 1);
   RNG rng(seed);
   double refl = 0, refr = 0;
   for (int i = 0; i < n; ++i) {
     BSDFSample s;
     const double uc = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
-    if (!sampleBSDF(g, wo, nrm, nrm, uc, u1, u2, TransportMode::Radiance, &s)) continue;
+    if (!g->sample(wo, nrm, nrm, uc, u1, u2, TransportMode::Radiance, &s)) continue;
     const bool reflected = (s.wi.z > 0) == (wo.z > 0);
     (reflected ? refl : refr) += 1;
   }
@@ -589,14 +591,15 @@ TEST(GlassBSDFSampling, ReflectionFrequencyIsFresnel) {
     all_exp.push_back(n * F);
     all_exp.push_back(n * (1 - F));
     // pdf equals value: the reported pdf is F for reflection, 1 - F for refraction.
-    MaterialDesc g;
-    g.type = MaterialDesc::Type::Glass;
-    g.ior = ior;
+    MaterialDesc gd;
+    gd.type = MaterialDesc::Type::Glass;
+    gd.ior = ior;
+    const std::unique_ptr<Material> g = makeMaterial(gd);
     BSDFSample s;
-    ASSERT_TRUE(sampleBSDF(g, wo, Vec3(0, 0, 1), Vec3(0, 0, 1), 0.5 * F, 0.5, 0.5, TransportMode::Radiance, &s));
+    ASSERT_TRUE(g->sample(wo, Vec3(0, 0, 1), Vec3(0, 0, 1), 0.5 * F, 0.5, 0.5, TransportMode::Radiance, &s));
     EXPECT_NEAR(s.pdf, F, 1e-12);
     ASSERT_TRUE(
-        sampleBSDF(g, wo, Vec3(0, 0, 1), Vec3(0, 0, 1), F + 0.5 * (1 - F), 0.5, 0.5, TransportMode::Radiance, &s));
+        g->sample(wo, Vec3(0, 0, 1), Vec3(0, 0, 1), F + 0.5 * (1 - F), 0.5, 0.5, TransportMode::Radiance, &s));
     EXPECT_NEAR(s.pdf, 1 - F, 1e-12);
     // Snell: sin theta_t = sin theta_i / eta.
     const double eta = cosI > 0 ? ior : 1 / ior;

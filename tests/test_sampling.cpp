@@ -352,15 +352,16 @@ namespace murk {
 // path tracer's roulette sees the throughput without the radiance scale;
 // entering and leaving glass restores both (Veach 1997, 5.2).
 TEST(GlassBSDF, RefractionReportsEtaSquared) {
-  MaterialDesc glass;
-  glass.type = MaterialDesc::Type::Glass;
-  glass.ior = 1.5;
+  MaterialDesc gd;
+  gd.type = MaterialDesc::Type::Glass;
+  gd.ior = 1.5;
+  const std::unique_ptr<Material> glass = makeMaterial(gd);
   const Vec3 n(0, 0, 1);
   const Vec3 woOut = normalize(Vec3(0.3, 0, 1));  // outside, above the surface
   int refractions = 0;
   for (int i = 0; i < 64; ++i) {
     BSDFSample in;
-    ASSERT_TRUE(sampleBSDF(glass, woOut, n, n, (i + 0.5) / 64, 0.5, 0.5, TransportMode::Radiance, &in));
+    ASSERT_TRUE(glass->sample(woOut, n, n, (i + 0.5) / 64, 0.5, 0.5, TransportMode::Radiance, &in));
     if (in.wi.z > 0) {  // reflected
       EXPECT_EQ(in.etaSq, 1.0);
       continue;
@@ -371,7 +372,7 @@ TEST(GlassBSDF, RefractionReportsEtaSquared) {
     // Leaving again through the same face, from inside.
     BSDFSample out;
     const Vec3 woIn = -in.wi;
-    if (!sampleBSDF(glass, woIn, n, n, 0.999, 0.5, 0.5, TransportMode::Radiance, &out)) continue;
+    if (!glass->sample(woIn, n, n, 0.999, 0.5, 0.5, TransportMode::Radiance, &out)) continue;
     if (out.wi.z > 0) {
       EXPECT_NEAR(in.weight.r * out.weight.r * in.etaSq * out.etaSq, 1.0, 1e-12);
     }

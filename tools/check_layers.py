@@ -5,7 +5,9 @@ Every `#include "folder/..."` in src/<a>/ must name <a> itself or a folder
 that the table's "depends on" column lists for <a>; every listed folder must
 be reached from <a> through the includes (so the table says no more than is
 true);
-every folder of src/ must have a row; and the table must be acyclic (layers).
+every folder of src/ must have a row; the table must be acyclic (layers);
+and the layers below render/ read the runtime Scene's objects, not its
+description: no `scene.desc` / `scene_.desc` in photons/ or integrators/.
 Prints one line per violation, naming the file, line and include, and exits 1.
 
     python3 tools/check_layers.py [ROOT]
@@ -16,6 +18,8 @@ from pathlib import Path
 
 ROW = re.compile(r"^\|\s*`([a-z_]+)/`\s*\|.*\|\s*([^|]*?)\s*\|\s*$")
 INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"')
+SCENE_DESC = re.compile(r"\bscene_?\s*(\.|->)\s*desc\b")
+NO_DESC = ("photons", "integrators")
 
 
 def read_table(doc):
@@ -84,6 +88,14 @@ def check(root):
             continue
         for d in sorted(ds - reach(f)):
             errors.append(f"{doc}: `{f}/` is listed as depending on `{d}/`, but no include of src/{f}/ leads there")
+    for f in NO_DESC:
+        for path in sorted((src / f).rglob("*")) if (src / f).is_dir() else []:
+            if path.suffix not in (".h", ".cpp"):
+                continue
+            for n, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
+                if SCENE_DESC.search(line.split("//")[0]):
+                    errors.append(f"{path.relative_to(root)}:{n}: reads the scene description ({line.strip()}); "
+                                  f"{f}/ should use the runtime Scene (world/scene.h)")
     # Layers: the table's graph has no cycle.
     state = {}
 

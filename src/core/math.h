@@ -173,6 +173,13 @@ struct Affine {
   }
 };
 
+// A ball: bounds of a shape (geometry), targets of aimed photon emission and
+// the scene's extent that lights at infinity cover (lights).
+struct BoundingSphere {
+  Vec3 center;
+  double radius = 0;
+};
+
 inline double sqr(double x) { return x * x; }
 inline double clamp(double x, double lo, double hi) { return std::min(hi, std::max(lo, x)); }
 inline double safeSqrt(double x) { return std::sqrt(std::max(0.0, x)); }

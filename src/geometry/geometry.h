@@ -20,11 +20,6 @@ struct SurfaceHit {
   int light = -1;     // index into SceneDesc::lights for quad lights
 };
 
-struct BoundingSphere {
-  Vec3 center;
-  double radius = 0;
-};
-
 class Geometry {
  public:
   // All shapes, plus every quad light as an opaque, emitting surface.

@@ -14,10 +14,10 @@ const char* passName(int pass) {
 }
 
 std::unique_ptr<Integrator> makeIntegrator(const Scene& scene) {
-  const std::string& name = scene.desc.render.integrator;
+  const std::string& name = scene.settings().integrator;
   if (name == "path") return std::make_unique<PathIntegrator>(scene);
   if (name == "photon") return std::make_unique<PhotonIntegrator>(scene);
-  fail(scene.desc.sourceName, ": render.integrator: unknown integrator \"", name, "\"");
+  fail(scene.sourceName(), ": render.integrator: unknown integrator \"", name, "\"");
 }
 
 }  // namespace murk

@@ -10,7 +10,7 @@
 namespace murk {
 
 PathIntegrator::PathIntegrator(const Scene& scene)
-    : scene_(scene), maxDepth_(scene.desc.render.maxDepth), lightSampler_(*scene.lights) {}
+    : scene_(scene), maxDepth_(scene.maxDepth()), lightSampler_(*scene.lights) {}
 
 std::map<std::string, std::string> PathIntegrator::effectiveSettings() const {
   return {{"integrator", "path"}, {"max_depth", std::to_string(maxDepth_)}};
@@ -66,12 +66,12 @@ RGB PathIntegrator::directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns,
   double u1, u2;
   samples.get2D(&u1, &u2);
   if (!lightSampler_.sample({p, ns}, uSel, u1, u2, &ls)) return RGB(0.0);
-  const MaterialDesc& m = scene_.material(material);
-  const RGB f = evalDiffuse(m, wo, ls.wi, ns, ng);
+  const Material& m = scene_.material(material);
+  const RGB f = m.eval(wo, ls.wi, ns, ng);
   if (f.isBlack() || ls.Li.isBlack()) return RGB(0.0);
   const RGB Tr = shadowTransmittance(scene_, offsetRayOrigin(p, ng, ls.wi), p, ls, rng, ts);
   if (Tr.isBlack()) return RGB(0.0);
-  const double w = ls.isDelta ? 1.0 : powerHeuristic(ls.pdf, pdfDiffuse(wo, ls.wi, ns, ng));
+  const double w = ls.isDelta ? 1.0 : powerHeuristic(ls.pdf, m.pdf(wo, ls.wi, ns, ng));
   return f * ls.Li * Tr * (w / ls.pdf);
 }
 
@@ -186,16 +186,16 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
     }
     if (++depth > maxDepth_) break;
     {
-      const MaterialDesc& m = scene_.material(hit.material);
+      const Material& m = scene_.material(hit.material);
       const Vec3 wo = -ray.d;
-      if (m.type == MaterialDesc::Type::Diffuse) {
+      if (!m.isSpecular()) {
         if (++nonSpecular == 1) firstInVolume = false;
         out.add(passOf(true), beta * directSurface(hit.p, wo, hit.ns, hit.ng, hit.material, samples, rng, ts));
         if (emissiveNee) {
           out.add(passOf(true), beta * directEmission(offsetRayOrigin(hit.p, hit.ng, wo),
                                                       [&](const Vec3& wi, double* pdf) {
-            *pdf = pdfDiffuse(wo, wi, hit.ns, hit.ng);
-            return evalDiffuse(m, wo, wi, hit.ns, hit.ng);
+            *pdf = m.pdf(wo, wi, hit.ns, hit.ng);
+            return m.eval(wo, wi, hit.ns, hit.ng);
           }, rng, ts));
         }
       } else if (nonSpecular > 0) {
@@ -205,7 +205,7 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
       const double uc = rng.uniform();
       double u1, u2;
       samples.get2D(&u1, &u2);
-      if (!sampleBSDF(m, wo, hit.ns, hit.ng, uc, u1, u2, TransportMode::Radiance, &bs)) break;
+      if (!m.sample(wo, hit.ns, hit.ng, uc, u1, u2, TransportMode::Radiance, &bs)) break;
       beta *= bs.weight;
       etaScale *= bs.etaSq;
       specularBounce = bs.specular;

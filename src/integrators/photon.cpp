@@ -17,16 +17,10 @@
 namespace murk {
 
 PhotonSettings resolvePhotonSettings(const Scene& scene) {
-  const SceneDesc& d = scene.desc;
-  const RenderDesc& r = d.render;
+  const RenderDesc& r = scene.settings();
   PhotonSettings s;
-  bool mediaScatter = false;
-  for (const MediumDesc& m : d.media) mediaScatter |= m.sigmaS.maxComponent() > 0 && m.densityScale > 0;
-  bool diffuse = false, specular = false;
-  for (const ShapeDesc& sh : d.shapes) {
-    if (isSpecular(scene.material(sh.material))) specular = true;
-    else diffuse = true;
-  }
+  const bool mediaScatter = scene.anyMediumScatters();
+  const bool diffuse = scene.hasDiffuseSurfaces(), specular = scene.hasSpecularSurfaces();
   s.finalGatherRays = r.finalGatherRays;
   s.volumeDirectExplicit = r.volumeDirect == "explicit";
   s.cache = r.gatherCache;
@@ -98,7 +92,7 @@ void PhotonIntegrator::preprocess(int threads, bool progress) {
   ts.budget = s_.budget;
   ts.volumeDirectInGlobal = !s_.volumeDirectExplicit;
   ts.maxDepth = s_.maxDepth;
-  ts.seed = scene_.desc.render.seed;
+  ts.seed = scene_.settings().seed;
   PhotonTraceResult tr = tracePhotons(scene_, ts, threads);
   traceSeconds_ = tr.seconds;
   totalEmitted_ = tr.totalEmitted;
@@ -165,14 +159,14 @@ void PhotonIntegrator::beginPass(int pass, int threads) {
     irradiance_ = {};  // the volume caches stay, for their interpolated k-NN radius only
   }
   pass_ = pass;
-  const double ratio = progressiveRadiusRatio(pass, scene_.desc.render.progressiveAlpha);
+  const double ratio = progressiveRadiusRatio(pass, scene_.settings().progressiveAlpha);
   radiusScale2D_ = std::sqrt(ratio);
   radiusScale3D_ = std::cbrt(ratio);
   PhotonTraceSettings ts;
   ts.budget = s_.budget;
   ts.volumeDirectInGlobal = !s_.volumeDirectExplicit;
   ts.maxDepth = s_.maxDepth;
-  ts.seed = progressivePassSeed(scene_.desc.render.seed, pass);
+  ts.seed = progressivePassSeed(scene_.settings().seed, pass);
   PhotonTraceResult tr = tracePhotons(scene_, ts, threads);
   traceSeconds_ += tr.seconds;
   totalEmitted_ += tr.totalEmitted;
@@ -204,7 +198,7 @@ std::map<std::string, std::string> PhotonIntegrator::effectiveSettings() const {
   m["march.shadow_rays"] = std::to_string(s_.shadowRays);
   m["volume_direct"] = s_.volumeDirectExplicit ? "explicit" : "photons";
   m["max_depth"] = std::to_string(s_.maxDepth);
-  m["progressive.alpha"] = strCat(scene_.desc.render.progressiveAlpha);
+  m["progressive.alpha"] = strCat(scene_.settings().progressiveAlpha);
   return m;
 }
 
@@ -380,15 +374,15 @@ RGB overLights(const Lights& lights, RNG& rng, const F& one) {
 }
 
 RGB PhotonIntegrator::directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng,
-                                    const MaterialDesc& m, RNG& rng, ThreadState& ts, PathSamples* samples) const {
+                                    const Material& m, RNG& rng, ThreadState& ts, PathSamples* samples) const {
   const Lights& lights = *scene_.lights;
   auto one = [&](int li, double scale) -> RGB {
     double u1, u2;
     draw2D(rng, samples, &u1, &u2);
     LightSample ls;
-    if (lights.desc(size_t(li)).type == LightDesc::Type::Environment) {
+    if (li == lights.environmentIndex()) {
       BSDFSample bs;
-      if (!sampleBSDF(m, wo, ns, ng, 0.5, u1, u2, TransportMode::Radiance, &bs)) return RGB(0.0);
+      if (!m.sample(wo, ns, ng, 0.5, u1, u2, TransportMode::Radiance, &bs)) return RGB(0.0);
       ls.wi = bs.wi;
       ls.Li = lights.environmentRadiance();
       ls.light = li;
@@ -396,7 +390,7 @@ RGB PhotonIntegrator::directSurface(const Vec3& p, const Vec3& wo, const Vec3& n
       return bs.weight * ls.Li * Tr * scale;
     }
     if (!lights.sampleLight(li, p, u1, u2, &ls)) return RGB(0.0);
-    const RGB f = evalDiffuse(m, wo, ls.wi, ns, ng);
+    const RGB f = m.eval(wo, ls.wi, ns, ng);
     if (f.isBlack()) return RGB(0.0);
     const RGB Tr = shadowTransmittance(scene_, offsetRayOrigin(p, ng, ls.wi), p, ls, rng, ts);
     return f * ls.Li * Tr * (scale / ls.pdf);
@@ -411,7 +405,7 @@ RGB PhotonIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFunc
     double u1, u2;
     draw2D(rng, samples, &u1, &u2);
     LightSample ls;
-    if (lights.desc(size_t(li)).type == LightDesc::Type::Environment) {
+    if (li == lights.environmentIndex()) {
       // p(cos t) with cos t = dot(wi, d): sampling it as the scattered
       // direction gives wi with weight 1.
       ls.wi = ph.sample(d, u1, u2, nullptr);
@@ -593,13 +587,13 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
 }
 
 RGB PhotonIntegrator::finalGather(const Vec3& p, const Vec3& ns, const Vec3& ng, const Vec3& wo,
-                                  const MaterialDesc& m, RNG& rng, ThreadState& ts) const {
+                                  const Material& m, RNG& rng, ThreadState& ts) const {
   RGB sum(0.0);
   const int n = s_.finalGatherRays;
   for (int i = 0; i < n; ++i) {
     BSDFSample bs;
     const double uc = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
-    if (!sampleBSDF(m, wo, ns, ng, uc, u1, u2, TransportMode::Radiance, &bs)) continue;
+    if (!m.sample(wo, ns, ng, uc, u1, u2, TransportMode::Radiance, &bs)) continue;
     RGB beta = bs.weight;  // albedo (cosine sampling)
     Ray ray{offsetRayOrigin(p, ng, bs.wi), bs.wi};
     for (int bounce = 0; bounce < 4; ++bounce) {
@@ -611,19 +605,19 @@ RGB PhotonIntegrator::finalGather(const Vec3& p, const Vec3& ns, const Vec3& ng,
       beta *= T;
       // Lights and the sky seen by gather rays are direct light, done explicitly.
       if (!hitSurface || hit.light >= 0 || beta.isBlack()) break;
-      const MaterialDesc& m2 = scene_.material(hit.material);
-      if (m2.type == MaterialDesc::Type::Diffuse) {
+      const Material& m2 = scene_.material(hit.material);
+      if (!m2.isSpecular()) {
         const Vec3 wo2 = -ray.d;
-        RGB Ls = surfaceEstimate(kIndirect, hit.p, hit.ng, wo2, m2.albedo, ts) +
-                 surfaceEstimate(kCaustic, hit.p, hit.ng, wo2, m2.albedo, ts);
-        Ls += s_.budget[kDirect] > 0 ? surfaceEstimate(kDirect, hit.p, hit.ng, wo2, m2.albedo, ts)
+        RGB Ls = surfaceEstimate(kIndirect, hit.p, hit.ng, wo2, m2.albedo(), ts) +
+                 surfaceEstimate(kCaustic, hit.p, hit.ng, wo2, m2.albedo(), ts);
+        Ls += s_.budget[kDirect] > 0 ? surfaceEstimate(kDirect, hit.p, hit.ng, wo2, m2.albedo(), ts)
                                      : directSurface(hit.p, wo2, hit.ns, hit.ng, m2, rng, ts);
         sum += beta * Ls;
         break;
       }
       BSDFSample b2;
       const double a = rng.uniform(), b = rng.uniform(), c = rng.uniform();
-      if (!sampleBSDF(m2, -ray.d, hit.ns, hit.ng, a, b, c, TransportMode::Radiance, &b2)) break;
+      if (!m2.sample(-ray.d, hit.ns, hit.ng, a, b, c, TransportMode::Radiance, &b2)) break;
       beta *= b2.weight;
       ray = Ray{offsetRayOrigin(hit.p, hit.ng, b2.wi), b2.wi};
     }
@@ -667,19 +661,19 @@ RadianceSample PhotonIntegrator::Li(const Ray& cameraRay, PathSamples& samples, 
       break;
     }
     if (depth >= s_.maxDepth) break;
-    const MaterialDesc& m = scene_.material(hit.material);
+    const Material& m = scene_.material(hit.material);
     const Vec3 wo = -ray.d;
-    if (m.type == MaterialDesc::Type::Diffuse) {
+    if (!m.isSpecular()) {
       out.add(kPassSurfaceDirect, beta * directSurface(hit.p, wo, hit.ns, hit.ng, m, rng, ts, &samples));
-      out.add(kPassCaustics, beta * surfaceEstimate(kCaustic, hit.p, hit.ng, wo, m.albedo, ts));
+      out.add(kPassCaustics, beta * surfaceEstimate(kCaustic, hit.p, hit.ng, wo, m.albedo(), ts));
       out.add(kPassSurfaceIndirect, beta * (s_.finalGatherRays > 0 ? finalGather(hit.p, hit.ns, hit.ng, wo, m, rng, ts)
-                                                                  : surfaceEstimate(kIndirect, hit.p, hit.ng, wo, m.albedo, ts)));
+                                                                  : surfaceEstimate(kIndirect, hit.p, hit.ng, wo, m.albedo(), ts)));
       break;
     }
     // Specular surfaces are followed (one Fresnel-chosen branch per sample).
     BSDFSample bs;
     const double uc = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
-    if (!sampleBSDF(m, wo, hit.ns, hit.ng, uc, u1, u2, TransportMode::Radiance, &bs)) break;
+    if (!m.sample(wo, hit.ns, hit.ng, uc, u1, u2, TransportMode::Radiance, &bs)) break;
     beta *= bs.weight;
     ray = Ray{offsetRayOrigin(hit.p, hit.ng, bs.wi), bs.wi};
   }

@@ -11,6 +11,7 @@
 
 #include "integrators/integrator.h"
 #include "lights/lights.h"
+#include "materials/bsdf.h"
 #include "photons/irradiance_cache.h"
 #include "photons/photon_map.h"
 #include "photons/photon_tracer.h"
@@ -80,7 +81,7 @@ class PhotonIntegrator final : public Integrator {
 
  private:
   // One light sample per light; from `samples` where given (camera paths).
-  RGB directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng, const MaterialDesc& m,
+  RGB directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng, const Material& m,
                     RNG& rng, ThreadState& ts, PathSamples* samples = nullptr) const;
   RGB directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, const RGB& sigmaS, RNG& rng,
                    ThreadState& ts, PathSamples* samples = nullptr) const;
@@ -89,7 +90,7 @@ class PhotonIntegrator final : public Integrator {
   const Neighbors* gather(int kind, const Vec3& x, ThreadState& ts, double* r2) const;
   double kernelScale(size_t found) const;
   double supportFraction(const Vec3& x, double r, MediaContext& ctx) const;
-  RGB finalGather(const Vec3& p, const Vec3& ns, const Vec3& ng, const Vec3& wo, const MaterialDesc& m,
+  RGB finalGather(const Vec3& p, const Vec3& ns, const Vec3& ng, const Vec3& wo, const Material& m,
                   RNG& rng, ThreadState& ts) const;
 
   const Scene& scene_;

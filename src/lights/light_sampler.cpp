@@ -47,63 +47,16 @@ double LightBounds::importance(const LightSampleContext& ctx) const {
   return std::max(I, 0.0);
 }
 
-LightSampler::LightSampler(const Lights& lights) : lights_(lights) {
-  for (size_t i = 0; i < lights.size(); ++i) {
-    const LightDesc& l = lights.desc(i);
-    Entry e;
-    switch (l.type) {
-      case LightDesc::Type::Point:
-        // Irradiance I / d^2 from every direction.
-        e.bounds.centre = l.position;
-        e.bounds.radius = 0;
-        e.bounds.phi = l.intensity.average();
-        e.bounds.cosThetaO = -1;
-        e.bounds.cosThetaE = 0;
-        break;
-      case LightDesc::Type::Quad: {
-        // Irradiance at most L A cos(theta_L) / d^2, normals all along
-        // cross(u, v), emission into its hemisphere (the back is black).
-        const Vec3 nc = cross(l.u, l.v);
-        const double area = length(nc);
-        const Vec3 c = l.corner + (l.u + l.v) * 0.5;
-        e.bounds.centre = c;
-        e.bounds.radius = 0.5 * std::max(length(l.u + l.v), length(l.u - l.v));
-        e.bounds.phi = l.radiance.average() * area;
-        e.bounds.w = area > 0 ? nc / area : Vec3(0, 0, 1);
-        e.bounds.cosThetaO = 1;
-        e.bounds.cosThetaE = 0;
-        break;
-      }
-      case LightDesc::Type::Environment:
-        e.kind = Kind::Environment;
-        e.scale = l.radiance.average();
-        break;
-      case LightDesc::Type::Directional:
-        e.kind = Kind::Directional;
-        e.scale = l.irradiance.average();
-        e.toLight = -l.direction;
-        break;
-    }
-    entries_.push_back(e);
-  }
-}
+LightSampler::LightSampler(const Lights& lights) : lights_(lights) {}
 
 double LightSampler::importance(int li, const LightSampleContext& ctx) const {
-  const Entry& e = entries_[size_t(li)];
-  const bool surface = length2(ctx.n) > 0;
-  switch (e.kind) {
-    case Kind::Bounded: return e.bounds.importance(ctx);
-    case Kind::Environment: return e.scale * (surface ? kPi : 4 * kPi);
-    case Kind::Directional:
-      return surface ? e.scale * std::abs(dot(e.toLight, ctx.n)) / std::sqrt(length2(ctx.n)) : e.scale;
-  }
-  return 0;
+  return lights_.light(size_t(li)).importance(ctx);
 }
 
 double LightSampler::pmf(const LightSampleContext& ctx, int li) const {
-  if (entries_.size() == 1) return li == 0 ? 1.0 : 0.0;
+  if (lights_.size() == 1) return li == 0 ? 1.0 : 0.0;
   double total = 0, mine = 0;
-  for (size_t i = 0; i < entries_.size(); ++i) {
+  for (size_t i = 0; i < lights_.size(); ++i) {
     const double I = importance(int(i), ctx);
     total += I;
     if (int(i) == li) mine = I;
@@ -113,13 +66,13 @@ double LightSampler::pmf(const LightSampleContext& ctx, int li) const {
 
 int LightSampler::select(const LightSampleContext& ctx, double u, double* pmf) const {
   *pmf = 0;
-  if (entries_.empty()) return -1;
-  if (entries_.size() == 1) {
+  if (lights_.empty()) return -1;
+  if (lights_.size() == 1) {
     *pmf = 1;
     return 0;
   }
   double total = 0;
-  for (size_t i = 0; i < entries_.size(); ++i) total += importance(int(i), ctx);
+  for (size_t i = 0; i < lights_.size(); ++i) total += importance(int(i), ctx);
   if (!(total > 0)) return -1;
   // Walk the running sum: light i when acc_{i-1} <= u total < acc_i; the
   // last light with importance > 0 takes what rounding leaves over.
@@ -127,7 +80,7 @@ int LightSampler::select(const LightSampleContext& ctx, double u, double* pmf) c
   double acc = 0;
   int last = -1;
   double lastI = 0;
-  for (size_t i = 0; i < entries_.size(); ++i) {
+  for (size_t i = 0; i < lights_.size(); ++i) {
     const double I = importance(int(i), ctx);
     if (I <= 0) continue;
     acc += I;

@@ -15,8 +15,9 @@
 // bounding sphere and starved the other lights wherever they were close.
 //
 // Every light is evaluated at every point (no BVH over the lights: scenes
-// here have a handful). A new light type (an emissive medium, say) needs one
-// more LightBounds: a bounding box, a scale phi and an emission cone.
+// here have a handful). Each light type gives its own importance
+// (Light::importance, light.h); a bounded one through a LightBounds (a
+// bounding sphere, a scale phi and an emission cone).
 #pragma once
 
 #include <vector>
@@ -25,33 +26,11 @@
 
 namespace murk {
 
-// Where light is gathered: a point and, at a surface, its normal (zero in a
-// medium, where light from every direction counts).
-struct LightSampleContext {
-  Vec3 p;
-  Vec3 n;
-};
-
-// pbrt-v4's LightBounds: emission from inside the sphere (centre, radius)
-// into directions within theta_o + theta_e of the cone axis w, with
-// irradiance at distance d at most about phi / d^2.
-struct LightBounds {
-  Vec3 centre;
-  double radius = 0;
-  double phi = 0;
-  Vec3 w{0, 0, 1};
-  double cosThetaO = -1;  // normals within theta_o of w (-1: any direction)
-  double cosThetaE = 0;   // emission within theta_e of a normal (0: a hemisphere)
-  bool twoSided = false;
-
-  double importance(const LightSampleContext& ctx) const;
-};
-
 class LightSampler {
  public:
   explicit LightSampler(const Lights& lights);
 
-  size_t size() const { return entries_.size(); }
+  size_t size() const { return lights_.size(); }
   // Unnormalised importance I_i(x) of light li at ctx (>= 0; > 0 wherever
   // the light can light ctx).
   double importance(int li, const LightSampleContext& ctx) const;
@@ -65,15 +44,7 @@ class LightSampler {
   bool sample(const LightSampleContext& ctx, double uSelect, double u1, double u2, LightSample* s) const;
 
  private:
-  enum class Kind { Bounded, Environment, Directional };
-  struct Entry {
-    Kind kind = Kind::Bounded;
-    LightBounds bounds;  // Bounded
-    double scale = 0;    // Environment: average radiance; Directional: average irradiance
-    Vec3 toLight;        // Directional: unit direction towards the light
-  };
   const Lights& lights_;
-  std::vector<Entry> entries_;
 };
 
 }  // namespace murk

@@ -1,7 +1,11 @@
-// Diffuse, mirror and glass. Directions point away from the surface: wo
-// towards the previous vertex, wi towards the next. All are two-sided except
-// glass, whose outside is the side the geometric normal points to.
+// Materials: one interface (eval, sample, pdf, isSpecular), one class per
+// type (diffuse.cpp, mirror.cpp, glass.cpp). Directions point away from the
+// surface: wo towards the previous vertex, wi towards the next. All are
+// two-sided except glass, whose outside is the side the geometric normal
+// points to.
 #pragma once
+
+#include <memory>
 
 #include "core/math.h"
 #include "scene/scene_desc.h"
@@ -18,8 +22,6 @@ struct BSDFSample {
   double etaSq = 1;  // eta^2 of a refraction (1 otherwise): undoes the 1/eta^2 radiance scale for roulette
 };
 
-inline bool isSpecular(const MaterialDesc& m) { return m.type != MaterialDesc::Type::Diffuse; }
-
 // Fresnel reflectance of an unpolarised dielectric interface; eta = eta_t / eta_i.
 inline double fresnelDielectric(double cosI, double eta) {
   cosI = clamp(cosI, -1.0, 1.0);
@@ -32,11 +34,30 @@ inline double fresnelDielectric(double cosI, double eta) {
   return 0.5 * (rPar * rPar + rPerp * rPerp);
 }
 
-// Lambertian value f * |cos(wi)| for two-sided diffuse (zero across the surface).
-RGB evalDiffuse(const MaterialDesc& m, const Vec3& wo, const Vec3& wi, const Vec3& ns, const Vec3& ng);
-double pdfDiffuse(const Vec3& wo, const Vec3& wi, const Vec3& ns, const Vec3& ng);
+class Material {
+ public:
+  virtual ~Material() = default;
+  // Only delta lobes (mirror, glass): eval and pdf are 0, light sampling
+  // cannot help, and integrators count the bounce as specular.
+  virtual bool isSpecular() const = 0;
+  // f * |cos(wi)| (0 for specular materials).
+  virtual RGB eval(const Vec3& wo, const Vec3& wi, const Vec3& ns, const Vec3& ng) const = 0;
+  // Solid-angle pdf that sample() gives wi (0 for specular materials).
+  virtual double pdf(const Vec3& wo, const Vec3& wi, const Vec3& ns, const Vec3& ng) const = 0;
+  // uc picks a lobe (glass: reflect or refract), u1, u2 the direction.
+  virtual bool sample(const Vec3& wo, const Vec3& ns, const Vec3& ng, double uc, double u1, double u2,
+                      TransportMode mode, BSDFSample* s) const = 0;
+  // Directional-hemispherical reflectance bound per channel (photon
+  // Russian roulette): the albedo of diffuse, the reflectance of a mirror.
+  virtual RGB albedo() const = 0;
+};
 
-bool sampleBSDF(const MaterialDesc& m, const Vec3& wo, const Vec3& ns, const Vec3& ng, double uc,
-                double u1, double u2, TransportMode mode, BSDFSample* s);
+std::unique_ptr<Material> makeDiffuse(const MaterialDesc& d);
+std::unique_ptr<Material> makeMirror(const MaterialDesc& d);
+std::unique_ptr<Material> makeGlass(const MaterialDesc& d);
+std::unique_ptr<Material> makeMaterial(const MaterialDesc& d);
+
+// Shading normal turned to the side of w (two-sided materials).
+inline Vec3 faceForward(const Vec3& n, const Vec3& w) { return dot(n, w) < 0 ? -n : n; }
 
 }  // namespace murk

@@ -7,11 +7,12 @@
 
 #include "core/math.h"
 #include "core/sampling.h"
+#include "scene/scene_desc.h"
 
 namespace murk {
 
 struct PhaseFunction {
-  enum class Type { Isotropic, HenyeyGreenstein, Schlick };
+  using Type = PhaseDesc::Type;  // one enum: the scene description's
   Type type = Type::Isotropic;
   double g = 0;  // HG asymmetry g, or Schlick's k; both in (-1, 1), > 0 forward
   double g1 = 0;  // meanCosine(), kept so that per-step users need no log

@@ -40,42 +40,6 @@ Photon surfacePhoton(const SurfaceHit& hit, const RGB& flux, const Vec3& d) {
   return ph;
 }
 
-// Direction pdf of the mixture "pick a target uniformly, then a direction in
-// the cone it subtends from x" (solid angle).
-double coneMixturePdf(const std::vector<BoundingSphere>& targets, const Vec3& x, const Vec3& w) {
-  double pdf = 0;
-  for (const BoundingSphere& t : targets) {
-    const Vec3 c = t.center - x;
-    const double d2 = length2(c);
-    if (d2 <= t.radius * t.radius) { pdf += kInv4Pi; continue; }
-    const double cosMax = std::sqrt(1 - t.radius * t.radius / d2);
-    if (dot(w, c) >= cosMax * std::sqrt(d2)) pdf += 1.0 / (2 * kPi * (1 - cosMax));
-  }
-  return pdf / double(targets.size());
-}
-
-Vec3 sampleCone(const std::vector<BoundingSphere>& targets, const Vec3& x, RNG& rng) {
-  const BoundingSphere& t = targets[rng.uniformInt(uint32_t(targets.size()))];
-  const Vec3 c = t.center - x;
-  const double d2 = length2(c);
-  const double u1 = rng.uniform(), u2 = rng.uniform();
-  if (d2 <= t.radius * t.radius) return sampleUniformSphere(u1, u2);
-  const double cosMax = std::sqrt(1 - t.radius * t.radius / d2);
-  return directionAround(c / std::sqrt(d2), 1 - u1 * (1 - cosMax), u2);
-}
-
-// Area pdf, in the plane perpendicular to d, of "pick a target uniformly,
-// then a point on the disk it projects to".
-double diskMixturePdf(const std::vector<BoundingSphere>& targets, const Vec3& o, const Vec3& d) {
-  double pdf = 0;
-  for (const BoundingSphere& t : targets) {
-    const Vec3 c = t.center - o;
-    const Vec3 perp = c - d * dot(c, d);
-    if (length2(perp) <= t.radius * t.radius) pdf += 1.0 / (kPi * t.radius * t.radius);
-  }
-  return pdf / double(targets.size());
-}
-
 // Does the ray (from its origin on) meet any of the spheres? Exactly the
 // support of emitTargetedPhoton's pdf.
 bool hitsAny(const std::vector<BoundingSphere>& targets, const Ray& r) {
@@ -93,47 +57,7 @@ bool hitsAny(const std::vector<BoundingSphere>& targets, const Ray& r) {
 // drawn towards the bounding spheres of the specular shapes (or of the
 // media), and the flux divides by that pdf, so the maps fill without waste.
 bool emitTargetedPhoton(const Scene& scene, const std::vector<BoundingSphere>& targets, RNG& rng, PhotonRay* out) {
-  const Lights& lights = *scene.lights;
-  const int li = lights.select(rng.uniform());
-  const LightDesc& l = lights.desc(size_t(li));
-  const double sel = lights.selectionProbability(li);
-  if (sel <= 0) return false;
-  out->light = li;
-  switch (l.type) {
-    case LightDesc::Type::Point: {
-      const Vec3 w = sampleCone(targets, l.position, rng);
-      out->ray = Ray{l.position, w};
-      out->flux = l.intensity / (sel * coneMixturePdf(targets, l.position, w));
-      return true;
-    }
-    case LightDesc::Type::Quad: {
-      const Vec3 nc = cross(l.u, l.v);
-      const double area = length(nc);
-      const Vec3 n = nc / area;
-      const Vec3 x = l.corner + l.u * rng.uniform() + l.v * rng.uniform();
-      const Vec3 w = sampleCone(targets, x, rng);
-      const double cosL = dot(n, w);
-      if (cosL <= 0) return false;  // the back is black: this emission carries nothing
-      out->ray = Ray{x + n * (1e-6 * (1 + length(x))), w};
-      out->flux = l.radiance * (cosL * area / (sel * coneMixturePdf(targets, x, w)));
-      return true;
-    }
-    case LightDesc::Type::Directional:
-    case LightDesc::Type::Environment: {
-      const bool env = l.type == LightDesc::Type::Environment;
-      const Vec3 d = env ? sampleUniformSphere(rng.uniform(), rng.uniform()) : l.direction;
-      const BoundingSphere& t = targets[rng.uniformInt(uint32_t(targets.size()))];
-      const Frame f(d);
-      const double r = t.radius * std::sqrt(rng.uniform()), phi = 2 * kPi * rng.uniform();
-      const double back = lights.sceneRadius() * 2.002 + length(t.center - lights.sceneCenter());
-      const Vec3 o = t.center - d * back + f.s * (r * std::cos(phi)) + f.t * (r * std::sin(phi));
-      out->ray = Ray{o, d};
-      const double pdfArea = diskMixturePdf(targets, o, d);
-      out->flux = (env ? l.radiance * (4 * kPi) : l.irradiance) / (sel * pdfArea);
-      return true;
-    }
-  }
-  return false;
+  return scene.lights->emitTowards(targets, rng, out);
 }
 
 // One pass of photon tracing. Emission is split into disjoint strata, each
@@ -162,11 +86,11 @@ void tracePath(const Scene& scene, const PhotonTraceSettings& s, const Pass& pas
   RNG rng(hashValues(s.seed, kTags[pass.kind], uint64_t(e)));
   // Format 1.1 motion blur: each photon path at its own time in the shutter,
   // so the maps hold the fluence averaged over the shutter.
-  const CameraDesc& cam = scene.desc.camera;
-  if (cam.shutterOpen != cam.shutterClose)
-    scene.media.setTime(mctx, cam.shutterOpen + (cam.shutterClose - cam.shutterOpen) * rng.uniform());
-  else if (cam.shutterOpen != 0)
-    scene.media.setTime(mctx, cam.shutterOpen);
+  const double open = scene.camera->shutterOpen(), close = scene.camera->shutterClose();
+  if (open != close)
+    scene.media.setTime(mctx, open + (close - open) * rng.uniform());
+  else if (open != 0)
+    scene.media.setTime(mctx, open);
   PhotonRay pr;
   bool fromMedium = false;
   if (pass.mediaEmitProb > 0 && rng.uniform() < pass.mediaEmitProb) {
@@ -242,9 +166,9 @@ void tracePath(const Scene& scene, const PhotonTraceSettings& s, const Pass& pas
     }
     if (!hitSurface || hit.light >= 0) return;  // escaped, or absorbed by a light's black body
     if (++depth > s.maxDepth) return;
-    const MaterialDesc& m = scene.material(hit.material);
+    const Material& m = scene.material(hit.material);
     const Vec3 wo = -ray.d;
-    if (m.type == MaterialDesc::Type::Diffuse) {
+    if (!m.isSpecular()) {
       const int map = !diffuseOrVolume ? (specular ? kCaustic : kDirect) : kIndirect;
       if (causticPass) {
         if (specular && pass.store[kCaustic]) out.push_back({kCaustic, surfacePhoton(hit, flux, ray.d)});
@@ -252,18 +176,18 @@ void tracePath(const Scene& scene, const PhotonTraceSettings& s, const Pass& pas
       }
       if (pass.store[map]) out.push_back({map, surfacePhoton(hit, flux, ray.d)});
       // Russian roulette on the albedo keeps photon powers even.
-      const double pSurvive = std::min(1.0, m.albedo.maxComponent());
+      const double pSurvive = std::min(1.0, m.albedo().maxComponent());
       if (rng.uniform() >= pSurvive) return;
       BSDFSample bs;
       const double uc = rng.uniform(), a = rng.uniform(), b = rng.uniform();
-      if (!sampleBSDF(m, wo, hit.ns, hit.ng, uc, a, b, TransportMode::Importance, &bs)) return;
+      if (!m.sample(wo, hit.ns, hit.ng, uc, a, b, TransportMode::Importance, &bs)) return;
       flux *= bs.weight / pSurvive;
       diffuseOrVolume = true;
       ray = Ray{offsetRayOrigin(hit.p, hit.ng, bs.wi), bs.wi};
     } else {
       BSDFSample bs;
       const double uc = rng.uniform(), a = rng.uniform(), b = rng.uniform();
-      if (!sampleBSDF(m, wo, hit.ns, hit.ng, uc, a, b, TransportMode::Importance, &bs)) return;
+      if (!m.sample(wo, hit.ns, hit.ng, uc, a, b, TransportMode::Importance, &bs)) return;
       flux *= bs.weight;
       if (!diffuseOrVolume) specular = true;
       ray = Ray{offsetRayOrigin(hit.p, hit.ng, bs.wi), bs.wi};
@@ -360,8 +284,7 @@ void runPass(const Scene& scene, const PhotonTraceSettings& s, const Pass& pass,
 std::vector<BoundingSphere> mediaTargets(const Scene& scene) {
   std::vector<BoundingSphere> out;
   for (size_t i = 0; i < scene.media.size(); ++i) {
-    const MediumDesc& m = scene.desc.media[i];
-    if (!(m.sigmaS.maxComponent() > 0 && m.densityScale > 0)) continue;
+    if (!scene.mediumScatters(i)) continue;
     const BBox b = scene.media.medium(i).bounds();
     if (b.empty()) continue;
     const Vec3 ext = b.hi - b.lo;
@@ -379,10 +302,9 @@ PhotonTraceResult tracePhotons(const Scene& scene, const PhotonTraceSettings& s,
   const bool hasLights = !scene.lights->empty();
   const double mediaPower = scene.media.emissionPower();
   if (!hasLights && !(mediaPower > 0)) return res;
-  std::vector<BoundingSphere> specular;
   // The targeted passes aim the lights' emission; with no light they have nothing to emit.
-  for (size_t i = 0; i < scene.desc.shapes.size() && s.targetCaustics && hasLights; ++i)
-    if (isSpecular(scene.material(scene.desc.shapes[i].material))) specular.push_back(scene.geometry->shapeBounds(i));
+  const std::vector<BoundingSphere> specular =
+      s.targetCaustics && hasLights ? scene.specularShapeBounds() : std::vector<BoundingSphere>{};
   const bool volumeMaps = s.budget[kVolume] > 0 || s.budget[kVolumeDirect] > 0;
   const std::vector<BoundingSphere> media = s.targetMedia && volumeMaps && hasLights ? mediaTargets(scene) : std::vector<BoundingSphere>{};
   const bool surfaceMaps = s.budget[kDirect] > 0 || s.budget[kIndirect] > 0;

@@ -8,7 +8,8 @@ namespace murk {
 
 class Camera {
  public:
-  explicit Camera(const CameraDesc& d) : width_(d.width), height_(d.height), pos_(d.position) {
+  explicit Camera(const CameraDesc& d)
+      : width_(d.width), height_(d.height), pos_(d.position), shutterOpen_(d.shutterOpen), shutterClose_(d.shutterClose) {
     forward_ = normalize(d.lookAt - d.position);
     right_ = normalize(cross(forward_, d.up));
     up_ = cross(right_, forward_);
@@ -25,10 +26,14 @@ class Camera {
   int height() const { return height_; }
   const Vec3& position() const { return pos_; }
   const Vec3& forward() const { return forward_; }
+  // Format 1.1 motion blur: the shutter interval (both 0 without one).
+  double shutterOpen() const { return shutterOpen_; }
+  double shutterClose() const { return shutterClose_; }
 
  private:
   int width_, height_;
   Vec3 pos_, forward_, right_, up_;
+  double shutterOpen_, shutterClose_;
   double tanHalf_, aspect_;
 };
 

@@ -9,9 +9,9 @@
 
 namespace murk {
 
-bool Scene::hasSpecularSurfaces() const {
-  for (const ShapeDesc& s : desc.shapes)
-    if (s.material >= 0 && desc.materials[s.material].type != MaterialDesc::Type::Diffuse) return true;
+bool Scene::anyMediumScatters() const {
+  for (bool s : mediumScatters_)
+    if (s) return true;
   return false;
 }
 
@@ -19,6 +19,8 @@ std::unique_ptr<Scene> buildScene(const SceneDesc& desc) {
   const auto t0 = std::chrono::steady_clock::now();
   auto scene = std::make_unique<Scene>();
   scene->desc = desc;
+  for (const MaterialDesc& m : desc.materials) scene->materials_.push_back(makeMaterial(m));
+  scene->defaultMaterial_ = makeMaterial(MaterialDesc{});  // diffuse, albedo 0.5
   for (const MediumDesc& m : desc.media) {
     if (m.type == MediumDesc::Type::Vdb) {
       scene->media.add(loadVdbMedium(m, desc.sourceName,
@@ -30,7 +32,16 @@ std::unique_ptr<Scene> buildScene(const SceneDesc& desc) {
       scene->media.add(std::make_unique<HomogeneousMedium>(m.sigmaA, m.sigmaS, makePhase(m.phase), box));
     }
   }
+  for (const MediumDesc& m : desc.media) scene->mediumScatters_.push_back(m.sigmaS.maxComponent() > 0 && m.densityScale > 0);
   scene->geometry = std::make_unique<Geometry>(desc);
+  for (size_t i = 0; i < desc.shapes.size(); ++i) {
+    if (scene->material(desc.shapes[i].material).isSpecular()) {
+      scene->hasSpecular_ = true;
+      scene->specularBounds_.push_back(scene->geometry->shapeBounds(i));
+    } else {
+      scene->hasDiffuse_ = true;
+    }
+  }
   scene->camera = std::make_unique<Camera>(desc.camera);
   BBox b = scene->geometry->bounds();
   for (size_t i = 0; i < scene->media.size(); ++i) {

@@ -44,3 +44,10 @@ def test_stale_row_cycle_and_missing_row_fail(tmp_path):
 def test_clean_tree_passes(tmp_path):
     root = _tree(tmp_path, [("core", "nothing"), ("a", "core")], {"core/x.h": "", "a/x.cpp": '#include "core/x.h"\n'})
     assert check_layers.check(root) == []
+
+
+def test_scene_desc_below_render_is_named(tmp_path):
+    root = _tree(tmp_path, [("core", "nothing"), ("integrators", "core")],
+                 {"core/x.h": "", "integrators/p.cpp": '#include "core/x.h"\nint d = scene_.desc.render.maxDepth;\n'})
+    errors = check_layers.check(root)
+    assert any("src/integrators/p.cpp:2: reads the scene description" in e for e in errors), errors

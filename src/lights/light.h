@@ -1,0 +1,123 @@
+// One light: everything a light type does, in one class per type
+// (point_light.cpp, quad_light.cpp, directional_light.cpp,
+// environment_light.cpp). An emissive medium or a new light type is one more
+// implementation of this interface.
+//
+// Directions: wi points from the receiving point towards the light; photon
+// rays travel away from it. Solid-angle pdfs are per steradian; for delta
+// lights (point, directional) the "pdf" of a sample is 1 and pdfLi is 0.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "core/math.h"
+#include "core/rng.h"
+#include "scene/scene_desc.h"
+
+namespace murk {
+
+struct LightSample {
+  Vec3 wi;              // unit direction from the shading point to the light
+  double dist = kInfinity;
+  RGB Li;               // incident radiance (or irradiance for delta lights)
+  double pdf = 0;       // solid-angle pdf (times the selection probability
+                        // where a selection made it); for delta lights 1 (or the selection)
+  bool isDelta = false;
+  int light = -1;
+};
+
+// A photon leaving a light: flux is the light's power divided by its
+// selection probability (divide by the number emitted to get per-photon flux).
+struct PhotonRay {
+  Ray ray;
+  RGB flux;
+  int light = -1;
+};
+
+// Where light is gathered: a point and, at a surface, its normal (zero in a
+// medium, where light from every direction counts).
+struct LightSampleContext {
+  Vec3 p;
+  Vec3 n;
+};
+
+// pbrt-v4's LightBounds: emission from inside the sphere (centre, radius)
+// into directions within theta_o + theta_e of the cone axis w, with
+// irradiance at distance d at most about phi / d^2 (light_sampler.cpp).
+struct LightBounds {
+  Vec3 centre;
+  double radius = 0;
+  double phi = 0;
+  Vec3 w{0, 0, 1};
+  double cosThetaO = -1;  // normals within theta_o of w (-1: any direction)
+  double cosThetaE = 0;   // emission within theta_e of a normal (0: a hemisphere)
+  bool twoSided = false;
+
+  double importance(const LightSampleContext& ctx) const;
+};
+
+class Light {
+ public:
+  virtual ~Light() = default;
+
+  virtual bool isDelta() const = 0;
+  // At infinity (environment, directional): not hit by rays; emission
+  // and power are taken over the scene's bounding sphere.
+  virtual bool isInfinite() const = 0;
+
+  // Samples a direction towards the light as seen from p (u1, u2 in [0, 1));
+  // s->pdf is the solid-angle pdf (1 for delta lights). False when the
+  // sample carries nothing (the back of a quad).
+  virtual bool sampleLi(const Vec3& p, double u1, double u2, LightSample* s) const = 0;
+  // The solid-angle pdf that sampleLi from p gives the direction wi that
+  // reaches the light at q (q is unused by lights at infinity); 0 for delta
+  // lights.
+  virtual double pdfLi(const Vec3& p, const Vec3& wi, const Vec3& q) const = 0;
+  // Radiance along a ray travelling d that reaches the light (hits a quad,
+  // or escapes to the environment); 0 for delta lights.
+  virtual RGB Le(const Vec3& d) const = 0;
+
+  // Emitted power per channel (W); lights at infinity over the disk of the
+  // scene's bounding sphere.
+  virtual RGB power(const BoundingSphere& scene) const = 0;
+  // A photon (u1..u4 in [0, 1)) with flux power / sel (point: uniform
+  // directions; quad: uniform area, cosine directions; at infinity: a disk
+  // covering the scene's bounding sphere, just outside it).
+  virtual bool emit(double u1, double u2, double u3, double u4, const BoundingSphere& scene, double sel,
+                    PhotonRay* out) const = 0;
+  // Aimed emission: directions (or, at infinity, positions) drawn towards
+  // one of the target spheres chosen uniformly; flux divides by sel times
+  // that pdf. The support is exactly the rays that meet a target.
+  virtual bool emitTowards(const std::vector<BoundingSphere>& targets, const BoundingSphere& scene, double sel,
+                           RNG& rng, PhotonRay* out) const = 0;
+
+  // Importance for next-event selection at ctx (LightSampler): > 0 wherever
+  // the light can light ctx.
+  virtual double importance(const LightSampleContext& ctx) const = 0;
+  // A smooth, deterministic stand-in for the light arriving at x, ignoring
+  // visibility (the photon marcher's step control).
+  virtual double unoccludedProxy(const Vec3& x) const = 0;
+};
+
+std::unique_ptr<Light> makePointLight(const LightDesc& d);
+std::unique_ptr<Light> makeQuadLight(const LightDesc& d);
+std::unique_ptr<Light> makeDirectionalLight(const LightDesc& d);
+std::unique_ptr<Light> makeEnvironmentLight(const LightDesc& d);
+std::unique_ptr<Light> makeLight(const LightDesc& d);
+
+// Aimed emission's densities (aim.cpp): the mixture "pick a target
+// uniformly, then a direction in the cone it subtends from x" (solid angle),
+// and "pick a target uniformly, then a point on the disk it projects to
+// along d" (area, in the plane perpendicular to d).
+double coneMixturePdf(const std::vector<BoundingSphere>& targets, const Vec3& x, const Vec3& w);
+Vec3 sampleCone(const std::vector<BoundingSphere>& targets, const Vec3& x, RNG& rng);
+double diskMixturePdf(const std::vector<BoundingSphere>& targets, const Vec3& o, const Vec3& d);
+// Lights at infinity: a ray along d from a point uniform on the disk of the
+// scene's bounding sphere, just outside it (u1, u2 in [0, 1)).
+Ray rayFromSceneDisk(const Vec3& d, const BoundingSphere& scene, double u1, double u2);
+// Aimed: from a point uniform on the disk one of the targets (chosen
+// uniformly) projects to along d, started behind the whole scene.
+Ray aimedRayAlong(const Vec3& d, const std::vector<BoundingSphere>& targets, const BoundingSphere& scene, RNG& rng);
+
+}  // namespace murk

@@ -13,6 +13,12 @@
 // re-pinned after the marcher's agreement-counter fix (issue 11, item 5,
 // integrators/march_rule.h), which changes where photon-mode steps double;
 // the path hashes and the point light's are unchanged from d489276.
+// The path hashes were re-pinned (world branch, issue 12 item 4) when the
+// path tracer changed from analog absorption to albedo weighting at real
+// collisions (media.h, sampleFreeFlight's albedoWeighted), which changes
+// every path-traced image with a medium; the photon hashes did not move, and
+// the world layer and the Light / Material refactor before it left all eight
+// bit-identical.
 // Multi-light scenes are covered by the variance benchmark
 // (bench/variance.py) and by MultiLightMeanUnchanged below.
 
@@ -67,12 +73,12 @@ struct Case {
 
 const Case kCases[] = {
     {"quad", R"({"type": "quad", "corner": [-0.5, 2.5, -0.5], "u": [1, 0, 0], "v": [0, 0, 1], "radiance": 8})",
-     0x56d8fe02f999075dULL, 0x4c0d9107db80ebc5ULL},
-    {"environment", R"({"type": "environment", "radiance": [0.4, 0.5, 0.6]})", 0x3ccee6737864a927ULL,
+     0x2cc0d27568666f75ULL, 0x4c0d9107db80ebc5ULL},
+    {"environment", R"({"type": "environment", "radiance": [0.4, 0.5, 0.6]})", 0x716593d84d44f1eaULL,
      0x5ccdc6b5a1503681ULL},
-    {"point", R"({"type": "point", "position": [1, 2, 1], "intensity": 6})", 0x947e3050b0eea019ULL,
+    {"point", R"({"type": "point", "position": [1, 2, 1], "intensity": 6})", 0x8eebcc95045ea476ULL,
      0x40d77e6638da01d1ULL},
-    {"directional", R"({"type": "directional", "direction": [-0.3, -1, -0.2], "irradiance": 2})", 0x51173a8683de5d91ULL,
+    {"directional", R"({"type": "directional", "direction": [-0.3, -1, -0.2], "irradiance": 2})", 0x00190b02f7de3b78ULL,
      0xd2fa188250213111ULL},
 };
 
@@ -99,17 +105,28 @@ namespace murk {
 namespace {
 
 // Light is additive: the image of quad + environment has the mean of the
-// quad's image plus the environment's. The single-light images are pinned
+// quad's image plus the environment's, in the same geometry. A quad light
+// is an opaque black body, so the environment-only scene keeps a black
+// (albedo 0) quad where the light was: without it the sky shows through
+// there and the sum is 1.6% above the two-light image (measured, z = -6
+// over 32 seeds; 8 seeds had missed it). The single-light images are pinned
 // above, so this checks that the selection between two lights (and its MIS
 // weights on hits of either) leaves the mean where it was. Each mean is
 // averaged over independent seeds, whose spread gives its standard error.
 struct SeedMean {
   double mean[3] = {0, 0, 0}, se[3] = {0, 0, 0};
 };
-SeedMean seedMean(const std::string& lights, const std::string& dir, int seeds) {
+SeedMean seedMean(const std::string& lights, const std::string& dir, int seeds, bool blackQuad = false) {
   double s[3] = {0, 0, 0}, s2[3] = {0, 0, 0};
   for (int k = 0; k < seeds; ++k) {
     std::string json = scene(lights, "path");
+    if (blackQuad) {  // the quad light's surface, emitting nothing
+      const std::string shapes = "\"shapes\": [";
+      json.replace(json.find(shapes), shapes.size(),
+                   shapes + R"({"type": "quad", "corner": [-0.5, 2.5, -0.5], "u": [1, 0, 0], "v": [0, 0, 1], "material": "black"},)");
+      const std::string mats = "\"materials\": {";
+      json.replace(json.find(mats), mats.size(), mats + R"("black": {"type": "diffuse", "albedo": 0}, )");
+    }
     const std::string from = "\"seed\": 3", to = "\"seed\": " + std::to_string(100 + k);
     json.replace(json.find(from), from.size(), to);
     json.replace(json.find("\"spp\": 4"), 8, "\"spp\": 16");
@@ -132,7 +149,7 @@ TEST(MultiLightImages, MeanIsTheSumOfTheSingleLightMeans) {
   const std::string quad = kCases[0].light, env = kCases[1].light;
   const int seeds = 8;
   const SeedMean both = seedMean(quad + ", " + env, dir, seeds);
-  const SeedMean q = seedMean(quad, dir, seeds), e = seedMean(env, dir, seeds);
+  const SeedMean q = seedMean(quad, dir, seeds), e = seedMean(env, dir, seeds, /*blackQuad=*/true);
   for (int c = 0; c < 3; ++c) {
     const double se = std::sqrt(both.se[c] * both.se[c] + q.se[c] * q.se[c] + e.se[c] * e.se[c]);
     EXPECT_NEAR(both.mean[c], q.mean[c] + e.mean[c], 4 * se + 1e-9) << "channel " << c;

@@ -130,13 +130,16 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
     if (!media.empty()) {
       const FreeFlight ff = media.sampleFreeFlight(ray, tMax, rng, *ts.media, hero,
                                                    media.emissive() ? &spectral.rMedium : nullptr,
-                                                   emissiveNee && !specularBounce ? prevPdf : 0.0);
+                                                   emissiveNee && !specularBounce ? prevPdf : 0.0,
+                                                   /*albedoWeighted=*/true);
       // Format 1.1: volume emission picked up along the flight.
       if (!ff.Le.isBlack()) out.add(passOf(false), beta * ff.Le);
       if (primary && ff.event != FreeFlight::Event::Escaped) out.depth = ff.t;
       if (ff.event == FreeFlight::Event::Absorbed) break;
       if (!spectral.apply(ff.weight, &beta)) break;
       if (ff.event == FreeFlight::Event::Scattered) {
+        beta *= ff.albedo;  // albedo weighting: absorption in the throughput, roulette below ends faint paths
+        if (beta.isBlack()) break;
         ++ts.scatterEvents;
         if (++depth > maxDepth_) break;
         if (++nonSpecular == 1) firstInVolume = true;

@@ -148,7 +148,7 @@ const PhaseFunction& MediaSystem::phaseAt(const Vec3& p, MediaContext& ctx) cons
 }
 
 FreeFlight MediaSystem::sampleFreeFlight(const Ray& r, double tMax, RNG& rng, MediaContext& ctx,
-                                         int hero, const RGB* rMedium, double misDirPdf) const {
+                                         int hero, const RGB* rMedium, double misDirPdf, bool albedoWeighted) const {
   FreeFlight f;
   if (media_.empty()) return f;
   ++ctx.flights;
@@ -186,6 +186,19 @@ FreeFlight MediaSystem::sampleFreeFlight(const Ray& r, double tMax, RNG& rng, Me
       const double pA = sigmaA[hero] / sigmaMaj;
       const double pS = sigmaS[hero] / sigmaMaj;
       const double u = rng.uniform();
+      if (albedoWeighted && u < pA + pS) {
+        f.t = t;
+        if (sigmaS.isBlack()) {
+          f.event = FreeFlight::Event::Absorbed;
+          return f;
+        }
+        const RGB sigmaT = sigmaA + sigmaS;
+        f.event = FreeFlight::Event::Scattered;
+        f.weight *= sigmaT / sigmaT[hero];
+        for (int c = 0; c < 3; ++c) f.albedo[c] = sigmaT[c] > 0 ? sigmaS[c] / sigmaT[c] : 0.0;
+        f.phase = &phaseAt(p, ctx);
+        return f;
+      }
       if (u < pA) {
         f.event = FreeFlight::Event::Absorbed;
         f.t = t;

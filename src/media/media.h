@@ -24,6 +24,10 @@ struct FreeFlight {
   Event event = Event::Escaped;
   double t = 0;         // distance to the scattering event
   RGB weight{1.0};      // throughput factor (1 for grey media)
+  // Albedo weighting (sampleFreeFlight's albedoWeighted): sigma_s / sigma_t
+  // per channel at the collision, to multiply the throughput by (f / p of
+  // scattering at every real collision); 1 otherwise.
+  RGB albedo{1.0};
   const PhaseFunction* phase = nullptr;
   // Format 1.1: emission picked up at the tentative collisions before the
   // event (only when asked for; see sampleFreeFlight). Multiply by the
@@ -112,8 +116,17 @@ class MediaSystem {
   // with at r.o), each pick-up is weighted against next-event estimation
   // towards emission by the power heuristic on p_dir sigma_maj and
   // emissionPdf(x) t^2 (both densities over direction and distance).
+  //
+  // With albedoWeighted, every real collision (probability sigma_t / sigma_maj
+  // in the hero channel) scatters, and FreeFlight::albedo = sigma_s / sigma_t
+  // carries the absorption in the throughput instead of ending the path there
+  // (analog absorption, probability sigma_a / sigma_maj); the weight is then
+  // the ratio sigma_t,c / sigma_t,hero of the collision pdfs. This is
+  // Mitsuba 3's volpath: far fewer paths end in absorbing media, and Russian
+  // roulette on the throughput ends the faint ones. Event Absorbed then only
+  // means sigma_s = 0 at the collision.
   FreeFlight sampleFreeFlight(const Ray& r, double tMax, RNG& rng, MediaContext& ctx, int hero = 0,
-                              const RGB* rMedium = nullptr, double misDirPdf = 0) const;
+                              const RGB* rMedium = nullptr, double misDirPdf = 0, bool albedoWeighted = false) const;
 
   // Format 1.1 emission.
   bool emissive() const { return emissive_; }

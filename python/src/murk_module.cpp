@@ -29,7 +29,7 @@
 #include "render/metadata.h"
 #include "render/reference.h"
 #include "render/renderer.h"
-#include "render/scene.h"
+#include "world/scene.h"
 #include "scene/scene_desc.h"
 
 namespace py = pybind11;

@@ -12,7 +12,7 @@
 #include "integrators/integrator.h"
 #include "render/metadata.h"
 #include "render/renderer.h"
-#include "render/scene.h"
+#include "world/scene.h"
 #include "scene/scene_desc.h"
 
 #ifndef MURK_VERSION

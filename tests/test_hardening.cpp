@@ -145,7 +145,7 @@ std::string objError(const std::string& text) {
   return colon == std::string::npos ? m : m.substr(colon + 1);
 }
 
-TEST(ObjReader, IndicesAreWholeIntegersAndCoordinatesFitFloat) {
+TEST(ObjReaderTokens, IndicesAreWholeIntegersAndCoordinatesFitFloat) {
   const std::string tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
   EXPECT_EQ(objError(tri + "f 1 2 3\n"), "(no error)");
   EXPECT_EQ(objError(tri + "vn 0 0 1\nf 1//1 2//1 3//1\nf -1 -2 -3\nf 1/1/1 2/2/1 3/3/1\nf 1/1 2/2 3/3\n"), "(no error)");

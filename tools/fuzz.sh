@@ -3,6 +3,8 @@
 # UBSan) and runs one of them. Needs clang-14 and libclang-rt-14-dev, which
 # this script installs (the normal build and CI do not need them).
 #   bash tools/fuzz.sh TARGET [SECONDS] [libFuzzer options...]
+# A campaign as issue 14 asks (10^7 executions or 2 hours, in the background):
+#   nohup bash tools/fuzz.sh TARGET 7200 -runs=10000000 > fuzzlogs/TARGET.log 2>&1 &
 #   TARGET: scene | obj | vdb | exr
 # The corpus grows in $BUILD/corpus/TARGET (seeded from tests/fuzz/corpus);
 # crashing inputs land in $BUILD/artifacts/TARGET: fix the bug, then copy the
@@ -25,9 +27,16 @@ if ((${#missing[@]})); then
   DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends "${missing[@]}"
 fi
 
-CC=clang-14 CXX=clang++-14 cmake -S "$ROOT" -B "$BUILD" -G Ninja -DMURK_FUZZ=ON -DMURK_BUILD_TESTS=OFF \
-  -DMURK_BUILD_BENCH=OFF -DMURK_BUILD_PYTHON=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
-cmake --build "$BUILD" --target "fuzz_$TARGET" -j "${MURK_JOBS:-1}"
+if [[ "${MURK_FUZZ_DIRECT:-1}" == 1 ]]; then
+  # Only the sources the target needs (tools/fuzz_build.sh): minutes, not hours.
+  bash "$ROOT/tools/fuzz_build.sh" "$TARGET" >/dev/null
+  BIN="$BUILD/fuzz_$TARGET"
+else
+  CC=clang-14 CXX=clang++-14 cmake -S "$ROOT" -B "$BUILD" -G Ninja -DMURK_FUZZ=ON -DMURK_BUILD_TESTS=OFF \
+    -DMURK_BUILD_BENCH=OFF -DMURK_BUILD_PYTHON=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+  cmake --build "$BUILD" --target "fuzz_$TARGET" -j "${MURK_JOBS:-1}"
+  BIN="$BUILD/tests/fuzz/fuzz_$TARGET"
+fi
 
 mkdir -p "$BUILD/corpus/$TARGET" "$BUILD/artifacts/$TARGET"
 cp -n "$ROOT/tests/fuzz/corpus/$TARGET/"* "$BUILD/corpus/$TARGET/" 2>/dev/null || true
@@ -35,6 +44,6 @@ DICT=()
 [[ "$TARGET" == scene ]] && DICT=(-dict="$ROOT/tests/fuzz/scene.dict")
 export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
-exec "$BUILD/tests/fuzz/fuzz_$TARGET" "$BUILD/corpus/$TARGET" "${DICT[@]}" \
+exec nice -n 19 "$BIN" "$BUILD/corpus/$TARGET" "${DICT[@]}" \
   -artifact_prefix="$BUILD/artifacts/$TARGET/" -max_total_time="$SECONDS_TO_RUN" \
   -timeout=20 -rss_limit_mb=4096 -max_len=65536 -print_final_stats=1 "$@"

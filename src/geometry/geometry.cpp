@@ -140,6 +140,7 @@ Geometry::Geometry(const SceneDesc& sd) : impl_(std::make_unique<Impl>()) {
       }
       std::vector<Vec3> area;
       if (s.smooth) area.assign(wp.size(), Vec3(0.0));
+      t.p.reserve(3 * m.triangles.size());
       for (const auto& tri : m.triangles) {
         for (int k = 0; k < 3; ++k) t.p.push_back(wp[tri[k]]);
         if (s.smooth) {
@@ -148,9 +149,10 @@ Geometry::Geometry(const SceneDesc& sd) : impl_(std::make_unique<Impl>()) {
         }
       }
       if (s.smooth) {
+        t.n.reserve(3 * m.triangles.size());
         for (size_t ti = 0; ti < m.triangles.size(); ++ti)
           for (int k = 0; k < 3; ++k) {
-            const int ni = m.triNormals[ti][k];
+            const int ni = m.triNormals.empty() ? -1 : m.triNormals[ti][k];
             Vec3 n = ni >= 0 ? s.transform.normal(m.normals[ni]) : area[m.triangles[ti][k]];
             const double len = length(n);
             if (len > 0) n = n / len;

@@ -117,6 +117,12 @@ class Builder {
         path += plain ? (path.empty() ? f.key : "." + f.key) : "[" + quoteKey(f.key) + "]";
       }
     }
+    // A message stays a few lines however deep or long the keys are: the
+    // start and the end of the path (found by fuzzing: 4 KB of nested keys).
+    constexpr size_t kHead = 120, kTail = 200;
+    if (path.size() > kHead + kTail + 40)
+      path = path.substr(0, kHead) + " ... (" + std::to_string(path.size() - kHead - kTail) + " characters) ... " +
+             path.substr(path.size() - kTail);
     return path;
   }
 

@@ -12,7 +12,7 @@ BUILD="${MURK_FUZZ_BUILD_DIR:-$ROOT/build-fuzz}"
 TARGET="${1:?usage: fuzz_build.sh scene|obj|vdb|exr}"
 CXX="${CXX_FUZZ:-clang++-14}"
 FLAGS=(-std=c++17 -O1 -g -fno-omit-frame-pointer -fsanitize=fuzzer-no-link,address,undefined
-       -fno-sanitize-recover=undefined -DMURK_VERSION=\"fuzz\" -I"$ROOT/src"
+       -fno-sanitize-recover=undefined -DMURK_FUZZING_BUILD -DMURK_VERSION=\"fuzz\" -I"$ROOT/src"
        -I/usr/include/OpenEXR -I/usr/include/Imath)
 
 case "$TARGET" in

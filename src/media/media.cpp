@@ -1,6 +1,7 @@
 #include "media/media.h"
 
 #include "core/error.h"
+#include "render/interrupt.h"
 
 namespace murk {
 
@@ -147,6 +148,28 @@ const PhaseFunction& MediaSystem::phaseAt(const Vec3& p, MediaContext& ctx) cons
   return media_[best]->phase();
 }
 
+namespace {
+
+// Progress guard of the tracking loops (delta tracking, ratio tracking): a
+// step below the resolution of t (sigma_maj t beyond ~1e16: only reachable
+// past the optical-depth limits of core/limits.h) leaves t unchanged and the
+// loop would never end; 16 such steps in a row (one happens with
+// probability 2^-53 per step, when u = 0) end the flight, counted in
+// ctx.stalledFlights. Every 2^16 steps it also polls SIGINT / SIGTERM. In
+// any renderable scene it never triggers, so results are unchanged.
+inline bool stepProgresses(double t, double tPrev, int* stalled, MediaContext& ctx) {
+  if (t > tPrev) {
+    *stalled = 0;
+  } else if (++*stalled >= 16) {
+    ++ctx.stalledFlights;
+    return false;
+  }
+  if ((ctx.trackingSteps & 0xffff) == 0 && interruptRequested()) return false;
+  return true;
+}
+
+}  // namespace
+
 FreeFlight MediaSystem::sampleFreeFlight(const Ray& r, double tMax, RNG& rng, MediaContext& ctx,
                                          int hero, const RGB* rMedium, double misDirPdf) const {
   FreeFlight f;
@@ -157,10 +180,17 @@ FreeFlight MediaSystem::sampleFreeFlight(const Ray& r, double tMax, RNG& rng, Me
   while (segs.next(&seg)) {
     const double sigmaMaj = seg.sigmaMaj;
     double t = seg.t0;
+    int stalled = 0;
     for (;;) {
+      const double tPrev = t;
       t -= std::log(1.0 - rng.uniform()) / sigmaMaj;
       if (!(t < seg.t1)) break;
       ++ctx.trackingSteps;
+      if (!stepProgresses(t, tPrev, &stalled, ctx)) {  // denser than t can resolve, or interrupted
+        f.event = FreeFlight::Event::Absorbed;
+        f.t = t;
+        return f;
+      }
       const Vec3 p = r.at(t);
       if (rMedium && seg.emissive) {
         // Emission pick-up at the tentative collision: f_c / avg_c(p_c) with
@@ -219,10 +249,13 @@ RGB MediaSystem::transmittance(const Ray& r, double tMax, RNG& rng, MediaContext
     } else {
       const double sigmaMaj = seg.sigmaMaj;
       double t = seg.t0;
+      int stalled = 0;
       for (;;) {
+        const double tPrev = t;
         t -= std::log(1.0 - rng.uniform()) / sigmaMaj;
         if (!(t < seg.t1)) break;
         ++ctx.trackingSteps;
+        if (!stepProgresses(t, tPrev, &stalled, ctx)) return RGB(0.0);
         RGB sigmaA, sigmaS;
         coefficients(r.at(t), ctx, &sigmaA, &sigmaS);
         for (int c = 0; c < 3; ++c)

@@ -17,6 +17,7 @@ struct MediaContext {
   std::vector<std::unique_ptr<MediumThreadState>> states;
   uint64_t trackingSteps = 0;  // tentative collisions evaluated
   uint64_t flights = 0;        // free-flight / transmittance queries
+  uint64_t stalledFlights = 0;  // ended by the progress guard (media.cpp)
 };
 
 struct FreeFlight {

@@ -7,6 +7,7 @@
 
 #include "core/rng.h"
 #include "materials/bsdf.h"
+#include "render/interrupt.h"
 #include "render/scene.h"
 
 namespace murk {
@@ -308,7 +309,7 @@ void runPass(const Scene& scene, const PhotonTraceSettings& s, const Pass& pass,
   };
   const int64_t batch = std::max<int64_t>(4096, std::min<int64_t>(1 << 18, maxBudget / 2));
   int64_t next = 0;
-  while (next < maxEmitted && !driversFull()) {
+  while (next < maxEmitted && !driversFull() && !interruptRequested()) {
     const int64_t n = std::min(batch, maxEmitted - next);
     const int64_t chunk = 1024;
     const int64_t nChunks = (n + chunk - 1) / chunk;
@@ -319,7 +320,7 @@ void runPass(const Scene& scene, const PhotonTraceSettings& s, const Pass& pass,
       auto& out = perChunk[size_t(c)];
       auto& en = ends[size_t(c)];
       const int64_t b = next + c * chunk, e = std::min(next + n, b + chunk);
-      for (int64_t i = b; i < e; ++i) {
+      for (int64_t i = b; i < e && !interruptRequested(); ++i) {  // SIGINT: the render is abandoned
         tracePath(scene, s, pass, i, *mctx, out);
         en.push_back(int64_t(out.size()));
       }

@@ -72,6 +72,8 @@ const std::atomic<bool>* installInterruptHandlers() {
 
 int interruptSignal() { return int(gSignal); }
 
+bool interruptRequested() { return gCancel.load(std::memory_order_relaxed); }
+
 PendingOutput::PendingOutput(const std::string& path) {
   std::lock_guard<std::mutex> lock(gPendingMutex);
   const int slot = gPendingSlot.load() == 0 ? 1 : 0;

@@ -1,4 +1,6 @@
-// libFuzzer target: the image reader that `murk compare` uses (EXR, PNG).
+// libFuzzer target: the image reader that `murk compare` uses (EXR, PNG),
+// on a file in /dev/shm (tmpfs): readImage opens files through OIIO, and
+// this fuzzes that same path (checks in image_check.cpp included).
 #include <unistd.h>
 
 #include <cstddef>
@@ -10,7 +12,7 @@
 #include "image/image.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  static const std::string path = "/tmp/murk-fuzz-exr-" + std::to_string(::getpid()) + ".exr";
+  static const std::string path = "/dev/shm/murk-fuzz-exr-" + std::to_string(::getpid()) + ".exr";
   if (FILE* f = std::fopen(path.c_str(), "wb")) {
     std::fwrite(data, 1, size, f);
     std::fclose(f);

@@ -42,7 +42,13 @@ mkdir -p "$BUILD/corpus/$TARGET" "$BUILD/artifacts/$TARGET"
 cp -n "$ROOT/tests/fuzz/corpus/$TARGET/"* "$BUILD/corpus/$TARGET/" 2>/dev/null || true
 DICT=()
 [[ "$TARGET" == scene ]] && DICT=(-dict="$ROOT/tests/fuzz/scene.dict")
-export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}"
+ASAN_DEFAULT=detect_leaks=1:abort_on_error=1
+# Full stacks for allocations, so the suppressions (dependency leaks) match.
+[[ "$TARGET" == exr ]] && ASAN_DEFAULT+=:fast_unwind_on_malloc=0
+# Only the reader the file's extension names, not every OIIO plugin in turn.
+[[ "$TARGET" == exr ]] && export OPENIMAGEIO_OPTIONS="${OPENIMAGEIO_OPTIONS:-try_all_readers=0}"
+export ASAN_OPTIONS="${ASAN_OPTIONS:-$ASAN_DEFAULT}"
+export LSAN_OPTIONS="${LSAN_OPTIONS:-suppressions=$ROOT/tests/fuzz/lsan.supp:print_suppressions=0}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 exec nice -n 19 "$BIN" "$BUILD/corpus/$TARGET" "${DICT[@]}" \
   -artifact_prefix="$BUILD/artifacts/$TARGET/" -max_total_time="$SECONDS_TO_RUN" \

@@ -12,7 +12,13 @@
 #include "image/image.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  static const std::string path = "/dev/shm/murk-fuzz-exr-" + std::to_string(::getpid()) + ".exr";
+  // A corrupt file is tried by every OIIO reader, loading each plugin: about
+  // 2 inputs a second. The fuzz script sets OPENIMAGEIO_OPTIONS=
+  // try_all_readers=0, so the reader named by the extension (chosen from the
+  // magic number: PNG or EXR) is the one fuzzed.
+  static const std::string base = "/dev/shm/murk-fuzz-exr-" + std::to_string(::getpid());
+  const bool png = size >= 4 && data[0] == 0x89 && data[1] == 'P' && data[2] == 'N' && data[3] == 'G';
+  const std::string path = base + (png ? ".png" : ".exr");
   if (FILE* f = std::fopen(path.c_str(), "wb")) {
     std::fwrite(data, 1, size, f);
     std::fclose(f);

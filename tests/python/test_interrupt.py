@@ -85,7 +85,8 @@ def test_signal_stops_render_and_keeps_old_output(murk_bin, tmp_path, old_output
 def test_signal_during_photon_tracing_and_second_sigint(murk_bin, tmp_path, old_output):
     before = old_output.read_bytes()
     scene = photon_scene(tmp_path)
-    # One SIGINT: the watchdog ends the process about a second later.
+    # One SIGINT: photon tracing polls the flag per photon path and the render
+    # stops by itself, or the watchdog ends the process a second later.
     p = start(murk_bin, scene, old_output)
     wait_started(p, 1.5)
     t0 = time.monotonic()
@@ -93,8 +94,13 @@ def test_signal_during_photon_tracing_and_second_sigint(murk_bin, tmp_path, old_
     p.wait(timeout=30)
     print(f"photon tracing, one SIGINT: exited {p.returncode} after {time.monotonic() - t0:.2f} s")
     assert p.returncode == 130
-    assert "stopping the work in progress" in p.stderr.read()
-    # Two: at once.
+    err = p.stderr.read()
+    # Which of the two ends it depends on the machine's load (how long the
+    # photon maps and the first pixels take after tracing stops): either way
+    # exit 130 and the old output untouched.
+    assert "interrupted by SIGINT" in err or "stopping the work in progress" in err, err
+    assert old_output.read_bytes() == before and no_temp_files(old_output)
+    # Two: at once (or, if the first already stopped the render, cleanly).
     p = start(murk_bin, scene, old_output)
     wait_started(p, 1.5)
     t0 = time.monotonic()
@@ -104,7 +110,8 @@ def test_signal_during_photon_tracing_and_second_sigint(murk_bin, tmp_path, old_
     p.wait(timeout=30)
     print(f"photon tracing, two SIGINTs: exited {p.returncode} after {time.monotonic() - t0:.2f} s")
     assert p.returncode == 130
-    assert "second SIGINT: exiting now" in p.stderr.read()
+    err = p.stderr.read()
+    assert "second SIGINT: exiting now" in err or "interrupted by SIGINT" in err, err
     assert old_output.read_bytes() == before and no_temp_files(old_output)
 
 

@@ -20,13 +20,18 @@ case "$TARGET" in
                scene/obj.cpp render/byte_size.cpp); LIBS=() ;;
   obj)   SRCS=(scene/obj.cpp); LIBS=() ;;
   vdb)   SRCS=(media/vdb_medium.cpp media/blackbody.cpp render/interrupt.cpp)
-         LIBS=(-lopenvdb -ltbb -lImath -lblosc -lz -lpthread) ;;
+         LIBS=(-lopenvdb -ltbb -lImath -lblosc -lz -lpthread)
+         # TBB's concurrent_hash_map (OpenVDB's accessor registry, in every
+         # Tree destructor) casts a marker pointer (0x3) to a node: UBSan's
+         # alignment check stops the first input. Not murk's code.
+         FLAGS+=(-fno-sanitize=alignment) ;;
   exr)   SRCS=(image/image_io.cpp image/image_check.cpp render/interrupt.cpp)
          LIBS=(-lOpenImageIO -lOpenImageIO_Util -lpthread) ;;
   *) echo "unknown target $TARGET" >&2; exit 2 ;;
 esac
 
 OBJDIR="$BUILD/obj"
+[[ "$TARGET" == vdb ]] && OBJDIR="$BUILD/obj-vdb"
 mkdir -p "$OBJDIR"
 OBJS=()
 for s in "${SRCS[@]}" "FUZZ:fuzz_$TARGET.cpp"; do

@@ -75,7 +75,24 @@ typename GridT::Ptr makeGrid(Bytes& b, const V& zero, const std::string& name, i
   return g;
 }
 
+openvdb::math::Transform::Ptr makeTransformUnchecked(Bytes& b);
+
+// A transform OpenVDB can copy and write (a near-singular one throws from
+// its affine map inside the writer, where the exception ends the process):
+// the harness's own limit, found by the first campaign.
 openvdb::math::Transform::Ptr makeTransform(Bytes& b) {
+  openvdb::math::Transform::Ptr t = makeTransformUnchecked(b);
+  if (!t) return t;
+  try {
+    t->baseMap()->getAffineMap();
+    t->baseMap()->inverseMap();
+  } catch (const std::exception&) {
+    return nullptr;
+  }
+  return t;
+}
+
+openvdb::math::Transform::Ptr makeTransformUnchecked(Bytes& b) {
   const uint8_t mode = b.get<uint8_t>() % 4;
   if (mode == 0) return openvdb::math::Transform::createLinearTransform(0.05);
   if (mode == 1) {

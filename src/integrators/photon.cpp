@@ -205,7 +205,7 @@ void PhotonIntegrator::buildViewCaches() {
     return supportFraction(x, r, *contexts.local());
   };
   ViewRadianceCache::Settings vs;
-  vs.eye = scene_.desc.camera.position;
+  vs.eye = scene_.camera->position();
   vs.k = s_.k;
   vs.maxRadius = s_.maxRadius;
   for (size_t i = 0; i < scene_.media.size(); ++i) vs.phases.push_back(&scene_.media.medium(i).phase());
@@ -310,7 +310,7 @@ double PhotonIntegrator::supportFraction(const Vec3& x, double r, MediaContext& 
   // seen at the stratified time (13 i mod N + 1/2) / N of the shutter (13
   // coprime to N: the points run outwards, their times do not; the lookups'
   // own time is put back after).
-  const double open = scene_.desc.camera.shutterOpen, close = scene_.desc.camera.shutterClose;
+  const double open = scene_.camera->shutterOpen(), close = scene_.camera->shutterClose();
   const bool blur = open != close;
   double time = 0;
   if (blur)

@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "photons/kernel.h"
+#include "photons/lattice.h"
 #include "photons/photon_map.h"
 
 namespace murk {
@@ -141,15 +142,10 @@ size_t VolumeRadianceCache::memoryBytes() const {
 bool VolumeRadianceCache::eval(const Vec3& x, const Vec3& wo, const PhaseFunction& ph, RGB* result) const {
   *result = RGB(0.0);
   if (points_ == 0) return true;
-  const double u[3] = {x.x / h_, x.y / h_, x.z / h_};
-  int i0[3];
-  double f[3];
-  for (int a = 0; a < 3; ++a) {
-    const double fl = std::floor(u[a]);
-    if (!(std::abs(fl) < double(1 << 30))) return true;
-    i0[a] = int(fl);
-    f[a] = u[a] - fl;
-  }
+  LatticeCell cell;
+  if (!cell.locate(x, h_)) return true;
+  const int* i0 = cell.i0;
+  const double* f = cell.f;
   // Unregistered: a registered accessor costs a hash-map insert and erase.
   openvdb::tree::ValueAccessor<const IndexTree, false> acc(impl_->tree);
   double f0[3] = {0, 0, 0}, f1[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};  // interpolated
@@ -182,15 +178,10 @@ bool VolumeRadianceCache::eval(const Vec3& x, const Vec3& wo, const PhaseFunctio
 
 bool VolumeRadianceCache::evalRadius(const Vec3& x, double* radius) const {
   if (points_ == 0) return false;
-  const double u[3] = {x.x / h_, x.y / h_, x.z / h_};
-  int i0[3];
-  double f[3];
-  for (int a = 0; a < 3; ++a) {
-    const double fl = std::floor(u[a]);
-    if (!(std::abs(fl) < double(1 << 30))) return false;
-    i0[a] = int(fl);
-    f[a] = u[a] - fl;
-  }
+  LatticeCell cell;
+  if (!cell.locate(x, h_)) return false;
+  const int* i0 = cell.i0;
+  const double* f = cell.f;
   openvdb::tree::ValueAccessor<const IndexTree, false> acc(impl_->tree);
   double r = 0;
   for (int corner = 0; corner < 8; ++corner) {

@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "photons/kernel.h"
+#include "photons/lattice.h"
 #include "photons/photon_map.h"
 #include "photons/radiance_cache.h"
 
@@ -141,15 +142,10 @@ bool ViewRadianceCache::eval(const Vec3& x, const Vec3& wo, const PhaseFunction&
   if (!(dot(toEye, wo) > dist * (1 - 1e-9))) return false;
   const int sl = slot(ph);
   if (sl < 0) return false;
-  const double u[3] = {x.x / h_, x.y / h_, x.z / h_};
-  int i0[3];
-  double f[3];
-  for (int a = 0; a < 3; ++a) {
-    const double fl = std::floor(u[a]);
-    if (!(std::abs(fl) < double(1 << 30))) return false;
-    i0[a] = int(fl);
-    f[a] = u[a] - fl;
-  }
+  LatticeCell cell;
+  if (!cell.locate(x, h_)) return false;
+  const int* i0 = cell.i0;
+  const double* f = cell.f;
   openvdb::tree::ValueAccessor<const IndexTree, false> acc(impl_->tree);
   const size_t S = size_t(slots_);
   double v[3] = {0, 0, 0};

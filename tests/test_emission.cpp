@@ -271,7 +271,7 @@ std::string slabScene(const std::string& medium, const std::string& integrator, 
   return std::string("{") + camera("[0, 0, 3]", "[0, 0, 0]", 8, 8, 5) +
          R"(, "media": [{"type": "vdb", "file": "slab.vdb", )" + medium + "}]" +
          R"(, "render": {"integrator": ")" + integrator + R"(", "spp": )" + std::to_string(spp) +
-         // The photon marcher's midpoint rule converges with the step (0.2 by default here: 4% off).
+         // A fine step, so the closed form is tested to 1% (coarse steps: below).
          R"(, "march": {"mode": "fixed", "step": 0.005}}})";
 }
 
@@ -305,6 +305,28 @@ TEST(EmissionRender, EmittingAbsorbingSlabClosedForm) {
       const double eps = scale * color[c];
       const double expect = eps / sigmaA[c] * (1 - std::exp(-sigmaA[c] * slab.depth));
       EXPECT_NEAR(s.mean[c] / expect, 1.0, 0.01 + 4 * s.stderr_[c] / expect) << integrator << " channel " << c;
+    }
+  }
+}
+
+// The photon marcher at its own steps (adaptive by default, and a coarse
+// fixed step of 0.2 = 4 voxels, a third of the slab): the first piece of a
+// ray closes a step of a randomly phased grid, so the midpoint rule stays
+// unbiased for the emission at any step. Its own midpoint (as before) read
+// the slab 4% high here.
+TEST(EmissionRender, PhotonMarcherCoarseStepsMatchClosedForm) {
+  const Slab slab = writeSlab(10, 1.0);
+  const RGB sigmaA(1, 2, 3), color(1, 0.5, 0.25);
+  for (const char* march : {"", R"(, "march": {"mode": "fixed", "step": 0.2})"}) {
+    const std::string json = std::string("{") + camera("[0, 0, 3]", "[0, 0, 0]", 8, 8, 5) +
+                             R"(, "media": [{"type": "vdb", "file": "slab.vdb", "sigma_a": [1, 2, 3], "sigma_s": 0, )"
+                             R"("emission": {"grid": "heat", "scale": 2, "color": [1, 0.5, 0.25]}}])"
+                             R"(, "render": {"integrator": "photon", "spp": 256)" + march + "}}";
+    const RenderResult r = renderJson(json, slab.dir);
+    const ImageStats s = imageStats(r.image);
+    for (int c = 0; c < 3; ++c) {
+      const double expect = 2 * color[c] / sigmaA[c] * (1 - std::exp(-sigmaA[c] * slab.depth));
+      EXPECT_NEAR(s.mean[c] / expect, 1.0, 0.003 + 4 * s.stderr_[c] / expect) << "march" << march << " channel " << c;
     }
   }
 }

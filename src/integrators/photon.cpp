@@ -539,10 +539,11 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
   RGB Lrule(0.0);  // "radiance" rule: the accumulated radiance, shadow rays by their proxy
   while (it.next(&seg)) {
     double t = seg.t0;
-    double firstStep = 0;  // emissive media: the jittered piece becomes a short first step
+    double firstStep = 0, firstSpan = 0;  // emissive media: the jittered piece becomes a first step
     if (first) {  // jittered first step
-      const double jitter = rng.uniform() * std::min(h, seg.t1 - seg.t0);
-      if (emissive) firstStep = jitter;
+      const double span = std::min(h, seg.t1 - seg.t0);
+      const double jitter = rng.uniform() * span;
+      if (emissive) firstStep = jitter, firstSpan = span;
       else t += jitter;
       first = false;
     }
@@ -550,7 +551,26 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
       // h is the nominal step; the segment end may truncate this one step
       // without shrinking the next.
       double hs = std::min(h, seg.t1 - t);
-      if (firstStep > 0) hs = std::min(hs, firstStep), firstStep = 0;
+      // hw: the length the point stands for (hs but for the first piece); tm: where the point is.
+      double hw = -1, tm = -1;
+      if (firstStep > 0) {
+        // The piece [t0, t0 + j] closes the step [t0 + j - span, t0 + j] of a
+        // step grid with a random phase: its midpoint t0 + j - span/2 stands
+        // for the whole span when it lies on the ray (j >= span/2); otherwise
+        // the piece holds no point. So every point of [t0, t0 + span/2] is
+        // weighted once, as the later steps weight the rest (the midpoint
+        // rule with a random phase is unbiased for the line integral); the
+        // piece's own midpoint weighted points up to twice and an emitting
+        // slab read 0.7% high.
+        hs = std::min(hs, firstStep);
+        firstStep = 0;
+        if (hs < 0.5 * firstSpan) {
+          t += hs;
+          continue;
+        }
+        hw = firstSpan;
+        tm = t + hs - 0.5 * firstSpan;
+      }
       if (!(hs > 1e-12 * (1 + std::abs(t)))) break;
       RGB sigmaA, sigmaS, S, eps(0.0);
       Vec3 x;
@@ -558,7 +578,7 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
       const PhaseFunction* ph = nullptr;
       bool halved = false;
       for (;;) {
-        x = r.at(t + 0.5 * hs);
+        x = r.at(tm >= 0 ? tm : t + 0.5 * hs);
         media.coefficients(x, *ts.media, &sigmaA, &sigmaS);
         ph = &media.phaseAt(x, *ts.media);
         Sc = RGB(0.0);
@@ -583,11 +603,12 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
       if (s_.radianceRule) Lrule += T * marchRuleStep(S, sigmaS, proxy, sigmaA + sigmaS, hs, explicitDirect);
       // Exact integral of a constant source over the step: S (1 - e^{-sigma_t h}) / sigma_t.
       const RGB sigmaT = sigmaA + sigmaS;
+      const double hi = hw > 0 ? hw : hs;  // the length integrated over
       RGB stepT, w;
       for (int c = 0; c < 3; ++c) {
-        const double tau = sigmaT[c] * hs;
+        const double tau = sigmaT[c] * hi;
         stepT[c] = std::exp(-tau);
-        w[c] = tau > 1e-8 ? (1 - stepT[c]) / sigmaT[c] : hs;
+        w[c] = tau > 1e-8 ? (1 - stepT[c]) / sigmaT[c] : hi;
       }
       RGB Sd(0.0);
       if (explicitDirect && sigmaS.maxComponent() > 0) {

@@ -182,20 +182,7 @@ TEST(Progressive, FurnaceConvergesWithCaches) {
 // image mean moves towards the reference's.
 TEST(Progressive, SmallCloudApproachesThePathReference) {
   const std::string dir = tempDir();
-  initVdb();
-  auto g = openvdb::FloatGrid::create(0.0f);
-  {
-    auto acc = g->getAccessor();
-    for (int x = -8; x <= 8; ++x)
-      for (int y = -8; y <= 8; ++y)
-        for (int z = -8; z <= 8; ++z) {
-          const double r = std::sqrt(double(x * x + y * y + z * z)) / 8;
-          if (r < 1) acc.setValue(openvdb::Coord(x, y, z), float(1 - r * r));
-        }
-  }
-  g->setTransform(openvdb::math::Transform::createLinearTransform(0.0625));
-  g->setName("density");
-  writeGrids(dir + "/c.vdb", {g});
+  writeBallCloud(dir, "c.vdb");
   auto json = [](const std::string& render) {
     return "{\"camera\": {\"position\": [0, 0.2, 2.2], \"look_at\": [0, 0, 0], \"fov\": 40, \"resolution\": [16, 12]},"
            " \"lights\": [{\"type\": \"directional\", \"direction\": [-0.3, -1, -0.2], \"irradiance\": 3},"

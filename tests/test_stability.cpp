@@ -12,24 +12,6 @@ using namespace murk::test;
 
 namespace {
 
-std::string writeCloud(const std::string& dir, const char* name, bool empty = false) {
-  initVdb();
-  auto g = openvdb::FloatGrid::create(0.0f);
-  if (!empty) {
-    auto acc = g->getAccessor();
-    for (int x = -8; x <= 8; ++x)
-      for (int y = -8; y <= 8; ++y)
-        for (int z = -8; z <= 8; ++z) {
-          const double r = std::sqrt(double(x * x + y * y + z * z)) / 8;
-          if (r < 1) acc.setValue(openvdb::Coord(x, y, z), float(1 - r * r));
-        }
-  }
-  g->setTransform(openvdb::math::Transform::createLinearTransform(0.0625));
-  g->setName("density");
-  writeGrids(dir + "/" + name, {g});
-  return name;
-}
-
 struct Case {
   const char* name;
   std::string scene;  // JSON without the render block's closing
@@ -79,8 +61,8 @@ class Stability : public ::testing::TestWithParam<int> {};
 
 TEST_P(Stability, BothIntegratorsFiniteAndBounded) {
   const std::string dir = tempDir();
-  writeCloud(dir, "c.vdb");
-  writeCloud(dir, "empty.vdb", true);
+  writeBallCloud(dir, "c.vdb");
+  writeBallCloud(dir, "empty.vdb", true);
   const Case c = cases()[size_t(GetParam())];
   for (const char* render : {"\"integrator\": \"path\", \"spp\": 8, \"max_depth\": 64",
                              "\"integrator\": \"photon\", \"spp\": 2, \"max_depth\": 64, "
@@ -109,7 +91,7 @@ INSTANTIATE_TEST_SUITE_P(Scenes, Stability, ::testing::Range(0, 9), [](const ::t
 // anisotropic and the dense case (8 seeds' spread would be the full suite).
 TEST(StabilityTrend, PathErrorFallsWithBudget) {
   const std::string dir = tempDir();
-  writeCloud(dir, "c.vdb");
+  writeBallCloud(dir, "c.vdb");
   for (int which : {0, 2}) {
     const Case c = cases()[size_t(which)];
     const RenderResult ref = renderJson(withRender(c.scene, "\"integrator\": \"path\", \"spp\": 1024, \"seed\": 77"), dir);
@@ -135,7 +117,7 @@ TEST(StabilityTrend, PathErrorFallsWithBudget) {
 // hold the 16x error above the rate (measured: 0.072 -> 0.032 -> 0.021).
 TEST(StabilityTrend, PhotonPassesConverge) {
   const std::string dir = tempDir();
-  writeCloud(dir, "c.vdb");
+  writeBallCloud(dir, "c.vdb");
   const Case c = cases()[3];
   const RenderResult ref = renderJson(withRender(c.scene, "\"integrator\": \"path\", \"spp\": 1024, \"seed\": 77"), dir);
   const RenderResult ref2 = renderJson(withRender(c.scene, "\"integrator\": \"path\", \"spp\": 1024, \"seed\": 78"), dir);

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <string>
 
@@ -89,6 +90,26 @@ inline ImageStats imageStats(const Image& img) {
   for (float a : img.alpha) s.alphaMean += a;
   s.alphaMean /= double(std::max<size_t>(1, img.alpha.size()));
   return s;
+}
+
+// A ball of radius 8 voxels (voxel 0.0625) with density 1 - r^2, as
+// "density" in dir/name (no active voxels when empty); returns name.
+inline std::string writeBallCloud(const std::string& dir, const char* name, bool empty = false) {
+  initVdb();
+  auto g = openvdb::FloatGrid::create(0.0f);
+  if (!empty) {
+    auto acc = g->getAccessor();
+    for (int x = -8; x <= 8; ++x)
+      for (int y = -8; y <= 8; ++y)
+        for (int z = -8; z <= 8; ++z) {
+          const double r = std::sqrt(double(x * x + y * y + z * z)) / 8;
+          if (r < 1) acc.setValue(openvdb::Coord(x, y, z), float(1 - r * r));
+        }
+  }
+  g->setTransform(openvdb::math::Transform::createLinearTransform(0.0625));
+  g->setName("density");
+  writeGrids(dir + "/" + name, {g});
+  return name;
 }
 
 }  // namespace murk::test

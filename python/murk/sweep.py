@@ -440,7 +440,7 @@ def chart_equal_time(picks, secs: float, ref_path: str, metric: str, path: pathl
 
 
 def write_report(outdir: pathlib.Path, scene: str, cfg: Dict[str, Any], runs, summary, refinfo, machine, charts,
-                 seeds, cli_sets, equal_time_s) -> None:
+                 seeds, cli_sets, equal_time_s, xo: List[Dict[str, Any]]) -> None:
     metric = cfg["metric"]
     body = [f"<p>Scene <code>{rp.esc(scene)}</code>, config <code>{rp.esc(cfg['_file'])}</code>"
             + (f" &mdash; {rp.esc(cfg.get('description'))}" if cfg.get("description") else "") + ".</p>"]
@@ -470,7 +470,6 @@ def write_report(outdir: pathlib.Path, scene: str, cfg: Dict[str, Any], runs, su
     body.append(rp.table(summary, cols))
     if equal_time_s:
         body.append(f"<p>Equal-time budget: {equal_time_s:.2f} s.</p>")
-    xo = crossover_table(summary, cfg)
     if xo:
         body.append("<h2>Crossovers</h2>")
         body.append(f"<p class=\"note\">Where each family's mean {rp.esc(metric)} curve crosses the baseline's against "
@@ -593,7 +592,7 @@ def write_outputs(outdir: pathlib.Path, cfg: Dict[str, Any], meta: Dict[str, Any
     result = {**meta, "equal_time_s": secs, "runs": runs, "summary": [_row(s) for s in summary], "crossovers": xo}
     atomic_write_json(outdir / "runs.json", result)
     write_report(outdir, meta["scene"], cfg, runs, summary, meta["reference"], meta["machine"], charts,
-                 meta["seeds"], meta["set"], secs)
+                 meta["seeds"], meta["set"], secs, xo)
     log(f"wrote {outdir}/report.html, runs.csv, runs.json, summary.csv and {len(charts)} charts")
     return result
 

@@ -15,10 +15,6 @@
 #include "world/scene.h"
 #include "scene/scene_desc.h"
 
-#ifndef MURK_VERSION
-#define MURK_VERSION "unknown"
-#endif
-
 namespace murk {
 
 ReferenceResult renderReference(const std::string& scenePath, const std::vector<std::string>& overridesIn,

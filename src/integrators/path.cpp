@@ -11,7 +11,7 @@
 namespace murk {
 
 PathIntegrator::PathIntegrator(const Scene& scene)
-    : scene_(scene), maxDepth_(scene.maxDepth()), lightSampler_(*scene.lights) {}
+    : scene_(scene), maxDepth_(scene.maxDepth()), lightSampler_(*scene.lights), visibility_(scene) {}
 
 std::map<std::string, std::string> PathIntegrator::effectiveSettings() const {
   return {{"integrator", "path"}, {"max_depth", std::to_string(maxDepth_)}};
@@ -51,7 +51,8 @@ RGB PathIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFuncti
   const double uSel = rng.uniform();
   double u1, u2;
   samples.get2D(&u1, &u2);
-  if (!lightSampler_.sample({p, Vec3(0, 0, 0)}, uSel, u1, u2, &ls)) return RGB(0.0);
+  double phi[LightVisibility::kMaxLights];
+  if (!lightSampler_.sample({p, Vec3(0, 0, 0)}, uSel, u1, u2, &ls, visibility_.factors(p, phi))) return RGB(0.0);
   const double f = ph.eval(dot(ls.wi, d));  // cos t between light's travel directions
   if (f <= 0 || ls.Li.isBlack()) return RGB(0.0);
   const RGB Tr = shadowTransmittance(scene_, p, p, ls, rng, ts);
@@ -66,7 +67,8 @@ RGB PathIntegrator::directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns,
   const double uSel = rng.uniform();
   double u1, u2;
   samples.get2D(&u1, &u2);
-  if (!lightSampler_.sample({p, ns}, uSel, u1, u2, &ls)) return RGB(0.0);
+  double phi[LightVisibility::kMaxLights];
+  if (!lightSampler_.sample({p, ns}, uSel, u1, u2, &ls, visibility_.factors(p, phi))) return RGB(0.0);
   const Material& m = scene_.material(material);
   const RGB f = m.eval(wo, ls.wi, ns, ng);
   if (f.isBlack() || ls.Li.isBlack()) return RGB(0.0);
@@ -175,9 +177,12 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
 
     if (!hitSurface) {
       if (lights.hasEnvironment()) {
-        const double w = specularBounce ? 1.0
-                                        : powerHeuristic(prevPdf, lightSampler_.pmf(prev, lights.environmentIndex()) *
-                                                                      uniformSpherePdf());
+        double phi[LightVisibility::kMaxLights];
+        const double w =
+            specularBounce ? 1.0
+                           : powerHeuristic(prevPdf, lightSampler_.pmf(prev, lights.environmentIndex(),
+                                                                       visibility_.factors(prev.p, phi)) *
+                                                         uniformSpherePdf());
         out.add(passOf(false), beta * lights.environmentRadiance() * w);
       }
       break;
@@ -185,9 +190,10 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
     if (hit.light >= 0) {  // quad lights are opaque and reflect nothing
       const RGB Le = lights.quadEmission(hit.light, ray.d);
       if (!Le.isBlack()) {
-        const double lightPdf =
-            specularBounce ? 0.0
-                           : lightSampler_.pmf(prev, hit.light) * lights.quadSolidAnglePdf(hit.light, prev.p, hit.p);
+        double phi[LightVisibility::kMaxLights];
+        const double lightPdf = specularBounce ? 0.0
+                                               : lightSampler_.pmf(prev, hit.light, visibility_.factors(prev.p, phi)) *
+                                                     lights.quadSolidAnglePdf(hit.light, prev.p, hit.p);
         const double w = specularBounce ? 1.0 : powerHeuristic(prevPdf, lightPdf);
         out.add(passOf(false), beta * Le * w);
       }

@@ -6,6 +6,7 @@
 #pragma once
 
 #include "integrators/integrator.h"
+#include "integrators/light_visibility.h"
 #include "lights/light_sampler.h"
 #include "lights/lights.h"
 
@@ -34,6 +35,7 @@ class PathIntegrator final : public Integrator {
   const Scene& scene_;
   int maxDepth_;
   LightSampler lightSampler_;
+  LightVisibility visibility_;  // occlusion-aware selection factors (inactive: phi = 1)
 };
 
 }  // namespace murk

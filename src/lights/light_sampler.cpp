@@ -53,18 +53,18 @@ double LightSampler::importance(int li, const LightSampleContext& ctx) const {
   return lights_.light(size_t(li)).importance(ctx);
 }
 
-double LightSampler::pmf(const LightSampleContext& ctx, int li) const {
+double LightSampler::pmf(const LightSampleContext& ctx, int li, const double* phi) const {
   if (lights_.size() == 1) return li == 0 ? 1.0 : 0.0;
   double total = 0, mine = 0;
   for (size_t i = 0; i < lights_.size(); ++i) {
-    const double I = importance(int(i), ctx);
+    const double I = importance(int(i), ctx) * (phi ? phi[i] : 1.0);
     total += I;
     if (int(i) == li) mine = I;
   }
   return total > 0 ? mine / total : 0.0;
 }
 
-int LightSampler::select(const LightSampleContext& ctx, double u, double* pmf) const {
+int LightSampler::select(const LightSampleContext& ctx, double u, double* pmf, const double* phi) const {
   *pmf = 0;
   if (lights_.empty()) return -1;
   if (lights_.size() == 1) {
@@ -72,7 +72,7 @@ int LightSampler::select(const LightSampleContext& ctx, double u, double* pmf) c
     return 0;
   }
   double total = 0;
-  for (size_t i = 0; i < lights_.size(); ++i) total += importance(int(i), ctx);
+  for (size_t i = 0; i < lights_.size(); ++i) total += importance(int(i), ctx) * (phi ? phi[i] : 1.0);
   if (!(total > 0)) return -1;
   // Walk the running sum: light i when acc_{i-1} <= u total < acc_i; the
   // last light with importance > 0 takes what rounding leaves over.
@@ -81,7 +81,7 @@ int LightSampler::select(const LightSampleContext& ctx, double u, double* pmf) c
   int last = -1;
   double lastI = 0;
   for (size_t i = 0; i < lights_.size(); ++i) {
-    const double I = importance(int(i), ctx);
+    const double I = importance(int(i), ctx) * (phi ? phi[i] : 1.0);
     if (I <= 0) continue;
     acc += I;
     last = int(i);
@@ -92,9 +92,10 @@ int LightSampler::select(const LightSampleContext& ctx, double u, double* pmf) c
   return last;
 }
 
-bool LightSampler::sample(const LightSampleContext& ctx, double uSelect, double u1, double u2, LightSample* s) const {
+bool LightSampler::sample(const LightSampleContext& ctx, double uSelect, double u1, double u2, LightSample* s,
+                          const double* phi) const {
   double sel = 0;
-  const int li = select(ctx, uSelect, &sel);
+  const int li = select(ctx, uSelect, &sel, phi);
   if (li < 0 || sel <= 0 || !lights_.sampleLight(li, ctx.p, u1, u2, s)) return false;
   s->pdf *= sel;
   return true;

@@ -34,14 +34,18 @@ class LightSampler {
   // Unnormalised importance I_i(x) of light li at ctx (>= 0; > 0 wherever
   // the light can light ctx).
   double importance(int li, const LightSampleContext& ctx) const;
-  // P(li | ctx). With a single light it is exactly 1 everywhere.
-  double pmf(const LightSampleContext& ctx, int li) const;
+  // P(li | ctx). With a single light it is exactly 1 everywhere. phi, when
+  // given, holds a factor > 0 per light that multiplies its importance (the
+  // path tracer's visibility estimate, integrators/light_visibility.h); it
+  // must be the same function of ctx.p when sampling and in the MIS pmf.
+  double pmf(const LightSampleContext& ctx, int li, const double* phi = nullptr) const;
   // Picks a light from u in [0, 1) with probability P(i | ctx), written to
   // *pmf; -1 when no light can contribute at ctx.
-  int select(const LightSampleContext& ctx, double u, double* pmf) const;
+  int select(const LightSampleContext& ctx, double u, double* pmf, const double* phi = nullptr) const;
   // Next-event estimation: select, then Lights::sampleLight; s->pdf is the
   // light's solid-angle pdf times P(i | ctx) (for delta lights just P).
-  bool sample(const LightSampleContext& ctx, double uSelect, double u1, double u2, LightSample* s) const;
+  bool sample(const LightSampleContext& ctx, double uSelect, double u1, double u2, LightSample* s,
+              const double* phi = nullptr) const;
 
  private:
   const Lights& lights_;

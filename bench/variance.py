@@ -11,7 +11,7 @@ is reported separately, as that is where a poor light selection shows.
 
     python3 bench/variance.py SCENE --label before [--murk PATH] [--renders 8] [--spp 4] [--set K=V ...]
     bench/peers/.venv/bin/python bench/variance.py SCENE --label mitsuba --mitsuba
-    python3 bench/variance.py --compare out/variance/SCENE/before out/variance/SCENE/after
+    python3 bench/variance.py --compare out/variance/SCENE/before out/variance/SCENE/after [--dark-from REF.exr]
 
 Each run writes LABEL.json (summary) and LABEL.npz (mean image and per-pixel
 per-sample variance) under --out (default out/variance/<scene name>/).
@@ -19,6 +19,14 @@ per-sample variance) under --out (default out/variance/<scene name>/).
 the ratio over the first's darkest tenth, and whether the means agree: the
 largest |mean difference| over pixels in units of its standard error (about
 4 or 5 for 128 x 128 x 3 pixels with no real difference).
+
+The darkest tenth should be chosen by an image independent of both runs
+(--dark-from: an EXR rendered with other seeds, e.g. a murk reference):
+chosen by the first run's own mean image, it picks the pixels whose samples
+happened to come out low, and those have a lower sample variance too, which
+flatters the first run (on bench/scenes/smoke-quad-env.json Mitsuba's
+darkest tenth by its own image read 1.40x murk's variance; by an
+independent reference, see docs/performance.md).
 """
 import argparse
 import json
@@ -99,10 +107,24 @@ def summarise(imgs, spp):
     }
 
 
-def compare(a_base, b_base):
+def dark_image(path):
+    """Mean image (H, W, 3) of a saved run (.npz) or an EXR, for choosing the darkest tenth."""
+    path = str(path)
+    if path.endswith(".npz"):
+        return np.load(path)["mean"]
+    from murk._murk import read_exr
+
+    return np.asarray(read_exr(path)[0], dtype=np.float64)[..., :3]
+
+
+def compare(a_base, b_base, dark_from=None):
     a, b = np.load(str(a_base) + ".npz"), np.load(str(b_base) + ".npz")
     ia, ib = json.loads(pathlib.Path(str(a_base) + ".json").read_text()), json.loads(pathlib.Path(str(b_base) + ".json").read_text())
-    lum = a["mean"].mean(axis=2)
+    sel = a["mean"] if dark_from is None else dark_image(dark_from)
+    if sel.shape != a["mean"].shape:
+        sys.exit(f"variance.py: --dark-from {dark_from} is {sel.shape[1]}x{sel.shape[0]}, the runs are "
+                 f"{a['mean'].shape[1]}x{a['mean'].shape[0]}")
+    lum = sel.mean(axis=2)
     dark = lum <= np.quantile(lum, 0.1)
     se = np.sqrt(a["var"] / (ia["renders"] * ia["spp"]) + b["var"] / (ib["renders"] * ib["spp"]))
     z = np.abs(a["mean"] - b["mean"]) / np.maximum(se, 1e-30)
@@ -113,6 +135,7 @@ def compare(a_base, b_base):
         # The whole image's mean: its standard error from the per-pixel ones (pixels independent).
         "image_mean_z": float(abs(a["mean"].mean() - b["mean"].mean()) / (np.sqrt((se ** 2).sum()) / se.size)),
         "max_pixel_z": float(z.max()),
+        "darkest_tenth_chosen_by": "first run" if dark_from is None else str(dark_from),
     }
     print(json.dumps(res, indent=1))
     return res
@@ -132,10 +155,12 @@ def main():
     ap.add_argument("--first-seed", type=int, default=1000)
     ap.add_argument("--set", action="append", default=[], help="murk --set override (murk only)")
     ap.add_argument("--out", help="output folder (default out/variance/<scene name>)")
+    ap.add_argument("--dark-from", help="with --compare: choose the darkest tenth by this image (EXR or .npz), "
+                    "independent of both runs")
     ap.add_argument("--compare", nargs=2, metavar=("A", "B"), help="compare two saved runs (paths without suffix)")
     args = ap.parse_args()
     if args.compare:
-        compare(*args.compare)
+        compare(*args.compare, dark_from=args.dark_from)
         return
     if not args.scene:
         ap.error("a scene is required (or --compare A B)")

@@ -75,11 +75,12 @@ LightVisibility::LightVisibility(const Scene& scene) {
   const Vec3 diag = b.diagonal();
   const double extent = std::max({diag.x, diag.y, diag.z});
   if (!(extent > 0) || !std::isfinite(extent)) return;
-  // Spacing: 16 voxels of the finest medium, but at most kMaxCells cells
-  // along the longest side of the media's bounds.
+  // Spacing: 16 voxels of the finest medium, but with 16 to kMaxCells cells
+  // along the longest side of the media's bounds (a small grid of large
+  // voxels still gets a lattice that resolves its self-shadowing).
   double h = 16 * scene.media.featureSize();
-  if (!(h > 0) || !std::isfinite(h)) h = extent / kMaxCells;
-  h = std::max(h, extent / kMaxCells);
+  if (!(h > 0) || !std::isfinite(h)) h = extent / 16;
+  h = std::max(std::min(h, extent / 16), extent / kMaxCells);
   impl_ = std::make_unique<Impl>(scene);
   impl_->nLights = nLights;
   impl_->h = h;

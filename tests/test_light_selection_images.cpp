@@ -21,7 +21,9 @@
 // collisions (media.h, sampleFreeFlight's albedoWeighted), which changes
 // every path-traced image with a medium; the photon hashes did not move, and
 // the world layer and the Light / Material refactor before it left all eight
-// bit-identical.
+// bit-identical. The path hashes were re-pinned again (issue 12 item 4)
+// when Russian roulette moved from depth 3 to depth 5 (Mitsuba's rr_depth);
+// the photon hashes did not move.
 // Multi-light scenes are covered by the variance benchmark
 // (bench/variance.py) and by MultiLightMeanUnchanged below.
 
@@ -76,12 +78,12 @@ struct Case {
 
 const Case kCases[] = {
     {"quad", R"({"type": "quad", "corner": [-0.5, 2.5, -0.5], "u": [1, 0, 0], "v": [0, 0, 1], "radiance": 8})",
-     0x2cc0d27568666f75ULL, 0x24e6cc2231bb6ac5ULL},
-    {"environment", R"({"type": "environment", "radiance": [0.4, 0.5, 0.6]})", 0x716593d84d44f1eaULL,
+     0xbde40ff920708db9ULL, 0x24e6cc2231bb6ac5ULL},
+    {"environment", R"({"type": "environment", "radiance": [0.4, 0.5, 0.6]})", 0x6102e8be2240fb06ULL,
      0xad1e7775b8f7ffe8ULL},
-    {"point", R"({"type": "point", "position": [1, 2, 1], "intensity": 6})", 0x8eebcc95045ea476ULL,
+    {"point", R"({"type": "point", "position": [1, 2, 1], "intensity": 6})", 0xf4dcfaffe4306dedULL,
      0x4a2e9e971a6d7979ULL},
-    {"directional", R"({"type": "directional", "direction": [-0.3, -1, -0.2], "irradiance": 2})", 0x00190b02f7de3b78ULL,
+    {"directional", R"({"type": "directional", "direction": [-0.3, -1, -0.2], "irradiance": 2})", 0x24dd148733ae8e1cULL,
      0x757b1b54b3961abdULL},
 };
 

@@ -83,10 +83,15 @@ RGB PathIntegrator::directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns,
 // throughput is taken without the 1/eta^2 radiance scale of refractions
 // (etaScale, as pbrt-v4 and Mitsuba do): inside glass beta drops to 0.44
 // and is restored on the way out, and rouletting on that alone turned
-// paths through a glass sphere into fireflies.
+// paths through a glass sphere into fireflies. Roulette starts at depth 5,
+// as Mitsuba 3's rr_depth: starting at 3 (pbrt-v4 starts at 2) cost the
+// indirectly lit, dark regions most (per-sample variance in the darkest
+// tenth of cornell-smoke 1.30x Mitsuba's, 0.92x from depth 5, for 1.22x the
+// time per sample; docs/performance.md).
+constexpr int kRouletteDepth = 5;
 static bool russianRoulette(int depth, RGB& beta, double etaScale, RNG& rng) {
   if (beta.isBlack()) return false;
-  if (depth <= 2) return true;
+  if (depth < kRouletteDepth) return true;
   const double m = beta.maxComponent() * etaScale;
   if (m >= 1) return true;
   if (rng.uniform() >= m) return false;

@@ -60,8 +60,9 @@ def render_murk(args, seeds):
 def render_mitsuba(args, seeds):
     """Mitsuba 3 (bench/peers/install.sh) through bench/mitsuba/murk2mitsuba.py, as bench/peers/run.py does."""
     sys.path.insert(0, str(ROOT / "bench" / "mitsuba"))
-    llvm = "/usr/lib/x86_64-linux-gnu/libLLVM-19.so"
-    if "DRJIT_LIBLLVM_PATH" not in os.environ and os.path.exists(llvm):
+    from drjit_llvm import libllvm_path
+    llvm = libllvm_path(19)
+    if llvm:
         os.environ["DRJIT_LIBLLVM_PATH"] = llvm
     try:
         import drjit as dr

@@ -164,7 +164,7 @@ TEST(PhotonIntegrator, ApproachesPathReferenceAndOptionsRun) {
       render += ", \"photons\": {\"volume\": 4000, \"indirect\": 4000, \"direct\": 2000}";
     const RenderResult r = renderJson(json(render), dir);
     for (float v : r.image.rgb) ASSERT_TRUE(std::isfinite(v)) << opt;
-    EXPECT_EQ(r.stats.nanSamples, 0u) << opt;
+    EXPECT_EQ(r.stats.integer("nan_samples"), 0u) << opt;
   }
 }
 
@@ -203,7 +203,7 @@ TEST(RayMarcher, AdaptiveSavesStepsAndStaysBounded) {
   const RenderResult fine = renderJson(json("smooth.vdb", "{\"mode\": \"fixed\", \"step\": 0.005}"), dir);
   const RenderResult fixed = renderJson(json("smooth.vdb", "{\"mode\": \"fixed\", \"step\": 0.0125}"), dir);
   const RenderResult adapt = renderJson(json("smooth.vdb", "{\"mode\": \"adaptive\", \"step\": 0.05, \"min_step\": 0.0125, \"max_step\": 0.2, \"tolerance\": 0.1}"), dir);
-  EXPECT_LT(adapt.stats.marchSteps, fixed.stats.marchSteps * 0.8);
+  EXPECT_LT(adapt.stats.at("march_steps").sum, fixed.stats.at("march_steps").sum * 0.8);
   const double eFixed = rmse(fixed.image, fine.image), eAdapt = rmse(adapt.image, fine.image);
   const double scale = imageStats(fine.image).mean[0];
   EXPECT_LT(eAdapt, std::max(2.0 * eFixed, 0.05 * scale)) << eFixed << " vs " << eAdapt;
@@ -211,7 +211,7 @@ TEST(RayMarcher, AdaptiveSavesStepsAndStaysBounded) {
   const RenderResult patho = renderJson(json("noisy.vdb", "{\"mode\": \"adaptive\", \"step\": 0.05, \"min_step\": 0.01, \"max_step\": 0.4, \"tolerance\": 0.0001}"), dir);
   // The grid spans 3.2 + 2 voxels of ramp along the ray: at most 330 steps at min_step, plus segment ends.
   const uint64_t bound = uint64_t((64 + 2) * 0.05 / 0.01) + 20;
-  EXPECT_LE(patho.stats.marchMaxSteps, bound);
+  EXPECT_LE(patho.stats.at("march_steps").max, bound);
   for (float v : patho.image.rgb) ASSERT_TRUE(std::isfinite(v));
 }
 
@@ -416,7 +416,7 @@ TEST(RayMarcher, PlacedShadowRaysMatchOnePerStep) {
   const ImageStats a = imageStats(all.image), b = imageStats(placed.image);
   for (int c = 0; c < 3; ++c)
     EXPECT_NEAR(b.mean[c], a.mean[c], 4 * std::hypot(a.stderr_[c], b.stderr_[c]) + 0.005 * a.mean[c]) << "channel " << c;
-  EXPECT_LT(placed.stats.rays * 2, all.stats.rays) << "placed shadow rays must trace far fewer rays";
+  EXPECT_LT(placed.stats.integer("rays") * 2, all.stats.integer("rays")) << "placed shadow rays must trace far fewer rays";
   for (float v : placed.image.rgb) ASSERT_TRUE(std::isfinite(v));
 }
 
@@ -467,9 +467,9 @@ TEST(RadianceCache, UsedByDefaultAndMatchesExactGathers) {
                        "\"gather\": {\"cache\": ") + cache + "}}}";
   };
   const RenderResult on = renderJson(json("true"), dir), off = renderJson(json("false"), dir);
-  EXPECT_GT(on.stats.cacheLookups, 0u);
-  EXPECT_EQ(off.stats.cacheLookups, 0u);
-  EXPECT_GT(off.stats.lookups, on.stats.lookups * 10);
+  EXPECT_GT(on.stats.integer("cache_lookups"), 0u);
+  EXPECT_EQ(off.stats.integer("cache_lookups"), 0u);
+  EXPECT_GT(off.stats.at("photons_per_lookup").count, on.stats.at("photons_per_lookup").count * 10);
   const ImageStats a = imageStats(on.image), b = imageStats(off.image);
   EXPECT_NEAR(a.mean[1], b.mean[1], 0.03 * b.mean[1]);
   EXPECT_LT(rmse(on.image, off.image), 0.1 * b.mean[1]);
@@ -588,8 +588,8 @@ TEST(IrradianceCache, RoomImageMatchesExactGathers) {
                "\"gather\": {\"cache\": ") + cache + "}}}";
   };
   const RenderResult on = renderJson(json("true"), dir), off = renderJson(json("false"), dir);
-  EXPECT_GT(on.stats.cacheLookups, 0u);
-  EXPECT_GT(off.stats.lookups, 5 * on.stats.lookups);
+  EXPECT_GT(on.stats.integer("cache_lookups"), 0u);
+  EXPECT_GT(off.stats.at("photons_per_lookup").count, 5 * on.stats.at("photons_per_lookup").count);
   const ImageStats a = imageStats(on.image), b = imageStats(off.image);
   for (int c = 0; c < 3; ++c) EXPECT_NEAR(a.mean[c], b.mean[c], 0.02 * b.mean[c]) << "channel " << c;
   EXPECT_LT(rmse(on.image, off.image), 0.05 * b.mean[1]);

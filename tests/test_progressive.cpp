@@ -89,7 +89,7 @@ TEST(Progressive, DeterministicForAnyThreadCount) {
   const std::string json = furnace("{\"type\": \"hg\", \"g\": 0.6}",
                                    "\"spp\": 1, \"photons\": {\"volume\": 5000}, \"progressive\": {\"passes\": 3}");
   const RenderResult a = renderJson(json, ".", 1), b = renderJson(json, ".", 2);
-  EXPECT_EQ(a.stats.passes, 3);
+  EXPECT_EQ(a.stats.integer("passes"), 3u);
   ASSERT_EQ(a.image.rgb.size(), b.image.rgb.size());
   EXPECT_EQ(a.image.rgb, b.image.rgb);
   EXPECT_EQ(a.image.alpha, b.image.alpha);
@@ -100,12 +100,12 @@ TEST(Progressive, DeterministicForAnyThreadCount) {
 TEST(Progressive, TimeLimitGivesTheImageOfItsPassCount) {
   const std::string render = "\"spp\": 1, \"photons\": {\"volume\": 2000}";
   const RenderResult t = renderJson(furnace("{\"type\": \"isotropic\"}", render + ", \"time_limit\": 0.6"), ".", 2);
-  ASSERT_GE(t.stats.passes, 1);
-  EXPECT_EQ(t.stats.timeLimit, 0.6);
+  ASSERT_GE(t.stats.integer("passes"), 1u);
+  EXPECT_EQ(t.settings.at("time_limit"), "0.6");
   const RenderResult p = renderJson(
-      furnace("{\"type\": \"isotropic\"}", render + ", \"progressive\": {\"passes\": " + std::to_string(t.stats.passes) + "}"),
+      furnace("{\"type\": \"isotropic\"}", render + ", \"progressive\": {\"passes\": " + std::to_string(t.stats.integer("passes")) + "}"),
       ".", 1);
-  EXPECT_EQ(p.stats.passes, t.stats.passes);
+  EXPECT_EQ(p.stats.integer("passes"), t.stats.integer("passes"));
   EXPECT_EQ(t.image.rgb, p.image.rgb);
 }
 
@@ -162,7 +162,7 @@ TEST(Progressive, FurnaceConvergesWithCaches) {
           furnace(phase, "\"spp\": 1, \"photons\": {\"volume\": 4000}, \"march\": {\"mode\": \"fixed\", \"step\": 0.1},"
                          " \"progressive\": {\"passes\": " + std::to_string(passes[i]) + "}"),
           ".", 2);
-      EXPECT_GT(r.stats.cacheLookups, 0u);
+      EXPECT_GT(r.stats.integer("cache_lookups"), 0u);
       err[i] = furnaceError(r.image, &mean[i]);
     }
     const std::string what = phase + " errors " + std::to_string(err[0]) + " " + std::to_string(err[1]) + " " +

@@ -53,8 +53,8 @@ TEST(Furnace, WhiteFurnaceGreyAndChromatic) {
       EXPECT_NEAR(s.mean[c], 1.0, 4 * s.stderr_[c] + 1e-3) << "sigma_s " << sigmaS << " channel " << c;
       EXPECT_LT(s.stderr_[c], 0.01) << "no resolving power, sigma_s " << sigmaS << " channel " << c;
     }
-    EXPECT_EQ(r.stats.nanSamples, 0u);
-    EXPECT_GT(r.stats.scatterEvents, 1000u);  // the cloud really scattered
+    EXPECT_EQ(r.stats.integer("nan_samples"), 0u);
+    EXPECT_GT(r.stats.integer("scatter_events"), 1000u);  // the cloud really scattered
   }
 }
 
@@ -356,10 +356,10 @@ TEST(Adaptive, EdgePixelsGetTheSamplesAndTheImageStaysDeterministic) {
   const RenderResult ad = renderJson(json(8, adaptive), dir);
   const RenderResult ref = renderJson(json(1024, ""), dir);
   const size_t pixels = 24 * 24;
-  EXPECT_EQ(plain.stats.samples, pixels * 8);
-  EXPECT_EQ(plain.stats.maxPixelSamples, 8u);
-  EXPECT_EQ(ad.stats.maxPixelSamples, 256u) << "edge pixels go to max_spp";
-  EXPECT_LT(ad.stats.samples, pixels * 256 / 4) << "flat pixels (sky, the light's inside) stop at spp";
+  EXPECT_EQ(plain.stats.integer("samples"), pixels * 8);
+  EXPECT_EQ(plain.stats.integer("pixel_samples_max"), 8u);
+  EXPECT_EQ(ad.stats.integer("pixel_samples_max"), 256u) << "edge pixels go to max_spp";
+  EXPECT_LT(ad.stats.integer("samples"), pixels * 256 / 4) << "flat pixels (sky, the light's inside) stop at spp";
   EXPECT_EQ(ad.settings.at("adaptive.max_spp"), "256");
   EXPECT_LT(rmse(ad.image, ref.image), 0.5 * rmse(plain.image, ref.image));
   const ImageStats a = imageStats(ad.image), r = imageStats(ref.image);
@@ -369,8 +369,8 @@ TEST(Adaptive, EdgePixelsGetTheSamplesAndTheImageStaysDeterministic) {
   // A crop through the light's edge renders its pixels exactly as the whole image.
   const int crop[4] = {5, 7, 13, 19};
   const RenderResult part = renderJson(json(8, adaptive), dir, 2, crop);
-  EXPECT_GE(part.stats.samples, uint64_t(8 * 8 * 12)) << "the crop's own samples";
-  EXPECT_LT(part.stats.samples, ad.stats.samples) << "the margin's samples are not counted";
+  EXPECT_GE(part.stats.integer("samples"), uint64_t(8 * 8 * 12)) << "the crop's own samples";
+  EXPECT_LT(part.stats.integer("samples"), ad.stats.integer("samples")) << "the margin's samples are not counted";
   for (int y = 0; y < 24; ++y)
     for (int x = 0; x < 24; ++x) {
       const bool inside = x >= crop[0] && x < crop[2] && y >= crop[1] && y < crop[3];

@@ -71,11 +71,11 @@ TEST_P(Stability, BothIntegratorsFiniteAndBounded) {
     const auto t0 = std::chrono::steady_clock::now();
     const RenderResult r = renderJson(withRender(c.scene, render), dir);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    EXPECT_EQ(r.stats.nanSamples, 0u) << c.name << " / " << render;
+    EXPECT_EQ(r.stats.integer("nan_samples"), 0u) << c.name << " / " << render;
     for (float v : r.image.rgb) ASSERT_TRUE(std::isfinite(v) && v >= 0) << c.name << " / " << render;
     // Work bounds: marcher steps per ray bounded by length / min_step (here
     // well under 10^4), and no render of 192 pixels takes long.
-    EXPECT_LT(r.stats.marchMaxSteps, 10000u) << c.name << " / " << render;
+    EXPECT_LT(r.stats.at("march_steps").max, 10000u) << c.name << " / " << render;
     EXPECT_LT(seconds, 20.0) << c.name << " / " << render;
   }
 }

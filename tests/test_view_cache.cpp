@@ -157,12 +157,12 @@ void expectCacheAgrees(const std::string& phase, const std::string& extra, int p
       // Rebuilt in the last pass at its radius: the spacing is h_1 (r_i / r_1).
       const RenderResult one = renderJson(json("\"spp\": 1, \"seed\": " + std::to_string(seed) +
                                                ", \"photons\": {\"volume\": 6000}" + extra), ".", 2);
-      const double h1 = std::stod(one.integratorStats.at("photons.volume.view_cache_spacing"));
-      const double hN = std::stod(c.integratorStats.at("photons.volume.view_cache_spacing"));
+      const double h1 = one.stats.real("photons.volume.view_cache_spacing");
+      const double hN = c.stats.real("photons.volume.view_cache_spacing");
       EXPECT_NEAR(hN, h1 * std::cbrt(progressiveRadiusRatio(passes - 1, 2.0 / 3.0)), 1e-6 * h1);
     }
-    EXPECT_GT(c.stats.cacheLookups, e.stats.cacheLookups) << phase;
-    EXPECT_EQ(e.stats.cacheLookups, 0u) << phase;
+    EXPECT_GT(c.stats.integer("cache_lookups"), e.stats.integer("cache_lookups")) << phase;
+    EXPECT_EQ(e.stats.integer("cache_lookups"), 0u) << phase;
     cached.push_back(blockMeans(c.image));
     exact.push_back(blockMeans(e.image));
   }
@@ -218,9 +218,9 @@ TEST(ViewCache, SurfaceIrradianceCacheAgreesOverPasses) {
   std::vector<std::vector<double>> cached, exact;
   for (int seed = 1; seed <= kSeeds; ++seed) {
     const RenderResult c = render(seed, true), e = render(seed, false);
-    ASSERT_TRUE(c.integratorStats.count("photons.indirect.cache_points"));  // there in the last pass
-    EXPECT_GT(c.stats.cacheLookups, 0u);
-    EXPECT_EQ(e.stats.cacheLookups, 0u);
+    ASSERT_TRUE(c.stats.has("photons.indirect.cache_points"));  // there in the last pass
+    EXPECT_GT(c.stats.integer("cache_lookups"), 0u);
+    EXPECT_EQ(e.stats.integer("cache_lookups"), 0u);
     cached.push_back(blockMeans(c.image));
     exact.push_back(blockMeans(e.image));
   }

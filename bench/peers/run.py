@@ -49,6 +49,7 @@ import time
 import numpy as np
 
 from docsection import write_section
+from murkpkg import runs_for
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 HERE = ROOT / "bench" / "peers"
@@ -77,8 +78,6 @@ PHOTON_ADAPTIVE = 16
 PHOTON_MAPS = {"volume": 200000, "indirect": 100000, "caustic": 100000, "volume_caustic": 100000}  # murk's defaults
 # vdb_render ladder: (primary step, shadow step) in voxels, supersampling factor.
 VDB_LADDER = [(2, 6, 1), (1, 3, 1), (0.5, 1.5, 1), (0.5, 1.5, 2), (0.25, 0.75, 1)]
-LLVM_CANDIDATES = ["/usr/lib/x86_64-linux-gnu/libLLVM-19.so", "/usr/lib/x86_64-linux-gnu/libLLVM.so.19.1",
-                   "/usr/lib/llvm-19/lib/libLLVM.so.1", "/usr/lib/llvm-19/lib/libLLVM-19.so"]
 NAMES = {"murk-path": "murk path", "murk-photon": "murk photon (adaptive sampling)", "murk-march": "murk marcher (0 photons)", "llvm": "Mitsuba llvm_ad_rgb",
          "scalar": "Mitsuba scalar_rgb", "vdb_render": "vdb_render"}
 
@@ -88,14 +87,12 @@ def die(msg):
 
 
 def setup_mitsuba():
-    if "DRJIT_LIBLLVM_PATH" not in os.environ:
-        found = [p for p in LLVM_CANDIDATES if os.path.exists(p)]
-        if not found:
-            die(f"libLLVM 19 not found at {', '.join(LLVM_CANDIDATES)}; run bench/peers/install.sh "
-                "(or set DRJIT_LIBLLVM_PATH)")
-        os.environ["DRJIT_LIBLLVM_PATH"] = found[0]
-    elif not os.path.exists(os.environ["DRJIT_LIBLLVM_PATH"]):
-        die(f"libLLVM not found at DRJIT_LIBLLVM_PATH={os.environ['DRJIT_LIBLLVM_PATH']}; run bench/peers/install.sh")
+    from drjit_llvm import libllvm_path
+    llvm = libllvm_path(19)
+    if not llvm:
+        die("libLLVM 19 not found (ldconfig -p, llvm-config-19, DRJIT_LIBLLVM_PATH); run bench/peers/install.sh "
+            "(or set DRJIT_LIBLLVM_PATH)")
+    os.environ["DRJIT_LIBLLVM_PATH"] = llvm
     try:
         import mitsuba as mi
     except ImportError:
@@ -107,12 +104,8 @@ def setup_mitsuba():
 
 
 def machine():
-    cpu = "unknown CPU"
-    for line in open("/proc/cpuinfo"):
-        if line.startswith("model name"):
-            cpu = line.split(":", 1)[1].strip()
-            break
-    return f"{cpu}, {os.cpu_count()} logical cores"
+    m = RUNS.machine_info() if RUNS else {"cpu": "unknown CPU", "cores": os.cpu_count()}
+    return f"{m['cpu']}, {m['cores']} logical cores"
 
 
 def loadavg():
@@ -128,13 +121,16 @@ def mse(img, ref):
     return float(np.mean((img - ref) ** 2))
 
 
+RUNS = None  # murk.runs, once a Murk is made (murkpkg.runs_for)
+
+
 class Murk:
     def __init__(self, binary, threads):
-        self.bin = str(binary)
+        global RUNS
+        self.runs = RUNS = runs_for(binary)
+        self.bin = os.environ["MURK_BIN"]
         self.threads = threads
-        if not os.access(self.bin, os.X_OK):
-            die(f"murk binary not found at {self.bin}; build it (cmake --build build) or pass --murk PATH")
-        self.version = subprocess.run([self.bin, "--version"], capture_output=True, text=True).stdout.strip()
+        self.version = self.runs.machine_info()["murk"]
 
     def run(self, args):
         """Runs murk; returns (stdout, stderr, wall seconds)."""
@@ -147,27 +143,17 @@ class Murk:
         return out, err, wall
 
     def render(self, scene, out, spp, seed, sets=()):
-        args = ["render", str(scene), "-o", str(out), "--spp", str(spp), "--seed", str(seed),
-                "--threads", str(self.threads)]
-        for s in sets:
-            args += ["--set", s]
-        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-        _, err, wall = self.run(args)
-        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-        m = re.search(r"total \(load ([0-9.]+) s, preprocess ([0-9.]+) s, render ([0-9.]+) s\)", err)
-        if not m:
-            raise RuntimeError(f"murk render printed no timing line: {err[-400:]}")
-        load, pre, ren = (float(x) for x in m.groups())
-        return {"time": pre + ren, "wall": wall, "load": load, "preprocess": pre, "render": ren,
-                "cpu": r1.ru_utime + r1.ru_stime - r0.ru_utime - r0.ru_stime, "loadavg": loadavg(),
-                "img": read_exr(out)}
+        """murk.runs.render: times from the EXR header's statistics, CPU time of that one process."""
+        rec = self.runs.render(scene, out, self.runs.set_args({"render.spp": spp, "render.seed": seed}) + list(sets),
+                               threads=self.threads)
+        load, pre, ren = (float(rec[f"stat:{k}_seconds"]) for k in ("load", "preprocess", "render"))
+        return {"time": pre + ren, "wall": rec["wall_s"], "load": load, "preprocess": pre, "render": ren,
+                "cpu": rec["cpu_s"], "loadavg": round(rec["load_1min"], 2), "img": read_exr(out)}
 
     def reference(self, scene, spp, cache):
-        t0 = time.perf_counter()
-        out, _, _ = self.run(["reference", str(scene), "--spp", str(spp), "--cache", str(cache),
-                              "--threads", str(self.threads), "-q"])
-        info = json.loads(out.strip().splitlines()[-1])
-        info["seconds"] = time.perf_counter() - t0
+        """murk.runs.reference (murk.reference, in this process; cached in `cache`)."""
+        info = self.runs.reference(scene, [], spp=spp, threads=self.threads, output="", cache=str(cache))
+        info["seconds"] = info["wall_s"]
         info["img"] = read_exr(info["reference"])
         return info
 

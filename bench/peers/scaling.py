@@ -22,44 +22,36 @@ import pathlib
 import re
 import statistics
 import subprocess
-import sys
 import time
 
 from docsection import write_section
+from murkpkg import runs_for
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 OUT = ROOT / "bench" / "peers" / "out" / "scaling"
 CLOUD = ROOT / "scenes" / "cloud.json"
 
 
-def machine():
-    for line in open("/proc/cpuinfo"):
-        if line.startswith("model name"):
-            return f"{line.split(':', 1)[1].strip()}, {os.cpu_count()} logical cores"
-    return "unknown CPU"
+def machine(runs):
+    m = runs.machine_info()
+    return f"{m['cpu']}, {m['cores']} logical cores"
 
 
-def run_murk(murk, args):
-    """One murk process: its timings, its own peak RSS and memory statistics."""
-    t0 = time.perf_counter()
-    p = subprocess.Popen([murk] + args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    err = p.stderr.read()
-    _, status, ru = os.wait4(p.pid, 0)
-    p.returncode = os.waitstatus_to_exitcode(status)
-    wall = time.perf_counter() - t0
-    if p.returncode != 0:
-        sys.exit(f"scaling.py: murk {' '.join(args)} failed (exit {p.returncode}): {err.strip()[-500:]}")
-    r = {"wall": wall, "maxrss_mib": ru.ru_maxrss / 1024, "cpu": ru.ru_utime + ru.ru_stime,
-         "loadavg": round(os.getloadavg()[0], 2)}
-    m = re.search(r"total \(load ([0-9.]+) s, preprocess ([0-9.]+) s, render ([0-9.]+) s\)", err)
-    r["load"], r["preprocess"], r["render"] = (float(x) for x in m.groups())
-    m = re.search(r"peak memory .*\(media ([0-9.]+) (B|KiB|MiB|GiB)\)", err)
-    r["media_mib"] = float(m.group(1)) * {"B": 2 ** -20, "KiB": 2 ** -10, "MiB": 1, "GiB": 1024}[m.group(2)] if m else None
-    m = re.search(r"photons\.memory_bytes = (\d+)", err)
-    r["photon_mib"] = int(m.group(1)) / 2 ** 20 if m else None
-    m = re.search(r"photons\.volume\.stored = (\d+)", err)
-    r["volume_stored"] = int(m.group(1)) if m else None
-    return r
+def run_murk(runs, cfg):
+    """One murk process (murk.runs.render): its timings and memory statistics from the EXR header, its own
+    peak RSS and CPU time (os.wait4)."""
+    out, spp, threads, sets = cfg
+    rec = runs.render(CLOUD, out, runs.set_args({"render.spp": spp}) + list(sets), threads=threads)
+
+    def mib(key):
+        v = rec.get("stat:" + key)
+        return v / 2 ** 20 if isinstance(v, (int, float)) else None
+
+    return {"wall": rec["wall_s"], "maxrss_mib": rec["peak_rss_mb"], "cpu": rec["cpu_s"],
+            "loadavg": round(rec["load_1min"], 2), "load": rec["stat:load_seconds"],
+            "preprocess": rec["stat:preprocess_seconds"], "render": rec["stat:render_seconds"],
+            "media_mib": mib("media_memory_bytes"), "photon_mib": mib("photons.memory_bytes"),
+            "volume_stored": rec.get("stat:photons.volume.stored")}
 
 
 def sweep(murk, configs, runs, log):
@@ -84,10 +76,7 @@ def sweep(murk, configs, runs, log):
 
 
 def render_args(out, spp, threads, sets):
-    a = ["render", str(CLOUD), "-o", str(out), "--spp", str(spp), "--threads", str(threads), "-v"]
-    for s in sets:
-        a += ["--set", s]
-    return a
+    return (out, spp, threads, sets)
 
 
 def main():
@@ -107,8 +96,7 @@ def main():
         if a.write:
             write_docs(R)
         return
-    if not os.access(a.murk, os.X_OK):
-        sys.exit(f"scaling.py: murk binary not found at {a.murk}; build it or pass --murk PATH")
+    a.runs_mod = runs_for(a.murk)
     OUT.mkdir(parents=True, exist_ok=True)
     runs = 1 if a.quick else a.runs
     logf = open(OUT / "log.txt", "a")
@@ -122,7 +110,7 @@ def main():
     img = OUT / "img.exr"
     todo = set(a.sweeps.split(","))
     R = json.load(open(res_path)) if todo != {"image", "photons", "grid", "threads"} and res_path.exists() else {}
-    R["meta"] = {"machine": machine(), "date": f"{datetime.date.today()}", "murk": os.path.relpath(a.murk, ROOT),
+    R["meta"] = {"machine": machine(a.runs_mod), "date": f"{datetime.date.today()}", "murk": os.path.relpath(a.murk, ROOT),
                  "runs": runs, "loadavg_start": list(os.getloadavg())}
     sizes = [(160, 120), (320, 240), (640, 480)]
     if "image" in todo:
@@ -141,7 +129,7 @@ def main():
 
 
 def sweep_image(a, R, sizes, path, img, runs, log):
-    R["image"] = sweep(a.murk, [(f"{w}x{h}", render_args(img, 4, 2, path + [f"camera.resolution=[{w},{h}]"]))
+    R["image"] = sweep(a.runs_mod, [(f"{w}x{h}", render_args(img, 4, 2, path + [f"camera.resolution=[{w},{h}]"]))
                                 for w, h in sizes], runs, log)
     for row, (w, h) in zip(R["image"], sizes):
         row["pixels"] = w * h
@@ -149,7 +137,7 @@ def sweep_image(a, R, sizes, path, img, runs, log):
 
 def sweep_photons(a, R, img, runs, log):
     photons = [100000, 400000, 1600000] + ([] if a.quick else [6400000])
-    R["photons"] = sweep(a.murk, [(f"{n // 1000}k", render_args(img, 1, 2, [
+    R["photons"] = sweep(a.runs_mod, [(f"{n // 1000}k", render_args(img, 1, 2, [
         "render.integrator=photon", "camera.resolution=[160,120]", f"render.photons.volume={n}"])) for n in photons],
         1, log)
 
@@ -164,7 +152,7 @@ def sweep_grid(a, R, path, img, runs, log):
             subprocess.run([a.murk, "gen-cloud", str(vdb), "--resolution", str(160 * g)], check=True)
             log(f"gen-cloud --resolution {160 * g}: {time.perf_counter() - t0:.1f} s")
         cfgs.append((f"{g}x ({160 * g}^3 box)", render_args(img, 4, 2, path + [f"media.0.file={json.dumps(str(vdb))}"])))
-    R["grid"] = sweep(a.murk, cfgs, runs, log)
+    R["grid"] = sweep(a.runs_mod, cfgs, runs, log)
     for row, g in zip(R["grid"], grids):
         vdb = ROOT / "scenes" / "generated" / "cloud.vdb" if g == 1 else OUT / f"cloud-{160 * g}.vdb"
         info = subprocess.run([a.murk, "info", str(vdb)], capture_output=True, text=True).stdout
@@ -174,7 +162,7 @@ def sweep_grid(a, R, path, img, runs, log):
 
 
 def sweep_threads(a, R, path, img, runs, log):
-    R["threads"] = sweep(a.murk, [(f"path 16 spp, {t} thread{'s' if t > 1 else ''}", render_args(img, 16, t, path))
+    R["threads"] = sweep(a.runs_mod, [(f"path 16 spp, {t} thread{'s' if t > 1 else ''}", render_args(img, 16, t, path))
                                   for t in (1, 2)] +
                          [(f"photon 400k 1 spp 160x120, {t} thread{'s' if t > 1 else ''}", render_args(
                              img, 1, t, ["render.integrator=photon", "camera.resolution=[160,120]"])) for t in (1, 2)],

@@ -100,13 +100,18 @@ class RenderResult:
         """Named image passes; for now {"beauty": ..., "alpha": ...}."""
     @property
     def stats(self) -> Dict[str, Any]:
-        """Counters and timings: samples, rays, camera_paths, scatter_events,
-        tracking_steps, flights, nan_samples, march_*, photon_lookups,
-        lookup_photons, cache_lookups, pixel_samples_max (adaptive sampling),
-        passes (progressive passes or rounds completed), wall_seconds,
-        render_seconds, preprocess_seconds, load_seconds, samples_per_second,
-        peak_rss_bytes, media_memory_bytes, threads, and "integrator" (dict of
-        the integrator's own statistics, as strings)."""
+        """Every statistic of the render, as the EXR header's murk:stats:*
+        attributes hold them, as numbers: samples, rays, camera_paths,
+        scatter_events, tracking_steps, flights, nan_samples, march_halvings,
+        cache_lookups, pixel_samples_max, passes, passes_discarded, threads,
+        *_seconds, samples_per_second, peak_rss_bytes, media_memory_bytes,
+        photons.* (photon integrator); the distributions march_steps and
+        photons_per_lookup as NAME_count, _mean, _min, _max, _sum
+        (docs/statistics.md)."""
+    @property
+    def stats_json(self) -> str:
+        """The statistics with kind, unit and description: the JSON text
+        `murk render --stats-json` writes."""
     @property
     def settings(self) -> Dict[str, Any]:
         """Every setting that shaped the image: integrator, spp, max_depth,

@@ -13,7 +13,6 @@ import json
 import os
 import pathlib
 import platform
-import re
 import shutil
 import subprocess
 import tempfile
@@ -146,29 +145,20 @@ def set_args(overrides: Dict[str, Any]) -> List[str]:
 # --------------------------------------------------------------------------
 # Rendering
 
-_SUMMARY = {
-    "nan_samples": re.compile(r"WARNING\s+(\d+) samples were NaN/Inf"),
-    "tracking_steps_per_flight": re.compile(r"free flights\s+\d+, mean ([0-9.eE+-]+) tracking steps"),
-    "rays_per_sample": re.compile(r"rays traced\s+\d+ \(([0-9.eE+-]+) per sample\)"),
-    "load_s": re.compile(r"\(load ([0-9.]+) s"),
-    "preprocess_s": re.compile(r"preprocess ([0-9.]+) s"),
-}
-
-
 def render(scene: os.PathLike, output: os.PathLike, overrides: Sequence[str], *, threads: int = 2,
            timeout: float = 3600.0) -> Dict[str, Any]:
     """Runs ``murk render SCENE -o OUTPUT --set ...`` and measures it.
 
-    Returns wall_s, cpu_s (user + system), peak_rss_mb (this child's maximum resident set), load_1min, the
-    numbers parsed from murk's summary (NaN samples dropped, tracking steps
-    per free flight, load/preprocess time) and the EXR header's statistics.
+    Returns wall_s, cpu_s (user + system), peak_rss_mb (this child's maximum resident set), load_1min and
+    the EXR header's statistics (:func:`exr_stats`: every ``murk:stats:*`` as ``stat:NAME``, plus NaN
+    samples dropped, tracking steps per free flight, rays per sample, load and preprocess time).
     Raises RunError with murk's message when the render fails.
     """
-    cmd = [murk_bin(), "render", str(scene), "-o", str(output), "--threads", str(threads)]
+    cmd = [murk_bin(), "render", str(scene), "-o", str(output), "--threads", str(threads), "-q"]
     for s in overrides:
         cmd += ["--set", s]
-    # The summary goes to stderr (not -q: it carries the NaN-sample count);
-    # a file, not a pipe, so the child never blocks on a full pipe.
+    # Errors go to stderr (the statistics are read from the EXR header); a
+    # file, not a pipe, so the child never blocks on a full pipe.
     load = os.getloadavg()[0]  # how busy the machine was as the run started
     with tempfile.TemporaryFile(mode="w+") as err:
         t0 = time.perf_counter()
@@ -189,17 +179,17 @@ def render(scene: os.PathLike, output: os.PathLike, overrides: Sequence[str], *,
         raise RunError(f"murk render {scene} failed ({why})")
     # CPU time (user + system) of the child: on a shared machine it moves less than the wall time.
     rec: Dict[str, Any] = {"wall_s": wall, "cpu_s": ru.ru_utime + ru.ru_stime, "peak_rss_mb": ru.ru_maxrss / 1024.0,
-                           "load_1min": load, "nan_samples": 0}
-    for key, rx in _SUMMARY.items():
-        m = rx.search(text)
-        if m:
-            rec[key] = float(m.group(1)) if key != "nan_samples" else int(m.group(1))
+                           "load_1min": load}
     rec.update(exr_stats(output))
     return rec
 
 
 def exr_stats(path: os.PathLike) -> Dict[str, Any]:
-    """Non-finite pixel count and the murk:* header statistics of an EXR murk wrote."""
+    """Non-finite pixel count and the murk:* header statistics of an EXR murk wrote.
+
+    Every ``murk:stats:NAME`` attribute becomes ``stat:NAME`` (the statistics registry, docs/statistics.md),
+    and a few derived columns: nan_samples, tracking_steps_per_flight, rays_per_sample, render_s, load_s,
+    preprocess_s."""
     from ._murk import read_exr
 
     rgb, _, meta = read_exr(str(path))
@@ -208,6 +198,16 @@ def exr_stats(path: os.PathLike) -> Dict[str, Any]:
     for k, v in meta.items():
         if k.startswith("murk:stats:"):
             rec["stat:" + k[len("murk:stats:"):]] = _num(v)
+
+    def ratio(a: str, b: str) -> Optional[float]:
+        x, y = rec.get("stat:" + a), rec.get("stat:" + b)
+        return float(x) / float(y) if isinstance(x, (int, float)) and isinstance(y, (int, float)) and y else None
+
+    rec["nan_samples"] = rec.get("stat:nan_samples", 0)
+    rec["tracking_steps_per_flight"] = ratio("tracking_steps", "flights")
+    rec["rays_per_sample"] = ratio("rays", "samples")
+    rec["load_s"] = rec.get("stat:load_seconds")
+    rec["preprocess_s"] = rec.get("stat:preprocess_seconds")
     try:
         rec["settings"] = json.loads(meta.get("murk:settings", "{}"))
     except ValueError:

@@ -46,7 +46,7 @@ RUN_COLUMNS = [
     "rmse", "relmse", "relmse_trim", "mae", "ssim", "dssim", "flip", "mean_a", "mean_b", "at_noise_floor",
     "nonfinite_pixels", "nan_samples", "render_s", "load_s", "preprocess_s",
     "stat:photons.trace_seconds", "stat:photons.build_seconds", "stat:photons.memory_bytes", "stat:photons.emitted",
-    "stat:march_steps_mean", "stat:march_steps_max", "stat:photon_lookups", "stat:photons_per_lookup",
+    "stat:march_steps_mean", "stat:march_steps_max", "stat:photons_per_lookup_count", "stat:photons_per_lookup_mean",
     "stat:samples_per_second", "stat:passes", "stat:passes_discarded", "tracking_steps_per_flight", "rays_per_sample", "overrides", "exr",
 ]
 SUMMARY_COLUMNS = ["family", "group", "step", "budget_key", "budget", "runs", "wall_s", "wall_s_min", "wall_s_max",

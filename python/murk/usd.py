@@ -627,14 +627,14 @@ def cmd_render(argv: Sequence[str]) -> int:
     temporary folder and runs the murk binary on it with the other options."""
     args = list(argv)
     stage_path = None
-    out = preview = frames = camera = None
+    out = preview = frames = camera = stats_json = None
     skip = False
     rest: List[str] = []
     i = 0
     while i < len(args):
         a = args[i]
         nxt = args[i + 1] if i + 1 < len(args) else None
-        if a in ("-o", "--output", "--preview", "--frames", "--camera") and nxt is None:
+        if a in ("-o", "--output", "--preview", "--frames", "--camera", "--stats-json") and nxt is None:
             print(f"murk: option {a} needs a value", file=sys.stderr)
             return 2
         if a in ("-o", "--output"):
@@ -645,6 +645,8 @@ def cmd_render(argv: Sequence[str]) -> int:
             frames, i = nxt, i + 2
         elif a == "--camera":
             camera, i = nxt, i + 2
+        elif a == "--stats-json":
+            stats_json, i = nxt, i + 2
         elif a == "--skip-existing":
             skip, i = True, i + 1
         elif a in ("--spp", "--seed", "--threads", "--set", "--display", "--time", "--tile") and nxt is not None:
@@ -688,6 +690,7 @@ def cmd_render(argv: Sequence[str]) -> int:
         for f in flist:
             o = murk.substitute_frame(out, f) if f is not None else out
             p = murk.substitute_frame(preview, f) if (preview and f is not None) else preview
+            sj = murk.substitute_frame(stats_json, f) if (stats_json and f is not None) else stats_json
             if skip and os.path.exists(o):
                 skipped += 1
                 continue
@@ -701,7 +704,7 @@ def cmd_render(argv: Sequence[str]) -> int:
             sp = os.path.join(tmp, f"scene.{f}.json")
             with open(sp, "w") as fh:
                 json.dump(d, fh)
-            cmd = [murk_bin, "render", sp, "-o", o] + (["--preview", p] if p else []) + rest
+            cmd = [murk_bin, "render", sp, "-o", o] + (["--preview", p] if p else []) + (["--stats-json", sj] if sj else []) + rest
             try:
                 rc = subprocess.call(cmd)
             except OSError as e:

@@ -229,14 +229,25 @@ py::object alphaArray(const Image& img) {
 
 struct PyRenderResult {
   py::object beauty, alpha, passes, stats, settings, metadata;
+  std::string statsJson;
 };
+
+// The statistics as the EXR header's murk:stats:* attributes hold them
+// (Statistics::flat(): the same keys and the same text), as Python numbers.
+py::dict statsDict(const Statistics& stats) {
+  py::dict d;
+  for (const Statistics::Entry& e : stats.flat()) {
+    if (e.integer) d[py::str(e.key)] = py::int_(static_cast<unsigned long long>(std::stoull(e.text)));
+    else d[py::str(e.key)] = py::float_(std::stod(e.text));
+  }
+  return d;
+}
 
 PyRenderResult doRender(const PyScene& scene, int threads, bool progress, bool passes, py::object crop) {
   if (threads < 0) throw py::value_error("threads must be >= 0 (0 = all cores)");
   const SceneDesc desc = scene.desc;
   std::atomic<bool> cancel{false};
   RenderResult res;
-  uint64_t memoryBytes = 0;
   std::exception_ptr error;
   std::mutex mu;
   std::condition_variable cv;
@@ -264,7 +275,6 @@ PyRenderResult doRender(const PyScene& scene, int threads, bool progress, bool p
         opt.passes = passes;
         for (int i = 0; i < 4; ++i) opt.crop[i] = cropBox[i];
         res = render(*scn, *integrator, opt);
-        memoryBytes = uint64_t(scn->media.memoryBytes());
       } catch (...) {
         error = std::current_exception();
       }
@@ -316,37 +326,8 @@ PyRenderResult doRender(const PyScene& scene, int threads, bool progress, bool p
   }
   r.passes = passDict;
 
-  const RenderStats& s = res.stats;
-  py::dict st;
-  st["render_seconds"] = s.renderSeconds;
-  st["preprocess_seconds"] = s.preprocessSeconds;
-  st["load_seconds"] = s.loadSeconds;
-  st["samples"] = s.samples;
-  st["samples_per_second"] = double(s.samples) / std::max(1e-9, s.renderSeconds);
-  st["rays"] = s.rays;
-  st["camera_paths"] = s.cameraPaths;
-  st["scatter_events"] = s.scatterEvents;
-  st["tracking_steps"] = s.trackingSteps;
-  st["flights"] = s.flights;
-  st["nan_samples"] = s.nanSamples;
-  st["march_rays"] = s.marchRays;
-  st["march_steps"] = s.marchSteps;
-  st["march_steps_max"] = s.marchMaxSteps;
-  st["march_rejected"] = s.marchRejected;
-  st["photon_lookups"] = s.lookups;
-  st["lookup_photons"] = s.lookupPhotons;
-  st["cache_lookups"] = s.cacheLookups;
-  st["pixel_samples_max"] = s.maxPixelSamples;
-  st["passes"] = s.passes;
-  st["passes_discarded"] = s.passesDiscarded;
-  st["wall_seconds"] = s.wallSeconds;
-  st["peak_rss_bytes"] = s.peakRssBytes;
-  st["media_memory_bytes"] = memoryBytes;
-  st["threads"] = s.threads;
-  py::dict integ;
-  for (const auto& [k, v] : res.integratorStats) integ[py::str(k)] = v;
-  st["integrator"] = integ;
-  r.stats = st;
+  r.stats = statsDict(res.stats);
+  r.statsJson = res.stats.json();
 
   const auto meta = renderMetadata(desc, res, desc.sourceName);
   const std::string settingsJson = meta.at("murk:settings");
@@ -382,8 +363,12 @@ beauty:   float32 array (H, W, 3), linear RGB, row 0 at the top.
 alpha:    float32 array (H, W): 1 on surfaces, else 1 - transmittance.
 passes:   dict of named arrays: "beauty", "alpha", and with render(passes=True)
           the six radiance passes and "depth".
-stats:    dict of counters and timings (samples, rays, render_seconds, ...;
-          "integrator" holds the integrator's own statistics as strings).
+stats:    dict of every statistic (samples, rays, render_seconds, photons.emitted,
+          ...): the EXR header's murk:stats:* attributes as numbers (a
+          distribution such as march_steps gives march_steps_count, _mean,
+          _min, _max, _sum). docs/statistics.md lists them.
+stats_json: the same statistics with kind, unit and description, as the
+          JSON text `murk render --stats-json` writes.
 settings: dict of every setting that shaped the image (integrator, spp,
           max_depth, seed, resolution and the integrator's effective settings).
 metadata: dict of str, the EXR header the murk CLI writes for this render.
@@ -391,7 +376,9 @@ metadata: dict of str, the EXR header the murk CLI writes for this render.
       .def_readonly("beauty", &PyRenderResult::beauty, "float32 (H, W, 3) linear RGB, row 0 at the top.")
       .def_readonly("alpha", &PyRenderResult::alpha, "float32 (H, W).")
       .def_readonly("passes", &PyRenderResult::passes, "dict name -> array: 'beauty', 'alpha' (+ passes and 'depth' with passes=True).")
-      .def_readonly("stats", &PyRenderResult::stats, "Render statistics (dict).")
+      .def_readonly("stats", &PyRenderResult::stats, "Render statistics (dict name -> number; the EXR header's murk:stats:*).")
+      .def_readonly("stats_json", &PyRenderResult::statsJson,
+                    "The statistics with kind, unit and description: the text murk render --stats-json writes.")
       .def_readonly("settings", &PyRenderResult::settings, "Effective settings (dict).")
       .def_readonly("metadata", &PyRenderResult::metadata, "The murk:* EXR header attributes the CLI writes (dict of str).")
       .def(

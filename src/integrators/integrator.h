@@ -9,24 +9,23 @@
 #include "core/lowdiscrepancy.h"
 #include "core/math.h"
 #include "core/rng.h"
+#include "core/stats.h"
 #include "media/media.h"
 
 namespace murk {
 
 struct Scene;
 
-// Per-thread state handed to Li; counters are summed after the render.
+// Per-thread state handed to Li. Statistics go into `stats` by counters
+// defined where they are counted (core/stats.h); the render loop merges them.
 struct ThreadState {
   std::unique_ptr<MediaContext> media;
-  uint64_t rays = 0;           // surface intersection + occlusion queries
-  uint64_t cameraPaths = 0;
-  uint64_t scatterEvents = 0;  // real collisions in media
-  uint64_t nanSamples = 0;
-  // Photon integrator: ray-marcher steps and photon lookups.
-  uint64_t marchRays = 0, marchSteps = 0, marchMaxSteps = 0, marchRejected = 0;
-  uint64_t lookups = 0, lookupPhotons = 0, cacheLookups = 0;
-  uint64_t pixelSamples = 0, maxPixelSamples = 0;  // camera samples taken (the render loop's)
+  StatAccumulator stats;
 };
+
+// Counted by every integrator (defined in integrator.cpp).
+extern const StatCounter kStatRays;         // surface intersection + occlusion queries
+extern const StatCounter kStatCameraPaths;  // camera rays started
 
 // The split of radiance into passes (docs/pipeline.md). Every contribution
 // goes to exactly one pass, so the passes add up to the beauty.
@@ -85,7 +84,9 @@ class Integrator {
   virtual RadianceSample Li(const Ray& cameraRay, PathSamples& samples, RNG& rng, ThreadState& ts) const = 0;
   // Settings the integrator actually used, for the summary and EXR header.
   virtual std::map<std::string, std::string> effectiveSettings() const { return {}; }
-  virtual std::map<std::string, std::string> statistics() const { return {}; }
+  // Its own statistics known once per render (photon counts, map memory),
+  // added to the render's registry (core/stats.h).
+  virtual void statistics(Statistics& out) const {}
 };
 
 std::unique_ptr<Integrator> makeIntegrator(const Scene& scene);

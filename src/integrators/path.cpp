@@ -10,6 +10,8 @@
 
 namespace murk {
 
+static const StatCounter kScatterEvents("scatter_events", StatKind::Sum, "events", "real collisions in media (path tracer)");
+
 PathIntegrator::PathIntegrator(const Scene& scene)
     : scene_(scene), maxDepth_(scene.maxDepth()), lightSampler_(*scene.lights) {}
 
@@ -37,7 +39,7 @@ RGB PathIntegrator::directEmission(const Vec3& origin, const F& fPdf, RNG& rng, 
   const double pN = media.emissionLinePdf(origin, wi, *ts.media);
   if (!(pN > 0)) return RGB(0.0);
   const Ray ray{origin, wi};
-  ++ts.rays;
+  ts.stats.add(kStatRays);
   SurfaceHit hit;
   const double tMax = scene_.geometry->intersect(ray, kInfinity, &hit) ? hit.t : kInfinity;
   const RGB L = media.emissionAlong(ray, tMax, rng, *ts.media);
@@ -116,11 +118,11 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
   double prevPdf = 0;
   LightSampleContext prev;  // the last scattering vertex, as next-event estimation saw it there
   Ray ray = cameraRay;
-  ++ts.cameraPaths;
+  ts.stats.add(kStatCameraPaths);
 
   for (bool primary = true;; primary = false) {
     SurfaceHit hit;
-    ++ts.rays;
+    ts.stats.add(kStatRays);
     const bool hitSurface = scene_.geometry->intersect(ray, kInfinity, &hit);
     const double tMax = hitSurface ? hit.t : kInfinity;
     if (primary) {
@@ -146,7 +148,7 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
       if (ff.event == FreeFlight::Event::Scattered) {
         beta *= ff.albedo;  // albedo weighting: absorption in the throughput, roulette below ends faint paths
         if (beta.isBlack()) break;
-        ++ts.scatterEvents;
+        ts.stats.add(kScatterEvents);
         if (++depth > maxDepth_) break;
         if (++nonSpecular == 1) firstInVolume = true;
         const Vec3 p = ray.at(ff.t);

@@ -17,6 +17,16 @@
 
 namespace murk {
 
+// Statistics of the camera pass (core/stats.h).
+static const StatCounter kMarchSteps("march_steps", StatKind::Distribution, "steps",
+                                     "ray-marcher steps per marched ray (camera and final-gather rays in media)");
+static const StatCounter kMarchHalvings("march_halvings", StatKind::Sum, "steps",
+                                        "steps the adaptive step control rejected and halved");
+static const StatCounter kPhotonsPerLookup("photons_per_lookup", StatKind::Distribution, "photons",
+                                           "photons found per photon-map lookup");
+static const StatCounter kCacheLookups("cache_lookups", StatKind::Sum, "lookups",
+                                       "estimates answered by the radiance, irradiance and view-direction caches");
+
 PhotonSettings resolvePhotonSettings(const Scene& scene) {
   const RenderDesc& r = scene.settings();
   PhotonSettings s;
@@ -244,41 +254,42 @@ std::map<std::string, std::string> PhotonIntegrator::effectiveSettings() const {
   return m;
 }
 
-std::map<std::string, std::string> PhotonIntegrator::statistics() const {
-  std::map<std::string, std::string> m;
-  m["photons.emitted"] = std::to_string(totalEmitted_);
+void PhotonIntegrator::statistics(Statistics& out) const {
+  out.setInteger("photons.emitted", "photons", uint64_t(totalEmitted_), "photons emitted (all passes of tracing)");
   const char* passes[3] = {"main", "media", "caustic"};
   for (int i = 0; i < 3; ++i)
-    if (passEmitted_[i] > 0) m[std::string("photons.emitted.") + passes[i]] = std::to_string(passEmitted_[i]);
+    if (passEmitted_[i] > 0)
+      out.setInteger(std::string("photons.emitted.") + passes[i], "photons", uint64_t(passEmitted_[i]),
+                     std::string("photons emitted by the ") + passes[i] + " tracing pass");
   size_t mem = 0;
   for (int k = 0; k < kNumMaps; ++k) {
     if (s_.budget[k] == 0) continue;
-    const std::string n = mapName(k);
-    m["photons." + n + ".stored"] = std::to_string(maps_[k].size());
-    m["photons." + n + ".emitted"] = std::to_string(emitted_[k]);
-    m["photons." + n + ".cell_size"] = strCat(cellSize_[k]);
-    if (s_.resample) m["photons." + n + ".resampled_away"] = std::to_string(resampledAway_[k]);
+    const std::string n = mapName(k), p = "photons." + n + ".";
+    out.setInteger(p + "stored", "photons", maps_[k].size(), "photons stored in the " + n + " map");
+    out.setInteger(p + "emitted", "photons", uint64_t(emitted_[k]), "photons emitted for the " + n + " map");
+    out.setReal(p + "cell_size", "scene units", cellSize_[k], "cell size of the " + n + " map's index");
+    if (s_.resample)
+      out.setInteger(p + "resampled_away", "photons", resampledAway_[k], "photons of the " + n + " map removed by resampling");
     mem += maps_[k].memoryBytes();
     if (!caches_[k].empty()) {
-      m["photons." + n + ".cache_points"] = std::to_string(caches_[k].points());
-      m["photons." + n + ".cache_spacing"] = strCat(caches_[k].spacing());
+      out.setInteger(p + "cache_points", "points", caches_[k].points(), "lattice points of the " + n + " map's radiance cache");
+      out.setReal(p + "cache_spacing", "scene units", caches_[k].spacing(), "lattice spacing of the " + n + " map's radiance cache");
       mem += caches_[k].memoryBytes();
     }
     if (!views_[k].empty()) {
-      m["photons." + n + ".view_cache_points"] = std::to_string(views_[k].points());
-      m["photons." + n + ".view_cache_spacing"] = strCat(views_[k].spacing());
+      out.setInteger(p + "view_cache_points", "points", views_[k].points(), "lattice points of the " + n + " map's view-direction cache");
+      out.setReal(p + "view_cache_spacing", "scene units", views_[k].spacing(), "lattice spacing of the " + n + " map's view-direction cache");
       mem += views_[k].memoryBytes();
     }
     if (!irradiance_[k].empty()) {
-      m["photons." + n + ".cache_points"] = std::to_string(irradiance_[k].points());
+      out.setInteger(p + "cache_points", "points", irradiance_[k].points(), "points of the " + n + " map's irradiance cache");
       mem += irradiance_[k].memoryBytes();
     }
   }
-  m["photons.memory_bytes"] = std::to_string(mem);
-  m["photons.trace_seconds"] = strCat(traceSeconds_);
-  m["photons.build_seconds"] = strCat(buildSeconds_);
-  if (s_.cache) m["photons.cache_seconds"] = strCat(cacheSeconds_);
-  return m;
+  out.setInteger("photons.memory_bytes", "bytes", mem, "memory of the photon maps and caches");
+  out.setReal("photons.trace_seconds", "s", traceSeconds_, "time tracing photons", false);
+  out.setReal("photons.build_seconds", "s", buildSeconds_, "time building the photon maps", false);
+  if (s_.cache) out.setReal("photons.cache_seconds", "s", cacheSeconds_, "time building the caches", false);
 }
 
 // Photons exist only where the medium scatters, so near its edge part of
@@ -353,14 +364,12 @@ const Neighbors* PhotonIntegrator::gather(int kind, const Vec3& x, ThreadState& 
   if (pass_ > 0) {  // progressive pass: r_i(x) = r_1(x) x the pass's factor
     const double r = passRadius(kind, x);
     map.radius(x, r, &nb);
-    ++ts.lookups;
-    ts.lookupPhotons += nb.size();
+    ts.stats.sample(kPhotonsPerLookup, nb.size());
     *r2 = r * r;
     return nb.size() > 0 && *r2 > 0 ? &nb : nullptr;
   }
   map.knn(x, s_.k, s_.maxRadius, &nb);
-  ++ts.lookups;
-  ts.lookupPhotons += nb.size();
+  ts.stats.sample(kPhotonsPerLookup, nb.size());
   if (nb.size() == 0) return nullptr;
   // With fewer than k photons inside max_radius the kernel is the whole ball.
   *r2 = PhotonKernel::knnRadius2(nb.size(), s_.k, double(nb.dist2.back()), s_.maxRadius);
@@ -371,11 +380,11 @@ RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, con
                                      const RGB& sigmaS, ThreadState& ts) const {
   RGB cached;
   if (!views_[kind].empty() && views_[kind].eval(x, -d, ph, &cached)) {  // camera rays, every pass
-    ++ts.cacheLookups;
+    ts.stats.add(kCacheLookups);
     return sigmaS * cached;
   }
   if (pass_ == 0 && !caches_[kind].empty() && caches_[kind].eval(x, -d, ph, &cached)) {
-    ++ts.cacheLookups;
+    ts.stats.add(kCacheLookups);
     return sigmaS * cached;
   }
   const PhotonMap& map = maps_[kind];
@@ -399,7 +408,7 @@ RGB PhotonIntegrator::surfaceEstimate(int kind, const Vec3& x, const Vec3& ng, c
   const double side = dot(wo, ng);
   RGB E;
   if (!irradiance_[kind].empty() && irradiance_[kind].eval(x, side < 0 ? -ng : ng, &E)) {
-    ++ts.cacheLookups;
+    ts.stats.add(kCacheLookups);
     return albedo * E * kInvPi;
   }
   const PhotonMap& map = maps_[kind];
@@ -510,7 +519,6 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
   RGB T(1.0), L(0.0);
   *Tout = T;
   if (media.empty()) return L;
-  ++ts.marchRays;
   uint64_t steps = 0;
   MajorantIterator it(media, r, tMax, *ts.media);
   MajorantSegment seg;
@@ -595,7 +603,7 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
         if (s_.radianceRule) key = (Lrule + T * marchRuleStep(S, sigmaS, proxy, sigmaA + sigmaS, hs, explicitDirect)).luminance();
         if (!s_.adaptive || rule.accept(key, hs)) break;
         // Halve until the change from the previous point is within tolerance.
-        ++ts.marchRejected;
+        ts.stats.add(kMarchHalvings);
         hs = rule.halve(hs);
         halved = true;
       }
@@ -670,8 +678,7 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
     }
     directSteps.clear();
   }
-  ts.marchSteps += steps;
-  ts.marchMaxSteps = std::max(ts.marchMaxSteps, steps);
+  ts.stats.sample(kMarchSteps, steps);
   *Tout = T;
   return L;
 }
@@ -688,7 +695,7 @@ RGB PhotonIntegrator::finalGather(const Vec3& p, const Vec3& ns, const Vec3& ng,
     Ray ray{offsetRayOrigin(p, ng, bs.wi), bs.wi};
     for (int bounce = 0; bounce < 4; ++bounce) {
       SurfaceHit hit;
-      ++ts.rays;
+      ts.stats.add(kStatRays);
       const bool hitSurface = scene_.geometry->intersect(ray, kInfinity, &hit);
       RGB T;
       sum += beta * march(ray, hitSurface ? hit.t : kInfinity, false, true, rng, ts, &T);
@@ -720,12 +727,12 @@ RadianceSample PhotonIntegrator::Li(const Ray& cameraRay, PathSamples& samples, 
   RadianceSample out;
   RGB beta(1.0);
   Ray ray = cameraRay;
-  ++ts.cameraPaths;
+  ts.stats.add(kStatCameraPaths);
   // The camera path only follows specular surfaces, so every contribution
   // is at its first non-specular event: the passes follow the estimates.
   for (int depth = 0;; ++depth) {
     SurfaceHit hit;
-    ++ts.rays;
+    ts.stats.add(kStatRays);
     const bool hitSurface = scene_.geometry->intersect(ray, kInfinity, &hit);
     RGB T;
     MarchParts mp;

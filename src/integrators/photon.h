@@ -1,5 +1,6 @@
 // Volumetric photon mapping (Jensen & Christensen 1998) with lrt's surface
-// maps, as the seed report describes it: photon tracing into five maps, then
+// maps, as the seed report describes it: photon tracing into six maps (direct,
+// indirect and caustic on surfaces; volume, volume caustic and volume direct), then
 // a camera pass with an adaptive ray marcher (Blasi, Le Saec & Schlick 1993
 // style step control) that gathers volume photons, explicit direct light,
 // caustics from the caustic map, and indirect light from the global maps or
@@ -52,7 +53,7 @@ class PhotonIntegrator final : public Integrator {
   void beginPass(int pass, int threads) override;
   RadianceSample Li(const Ray& cameraRay, PathSamples& samples, RNG& rng, ThreadState& ts) const override;
   std::map<std::string, std::string> effectiveSettings() const override;
-  std::map<std::string, std::string> statistics() const override;
+  void statistics(Statistics& out) const override;
 
   const PhotonSettings& settings() const { return s_; }
   const PhotonMap& map(int kind) const { return maps_[kind]; }

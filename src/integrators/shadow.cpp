@@ -14,7 +14,7 @@ RGB shadowTransmittance(const Scene& scene, const Vec3& origin, const Vec3& p, c
     r.d = d / len;
     tMax = len * (1 - 1e-5);
   }
-  ++ts.rays;
+  ts.stats.add(kStatRays);
   if (scene.geometry->occluded(r, tMax)) return RGB(0.0);
   return scene.media.transmittance(r, tMax, rng, *ts.media);
 }

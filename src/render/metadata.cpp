@@ -33,24 +33,14 @@ std::map<std::string, std::string> renderMetadata(const SceneDesc& desc, const R
       {"murk:seed", std::to_string(desc.render.seed)},
       {"murk:spp", std::to_string(desc.render.spp)},
       {"murk:integrator", desc.render.integrator},
-      {"murk:render_time", strCat(res.stats.renderSeconds)},
-      {"murk:threads", std::to_string(res.stats.threads)},
   };
-  for (const auto& [k, v] : res.integratorStats) meta["murk:stats:" + k] = v;
-  const RenderStats& s = res.stats;
-  meta["murk:stats:march_rays"] = std::to_string(s.marchRays);
-  meta["murk:stats:march_steps_mean"] = strCat(double(s.marchSteps) / std::max<uint64_t>(1, s.marchRays));
-  meta["murk:stats:march_steps_max"] = std::to_string(s.marchMaxSteps);
-  meta["murk:stats:photon_lookups"] = std::to_string(s.lookups);
-  meta["murk:stats:cache_lookups"] = std::to_string(s.cacheLookups);
-  meta["murk:stats:photons_per_lookup"] = strCat(double(s.lookupPhotons) / std::max<uint64_t>(1, s.lookups));
-  meta["murk:stats:samples"] = std::to_string(s.samples);
-  meta["murk:stats:passes"] = std::to_string(s.passes);
-  meta["murk:stats:passes_discarded"] = std::to_string(s.passesDiscarded);
-  meta["murk:stats:wall_seconds"] = strCat(s.wallSeconds);
-  if (s.timeLimit > 0) meta["murk:time_limit"] = strCat(s.timeLimit);
-  meta["murk:stats:pixel_samples_max"] = std::to_string(s.maxPixelSamples);
-  meta["murk:stats:samples_per_second"] = strCat(double(s.samples) / std::max(1e-9, s.renderSeconds));
+  // The statistics, exactly as Statistics::flat() writes them (the CLI
+  // summary, --stats-json and Python's RenderResult.stats use the same text).
+  const Statistics& st = res.stats;
+  if (const Stat* s = st.find("render_seconds")) meta["murk:render_time"] = statText(s->d);
+  if (const Stat* s = st.find("threads")) meta["murk:threads"] = statText(s->u);
+  for (const Statistics::Entry& e : st.flat()) meta["murk:stats:" + e.key] = e.text;
+  if (const auto it = res.settings.find("time_limit"); it != res.settings.end()) meta["murk:time_limit"] = it->second;
   return meta;
 }
 

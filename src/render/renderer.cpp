@@ -22,6 +22,12 @@
 
 namespace murk {
 
+// The render loop's counters (core/stats.h).
+static const StatCounter kSamples("samples", StatKind::Sum, "samples", "camera samples taken (a crop's margin not counted)");
+static const StatCounter kPixelSamplesMax("pixel_samples_max", StatKind::Max, "samples",
+                                          "the most samples any pixel took (adaptive sampling)");
+static const StatCounter kNanSamples("nan_samples", StatKind::Sum, "samples", "samples that were NaN or infinite, dropped");
+
 size_t peakRssBytes() {
   struct rusage ru;
   getrusage(RUSAGE_SELF, &ru);
@@ -32,8 +38,6 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
   RenderResult res;
   if (opt.threads > limits::kMaxThreads) fail("threads: at most ", limits::kMaxThreads, ", got ", opt.threads);
   const int threads = opt.threads > 0 ? opt.threads : int(tbb::info::default_concurrency());
-  res.stats.threads = threads;
-  res.stats.loadSeconds = scene.loadSeconds;
   // Before any work: refuse a render whose memory would pass the limit.
   checkMemory(scene, integrator.effectiveSettings(), opt.passes);
   tbb::task_arena arena(threads);
@@ -41,7 +45,7 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
   const auto t0 = std::chrono::steady_clock::now();
   arena.execute([&] { integrator.preprocess(threads, opt.progress); });
   const auto t1 = std::chrono::steady_clock::now();
-  res.stats.preprocessSeconds = std::chrono::duration<double>(t1 - t0).count();
+  const double preprocessSeconds = std::chrono::duration<double>(t1 - t0).count();
 
   const Camera& cam = *scene.camera;
   const int W = cam.width(), H = cam.height();
@@ -137,7 +141,7 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
         scene.media.setTime(*ts.media, shutterOpen);
       }
       const RadianceSample r = integrator.Li(cam.generate(x + jx, y + jy), samples, rng, ts);
-      if (!r.L.isFinite()) { ++ts.nanSamples; continue; }
+      if (!r.L.isFinite()) { ts.stats.add(kNanSamples); continue; }
       for (int c = 0; c < 3; ++c) acc.L[c] += r.L[c];
       const double l = r.L.luminance();
       acc.lum += l, acc.lum2 += l * l;
@@ -148,11 +152,11 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
       }
     }
     acc.n += count;
-    if (counted) ts.pixelSamples += uint64_t(count);
+    if (counted) ts.stats.add(kSamples, uint64_t(count));
   };
   auto store = [&](int x, int y, const PixelSums& acc, ThreadState& ts) {
     const double n = std::max(1, acc.n);
-    ts.maxPixelSamples = std::max(ts.maxPixelSamples, uint64_t(acc.n));
+    ts.stats.max(kPixelSamplesMax, uint64_t(acc.n));
     float* px = img.pixel(x, y);
     for (int c = 0; c < 3; ++c) px[c] = float(acc.L[c] / n);
     const size_t pi = size_t(y) * W + x;
@@ -329,30 +333,33 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
   }
   progressNow->finish();
   if (opt.cancel && opt.cancel->load()) throw Interrupted();
-  res.stats.passes = passesDone;
-  res.stats.passesDiscarded = passesCutOff;
-  res.stats.wallSeconds = elapsed();
-  if (timeLimit) res.stats.timeLimit = *timeLimit;
   const auto t2 = std::chrono::steady_clock::now();
-  res.stats.renderSeconds = std::chrono::duration<double>(t2 - t1).count();
+  const double renderSeconds = std::chrono::duration<double>(t2 - t1).count();
+  // Every thread's counters, merged (integers: exact for any thread count).
+  StatAccumulator total;
+  uint64_t trackingSteps = 0, flights = 0;
   for (const ThreadState& ts : states) {
-    res.stats.samples += ts.pixelSamples;
-    res.stats.maxPixelSamples = std::max(res.stats.maxPixelSamples, ts.maxPixelSamples);
-    res.stats.rays += ts.rays;
-    res.stats.cameraPaths += ts.cameraPaths;
-    res.stats.scatterEvents += ts.scatterEvents;
-    res.stats.nanSamples += ts.nanSamples;
-    res.stats.trackingSteps += ts.media->trackingSteps;
-    res.stats.flights += ts.media->flights;
-    res.stats.marchRays += ts.marchRays;
-    res.stats.marchSteps += ts.marchSteps;
-    res.stats.marchMaxSteps = std::max(res.stats.marchMaxSteps, ts.marchMaxSteps);
-    res.stats.marchRejected += ts.marchRejected;
-    res.stats.lookups += ts.lookups;
-    res.stats.lookupPhotons += ts.lookupPhotons;
-    res.stats.cacheLookups += ts.cacheLookups;
+    total.merge(ts.stats);
+    trackingSteps += ts.media->trackingSteps;
+    flights += ts.media->flights;
   }
-  res.stats.peakRssBytes = peakRssBytes();
+  Statistics& st = res.stats;
+  st.addCounters(&total);
+  st.setInteger("tracking_steps", "steps", trackingSteps, "tentative collisions evaluated by delta and ratio tracking");
+  st.setInteger("flights", "flights", flights, "free-flight and transmittance queries");
+  st.setInteger("passes", "passes", uint64_t(passesDone), "progressive passes completed", !timeLimit);
+  st.setInteger("passes_discarded", "passes", uint64_t(passesCutOff),
+                "a later pass cut off by render.time_limit (its work is not in the image)", !timeLimit);
+  st.setInteger("threads", "threads", uint64_t(threads), "worker threads", false);
+  st.setReal("load_seconds", "s", scene.loadSeconds, "time loading the scene (VDB files, majorants, Embree)", false);
+  st.setReal("preprocess_seconds", "s", preprocessSeconds, "time of the integrator's preprocess (photon maps)", false);
+  st.setReal("render_seconds", "s", renderSeconds, "time of the camera passes", false);
+  st.setReal("wall_seconds", "s", elapsed(), "load, preprocess and camera passes", false);
+  st.setReal("samples_per_second", "samples/s", double(st.integer("samples")) / std::max(1e-9, renderSeconds),
+             "samples over render_seconds", false);
+  st.setInteger("peak_rss_bytes", "bytes", peakRssBytes(), "peak resident memory of the process", false);
+  st.setInteger("media_memory_bytes", "bytes", scene.media.memoryBytes(), "memory of the media (grids and majorants)");
+  integrator.statistics(st);
   res.settings = integrator.effectiveSettings();
   if (maxPasses > 1) res.settings["progressive.passes"] = std::to_string(passesDone);
   if (timeLimit) res.settings["time_limit"] = strCat(*timeLimit);
@@ -360,7 +367,6 @@ RenderResult render(const Scene& scene, Integrator& integrator, const RenderOpti
     res.settings["adaptive.max_spp"] = std::to_string(maxSpp);
     res.settings["adaptive.threshold"] = strCat(rd.adaptiveThreshold);
   }
-  res.integratorStats = integrator.statistics();
   return res;
 }
 

@@ -12,6 +12,7 @@
 #include <functional>
 
 #include "core/error.h"
+#include "core/stats.h"
 #include "image/image.h"
 
 namespace murk {
@@ -52,26 +53,14 @@ struct Interrupted : Error {
   Interrupted() : Error("render interrupted") {}
 };
 
-struct RenderStats {
-  double renderSeconds = 0, preprocessSeconds = 0, loadSeconds = 0;
-  uint64_t samples = 0, rays = 0, cameraPaths = 0, scatterEvents = 0;
-  uint64_t trackingSteps = 0, flights = 0, nanSamples = 0;
-  uint64_t marchRays = 0, marchSteps = 0, marchMaxSteps = 0, marchRejected = 0;
-  uint64_t lookups = 0, lookupPhotons = 0, cacheLookups = 0;
-  uint64_t maxPixelSamples = 0;  // adaptive sampling: the most any pixel took
-  int passes = 1;           // progressive passes completed (render.progressive, render.time_limit)
-  int passesDiscarded = 0;  // a later pass cut off by render.time_limit (its work is not in the image)
-  double wallSeconds = 0;   // load + preprocess + camera passes
-  double timeLimit = 0;     // render.time_limit, 0 = none
-  size_t peakRssBytes = 0;
-  int threads = 1;
-};
 
 struct RenderResult {
   Image image;
-  RenderStats stats;
-  std::map<std::string, std::string> settings;    // effective settings
-  std::map<std::string, std::string> integratorStats;
+  // Every statistic of the render (core/stats.h; names in docs/statistics.md):
+  // the integrators' counters, the render loop's (samples, passes, timings,
+  // memory) and the integrator's own (photon counts).
+  Statistics stats;
+  std::map<std::string, std::string> settings;  // effective settings
 };
 
 RenderResult render(const Scene& scene, Integrator& integrator, const RenderOptions& opt);

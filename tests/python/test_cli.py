@@ -45,8 +45,11 @@ def test_summary_reports_statistics(murk_bin, tmp_path):
     scene = write_scene(tmp_path, SMALL_SCENE)
     r = run(murk_bin, "render", str(scene), "-o", str(tmp_path / "a.exr"), "--threads", "1")
     assert r.returncode == 0, r.stderr
-    for word in ("samples/s", "rays traced", "tracking steps", "peak memory"):
+    for word in ("samples_per_second", "  rays ", "peak_rss_bytes", "render_seconds"):
         assert word in r.stderr
+    assert "tracking_steps" not in r.stderr  # zero (no medium): only with -v
+    r = run(murk_bin, "render", str(scene), "-o", str(tmp_path / "a.exr"), "--threads", "1", "-v")
+    assert r.returncode == 0 and "tracking_steps" in r.stderr
 
 
 def test_bad_scene_fails_cleanly_and_keeps_old_output(murk_bin, tmp_path):
@@ -132,7 +135,7 @@ def test_photon_integrator_runs_from_cli(murk_bin, tmp_path):
     p = write_scene(tmp_path, scene)
     r = run(murk_bin, "render", str(p), "-o", str(tmp_path / "p.exr"))
     assert r.returncode == 0, r.stderr
-    assert "photons.volume.stored" in r.stderr and "ray marcher" in r.stderr
+    assert "photons.volume.stored" in r.stderr and "march_steps" in r.stderr
 
 
 def test_reference_is_cached_and_reports_its_noise(murk_bin, tmp_path):

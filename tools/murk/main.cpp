@@ -19,6 +19,8 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/stats.h"
+#include "core/text_file.h"
 #include "core/limits.h"
 #include "display.h"
 #include "core/rng.h"
@@ -88,6 +90,8 @@ const char* kRenderHelp =
     "\n"
     "  -o, --output PATH     output image (.exr linear float RGBA, or .png sRGB)\n"
     "  --preview PATH.png    also write an sRGB PNG preview\n"
+    "  --stats-json FILE     also write the render's statistics as JSON (atomically; the same\n"
+    "                        numbers as the EXR header's murk:stats:* and the summary)\n"
     "  --spp N               samples per pixel (same as --set render.spp=N)\n"
     "  --seed S              random seed (same as --set render.seed=S)\n"
     "  --time SECONDS        wall-time budget for the whole render (same as --set\n"
@@ -174,6 +178,7 @@ std::string humanBytes(double b) {
 
 struct RenderJob {
   std::string scenePath, output, preview, display;
+  std::string statsJson;  // --stats-json FILE
   int threads = 0;
   bool passes = false;
   double checkpointSeconds = 0;  // 0 = none
@@ -181,8 +186,9 @@ struct RenderJob {
 };
 
 // Renders one frame of an already validated description and writes it.
-void renderFrame(const SceneDesc& desc, const RenderJob& job, const std::string& output, const std::string& preview) {
-  const auto wall0 = std::chrono::steady_clock::now();
+// statsPath: where --stats-json writes the statistics ("" = nowhere).
+void renderFrame(const SceneDesc& desc, const RenderJob& job, const std::string& output, const std::string& preview,
+                 const std::string& statsPath) {
   const auto scene = buildScene(desc);
   auto integrator = makeIntegrator(*scene);
   if (verbosity > 0)
@@ -222,12 +228,12 @@ void renderFrame(const SceneDesc& desc, const RenderJob& job, const std::string&
     opt.checkpointSeconds = job.checkpointSeconds;
     opt.checkpoint = [&](const Image& img, int passes, double wallSeconds) {
       RenderResult part;
-      part.stats.passes = passes;
-      part.stats.wallSeconds = wallSeconds;
-      part.stats.threads = job.threads;
-      if (desc.render.timeLimit) part.stats.timeLimit = *desc.render.timeLimit;
+      part.stats.setInteger("passes", "passes", uint64_t(passes), "progressive passes completed");
+      part.stats.setReal("wall_seconds", "s", wallSeconds, "load, preprocess and camera passes", false);
+      part.stats.setInteger("threads", "threads", uint64_t(job.threads), "worker threads", false);
       part.settings = integrator->effectiveSettings();
       part.settings["progressive.passes"] = std::to_string(passes);
+      if (desc.render.timeLimit) part.settings["time_limit"] = strCat(*desc.render.timeLimit);
       std::map<std::string, std::string> meta = renderMetadata(desc, part, job.scenePath);
       meta["murk:checkpoint"] = "1";
       writeImage(output, img, meta);
@@ -236,63 +242,25 @@ void renderFrame(const SceneDesc& desc, const RenderJob& job, const std::string&
   opt.cancel = installInterruptHandlers();  // SIGINT/SIGTERM stop the render (core/interrupt.h)
   const RenderResult res = render(*scene, *integrator, opt);
   if (display) display->finish();
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
 
   const std::map<std::string, std::string> meta = renderMetadata(desc, res, job.scenePath);
   writeImage(output, res.image, meta);
   if (!preview.empty()) writeImage(preview, res.image);
 
+  if (!statsPath.empty()) writeTextFileAtomic(statsPath, res.stats.json());
+
   if (verbosity > 0) {
-    const RenderStats& s = res.stats;
+    // The statistics as the EXR header and --stats-json hold them (core/stats.h);
+    // zero ones only with -v.
     std::ostringstream o;
-    o << "done: " << output << (preview.empty() ? "" : " and " + preview) << "\n";
-    char line[256];
-    std::snprintf(line, sizeof line, "  time           %.2f s total (load %.2f s, preprocess %.2f s, render %.2f s)\n",
-                  wall, s.loadSeconds, s.preprocessSeconds, s.renderSeconds);
-    o << line;
-    std::snprintf(line, sizeof line, "  samples        %llu (%.3g samples/s on %d threads)\n",
-                  (unsigned long long)s.samples, s.samples / std::max(1e-9, s.renderSeconds), s.threads);
-    o << line;
-    if (s.passes > 1 || s.timeLimit > 0) {
-      std::snprintf(line, sizeof line, "  progressive    %d passes in %.2f s wall time%s\n", s.passes, s.wallSeconds,
-                    s.timeLimit > 0 ? strCat(" (budget ", s.timeLimit, " s", s.passesDiscarded ?
-                                             "; the pass cut off by it was discarded" : "", ")").c_str() : "");
-      o << line;
-    }
-    if (scene->desc.render.adaptive) {
-      const double pixels = double(std::max<size_t>(1, res.image.rgb.size() / 3));
-      std::snprintf(line, sizeof line, "  adaptive       mean %.1f samples per pixel (image), max %llu\n",
-                    double(s.samples) / pixels, (unsigned long long)s.maxPixelSamples);
-      o << line;
-    }
-    std::snprintf(line, sizeof line, "  rays traced    %llu (%.3g per sample)\n", (unsigned long long)s.rays,
-                  double(s.rays) / std::max<uint64_t>(1, s.samples));
-    o << line;
-    std::snprintf(line, sizeof line, "  free flights   %llu, mean %.2f tracking steps each; %llu scattering events\n",
-                  (unsigned long long)s.flights, double(s.trackingSteps) / std::max<uint64_t>(1, s.flights),
-                  (unsigned long long)s.scatterEvents);
-    o << line;
-    if (s.marchRays) {
-      std::snprintf(line, sizeof line, "  ray marcher    %llu rays, mean %.1f steps (max %llu), %llu halvings\n",
-                    (unsigned long long)s.marchRays, double(s.marchSteps) / double(s.marchRays),
-                    (unsigned long long)s.marchMaxSteps, (unsigned long long)s.marchRejected);
-      o << line;
-    }
-    if (s.lookups) {
-      std::snprintf(line, sizeof line, "  photon lookups %llu, mean %.1f photons each\n", (unsigned long long)s.lookups,
-                    double(s.lookupPhotons) / double(s.lookups));
-      o << line;
-    }
-    if (s.cacheLookups) {
-      std::snprintf(line, sizeof line, "  cache lookups  %llu (radiance and irradiance caches)\n", (unsigned long long)s.cacheLookups);
-      o << line;
-    }
-    for (const auto& [k, v] : res.integratorStats) o << "  " << k << " = " << v << "\n";
-    o << "  peak memory    " << humanBytes(double(s.peakRssBytes)) << " (media " << humanBytes(double(scene->media.memoryBytes())) << ")\n";
-    if (s.nanSamples) o << "  WARNING        " << s.nanSamples << " samples were NaN/Inf and were dropped\n";
+    o << "done: " << output << (preview.empty() ? "" : " and " + preview)
+      << (statsPath.empty() ? "" : " and " + statsPath) << "\n";
+    o << res.stats.summary(verbosity > 1);
+    if (const uint64_t nan = res.stats.integer("nan_samples"))
+      o << "  WARNING " << nan << " samples were NaN/Inf and were dropped\n";
     if (verbosity > 1) {
-      for (const auto& [k, v] : res.settings) o << "  setting        " << k << " = " << v << "\n";
-      for (size_t i = 0; i < scene->media.size(); ++i) o << "  medium " << i << "       " << scene->media.medium(i).describe() << "\n";
+      for (const auto& [k, v] : res.settings) o << "  setting " << k << " = " << v << "\n";
+      for (size_t i = 0; i < scene->media.size(); ++i) o << "  medium " << i << " " << scene->media.medium(i).describe() << "\n";
     }
     std::fputs(o.str().c_str(), stderr);
   }
@@ -417,7 +385,7 @@ int forwardUsdRender(const std::vector<std::string>& args) {
     const std::string& a = args[i];
     if (a == "-o" || a == "--output" || a == "--preview" || a == "--spp" || a == "--seed" || a == "--threads" ||
         a == "--set" || a == "--frames" || a == "--display" || a == "--time" || a == "--tile" ||
-        a == "--camera" || a == "--memory-limit" || a == "--checkpoint") { ++i; continue; }
+        a == "--camera" || a == "--memory-limit" || a == "--checkpoint" || a == "--stats-json") { ++i; continue; }
     if (a.empty() || a[0] == '-') continue;
     std::string ext = std::filesystem::path(a).extension().string();
     for (auto& c : ext) c = char(std::tolower(c));
@@ -453,6 +421,7 @@ int cmdRender(const std::vector<std::string>& args) {
     if (a == "-h" || a == "--help") { std::fputs(kRenderHelp, stdout); return 0; }
     else if (a == "-o" || a == "--output") job.output = needValue(args, i);
     else if (a == "--preview") job.preview = needValue(args, i);
+    else if (a == "--stats-json") job.statsJson = needValue(args, i);
     else if (a == "--display") job.display = needValue(args, i);
     else if (a == "--spp") { const auto v = needValue(args, i); parseInt(a, v); overrides.push_back("render.spp=" + v); sppGiven = true; }
     else if (a == "--seed") { const auto v = needValue(args, i); parseInt(a, v); overrides.push_back("render.seed=" + v); }
@@ -490,6 +459,11 @@ int cmdRender(const std::vector<std::string>& args) {
                      "(render.spp is then the samples of each pass), or drop --time for a fixed number of samples");
   if (job.scenePath.empty()) throw UsageError("murk render: no scene file given (see murk render --help)");
   if (job.output.empty()) throw UsageError("murk render: no output given; use -o OUT.exr");
+  if (!job.statsJson.empty()) {  // before the work, not after it
+    const std::filesystem::path dir = std::filesystem::path(job.statsJson).parent_path();
+    if (!dir.empty() && !std::filesystem::is_directory(dir))
+      fail(job.statsJson, ": output folder \"", dir.string(), "\" does not exist");
+  }
 
   const SceneDesc desc = loadSceneFile(job.scenePath, overrides);
   if (frameSpec.empty()) {
@@ -497,7 +471,7 @@ int cmdRender(const std::vector<std::string>& args) {
       logLine(strCat("skipping ", job.output, ": it exists"));
       return 0;
     }
-    renderFrame(desc, job, job.output, job.preview);
+    renderFrame(desc, job, job.output, job.preview, job.statsJson);
     return 0;
   }
   std::vector<int> frames;
@@ -509,6 +483,9 @@ int cmdRender(const std::vector<std::string>& args) {
   if (frames.size() > 1 && !hasFramePattern(job.output))
     throw UsageError("--frames with more than one frame needs a frame pattern (#### or %04d) in -o, got \"" +
                      job.output + "\"");
+  if (frames.size() > 1 && !job.statsJson.empty() && !hasFramePattern(job.statsJson))
+    throw UsageError("--frames with more than one frame needs a frame pattern (#### or %04d) in --stats-json, got \"" +
+                     job.statsJson + "\"");
   // Render every frame; a bad frame is reported and the others still render.
   std::vector<std::string> failed;
   int rendered = 0, skipped = 0;
@@ -523,7 +500,8 @@ int cmdRender(const std::vector<std::string>& args) {
     for (MediumDesc& m : fd.media) m.file = substituteFrame(m.file, f);
     for (ShapeDesc& sh : fd.shapes) sh.file = substituteFrame(sh.file, f);
     try {
-      renderFrame(fd, job, out, job.preview.empty() ? "" : substituteFrame(job.preview, f));
+      renderFrame(fd, job, out, job.preview.empty() ? "" : substituteFrame(job.preview, f),
+                  job.statsJson.empty() ? "" : substituteFrame(job.statsJson, f));
       ++rendered;
     } catch (const Interrupted&) {
       throw;  // a signal stops the sequence

@@ -523,21 +523,6 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
   MajorantIterator it(media, r, tMax, *ts.media);
   MajorantSegment seg;
   const bool emissive = media.emissive();
-  // Photon-based in-scattering at x: what the step control looks at, as it
-  // is smooth (shadow-ray estimates are noisy and would force tiny steps).
-  RGB Sc;  // the volume-caustic part of the last photon source
-  auto photonSource = [&](const Vec3& x, const PhaseFunction& ph, const RGB& sigmaS) {
-    Sc = volumeEstimate(kVolumeCaustic, x, r.d, ph, sigmaS, ts);
-    RGB S = volumeEstimate(kVolume, x, r.d, ph, sigmaS, ts) + Sc;
-    if (gatherRay) S += volumeEstimate(kVolumeDirect, x, r.d, ph, sigmaS, ts);  // empty unless explicit + FG
-    return S;
-  };
-  struct DirectStep {
-    Vec3 x;
-    const PhaseFunction* ph;
-    RGB sigmaS, Tw;
-    double proxy, imp;
-  };
   thread_local std::vector<DirectStep> directSteps;
   directSteps.clear();
   const double h0 = gatherRay ? s_.maxStep : s_.step;
@@ -580,33 +565,23 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
         tm = t + hs - 0.5 * firstSpan;
       }
       if (!(hs > 1e-12 * (1 + std::abs(t)))) break;
-      RGB sigmaA, sigmaS, S, eps(0.0);
-      Vec3 x;
-      double key = 0, proxy = 0;
-      const PhaseFunction* ph = nullptr;
+      MarchPoint mp;
       bool halved = false;
       for (;;) {
-        x = r.at(tm >= 0 ? tm : t + 0.5 * hs);
-        media.coefficients(x, *ts.media, &sigmaA, &sigmaS);
-        ph = &media.phaseAt(x, *ts.media);
-        Sc = RGB(0.0);
-        S = sigmaS.maxComponent() > 0 ? photonSource(x, *ph, sigmaS) : RGB(0.0);
-        key = S.luminance() + (sigmaA + sigmaS).average();
-        if (emissive) {  // format 1.1: the step control sees the emission too
-          eps = media.emission(x, *ts.media);
-          key += eps.luminance();
-        }
-        if (explicitDirect) {
-          proxy = scene_.lights->unoccludedProxy(x);
-          key += sigmaS.luminance() * kInv4Pi * proxy;
-        }
-        if (s_.radianceRule) key = (Lrule + T * marchRuleStep(S, sigmaS, proxy, sigmaA + sigmaS, hs, explicitDirect)).luminance();
-        if (!s_.adaptive || rule.accept(key, hs)) break;
+        mp = marchPoint(r, tm >= 0 ? tm : t + 0.5 * hs, explicitDirect, gatherRay, emissive, ts);
+        if (s_.radianceRule)
+          mp.key = (Lrule + T * marchRuleStep(mp.S, mp.sigmaS, mp.proxy, mp.sigmaA + mp.sigmaS, hs, explicitDirect)).luminance();
+        if (!s_.adaptive || rule.accept(mp.key, hs)) break;
         // Halve until the change from the previous point is within tolerance.
         ts.stats.add(kMarchHalvings);
         hs = rule.halve(hs);
         halved = true;
       }
+      const Vec3& x = mp.x;
+      const RGB &sigmaA = mp.sigmaA, &sigmaS = mp.sigmaS, &Sc = mp.Sc, &eps = mp.eps;
+      RGB S = mp.S;
+      const PhaseFunction* ph = mp.ph;
+      const double key = mp.key, proxy = mp.proxy;
       if (s_.adaptive) h = rule.next(key, hs, halved, h);
       if (s_.radianceRule) Lrule += T * marchRuleStep(S, sigmaS, proxy, sigmaA + sigmaS, hs, explicitDirect);
       // Exact integral of a constant source over the step: S (1 - e^{-sigma_t h}) / sigma_t.
@@ -649,38 +624,70 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
     }
     if (T.isBlack()) break;
   }
-  // Single scattering from shadow_rays shadow rays per ray, at steps drawn
-  // (stratified) from a defensive mixture: half in proportion to T w sigma_s,
-  // half to that times the lights' visibility-free proxy (which sees 1/r^2
-  // near lights but can be 0 where light still arrives). An unbiased
-  // estimate of the one-per-step sum.
   if (!directSteps.empty()) {
-    double t1 = 0, t2 = 0;
-    for (DirectStep& ds : directSteps) {
-      ds.imp = (ds.Tw * ds.sigmaS).luminance();
-      t1 += ds.imp;
-      t2 += ds.imp * ds.proxy;
-    }
-    const int M = s_.shadowRays;
-    auto pdf = [&](const DirectStep& ds) { return t2 > 0 ? 0.5 * ds.imp / t1 + 0.5 * ds.imp * ds.proxy / t2 : ds.imp / t1; };
-    size_t i = 0;
-    double cum = t1 > 0 ? pdf(directSteps[0]) : 0;
-    const double u0 = rng.uniform();
-    for (int j = 0; j < M && t1 > 0; ++j) {
-      const double u = (j + u0) / M;
-      while (cum <= u && i + 1 < directSteps.size()) cum += pdf(directSteps[++i]);
-      const DirectStep& ds = directSteps[i];
-      const double p = pdf(ds);
-      if (!(p > 0)) continue;
-      const RGB Ld = ds.Tw * directMedium(ds.x, r.d, *ds.ph, ds.sigmaS, rng, ts, samples) / (M * p);
-      L += Ld;
-      if (parts) parts->direct += Ld;
-    }
+    placeShadowRays(directSteps, r, rng, ts, samples, &L, parts);
     directSteps.clear();
   }
   ts.stats.sample(kMarchSteps, steps);
   *Tout = T;
   return L;
+}
+
+PhotonIntegrator::MarchPoint PhotonIntegrator::marchPoint(const Ray& r, double tPoint, bool explicitDirect,
+                                                         bool gatherRay, bool emissive, ThreadState& ts) const {
+  const MediaSystem& media = scene_.media;
+  MarchPoint p;
+  p.x = r.at(tPoint);
+  const Vec3& x = p.x;
+  media.coefficients(x, *ts.media, &p.sigmaA, &p.sigmaS);
+  p.ph = &media.phaseAt(x, *ts.media);
+  // Photon-based in-scattering at x: what the step control looks at, as it
+  // is smooth (shadow-ray estimates are noisy and would force tiny steps).
+  if (p.sigmaS.maxComponent() > 0) {
+    p.Sc = volumeEstimate(kVolumeCaustic, x, r.d, *p.ph, p.sigmaS, ts);
+    p.S = volumeEstimate(kVolume, x, r.d, *p.ph, p.sigmaS, ts) + p.Sc;
+    if (gatherRay) p.S += volumeEstimate(kVolumeDirect, x, r.d, *p.ph, p.sigmaS, ts);  // empty unless explicit + FG
+  }
+  p.key = p.S.luminance() + (p.sigmaA + p.sigmaS).average();
+  if (emissive) {  // format 1.1: the step control sees the emission too
+    p.eps = media.emission(x, *ts.media);
+    p.key += p.eps.luminance();
+  }
+  if (explicitDirect) {
+    p.proxy = scene_.lights->unoccludedProxy(x);
+    p.key += p.sigmaS.luminance() * kInv4Pi * p.proxy;
+  }
+  return p;
+}
+
+// Single scattering from shadow_rays shadow rays per ray, at steps drawn
+// (stratified) from a defensive mixture: half in proportion to T w sigma_s,
+// half to that times the lights' visibility-free proxy (which sees 1/r^2
+// near lights but can be 0 where light still arrives). An unbiased
+// estimate of the one-per-step sum; adds to *L (and parts->direct).
+void PhotonIntegrator::placeShadowRays(std::vector<DirectStep>& steps, const Ray& r, RNG& rng, ThreadState& ts,
+                                       PathSamples* samples, RGB* L, MarchParts* parts) const {
+  double t1 = 0, t2 = 0;
+  for (DirectStep& ds : steps) {
+    ds.imp = (ds.Tw * ds.sigmaS).luminance();
+    t1 += ds.imp;
+    t2 += ds.imp * ds.proxy;
+  }
+  const int M = s_.shadowRays;
+  auto pdf = [&](const DirectStep& ds) { return t2 > 0 ? 0.5 * ds.imp / t1 + 0.5 * ds.imp * ds.proxy / t2 : ds.imp / t1; };
+  size_t i = 0;
+  double cum = t1 > 0 ? pdf(steps[0]) : 0;
+  const double u0 = rng.uniform();
+  for (int j = 0; j < M && t1 > 0; ++j) {
+    const double u = (j + u0) / M;
+    while (cum <= u && i + 1 < steps.size()) cum += pdf(steps[++i]);
+    const DirectStep& ds = steps[i];
+    const double p = pdf(ds);
+    if (!(p > 0)) continue;
+    const RGB Ld = ds.Tw * directMedium(ds.x, r.d, *ds.ph, ds.sigmaS, rng, ts, samples) / (M * p);
+    *L += Ld;
+    if (parts) parts->direct += Ld;
+  }
 }
 
 RGB PhotonIntegrator::finalGather(const Vec3& p, const Vec3& ns, const Vec3& ng, const Vec3& wo,

@@ -99,6 +99,28 @@ class PhotonIntegrator final : public Integrator {
   double supportFraction(const Vec3& x, double r, MediaContext& ctx) const;
   RGB finalGather(const Vec3& p, const Vec3& ns, const Vec3& ng, const Vec3& wo, const Material& m,
                   RNG& rng, ThreadState& ts) const;
+  // The ray marcher's pieces (march): the medium, the photon source and the
+  // step control's key at a step's point; the placed shadow rays
+  // (render.march.shadow_rays) over the steps kept during the march.
+  struct MarchPoint {
+    Vec3 x;
+    RGB sigmaA, sigmaS;
+    RGB S, Sc;        // photon in-scattering; Sc its volume-caustic part (0 where sigma_s = 0)
+    RGB eps{0.0};     // format 1.1: emission (emissive media only)
+    double key = 0;   // the step control's key
+    double proxy = 0; // the lights' unoccluded proxy (explicit direct light only)
+    const PhaseFunction* ph = nullptr;
+  };
+  MarchPoint marchPoint(const Ray& r, double tPoint, bool explicitDirect, bool gatherRay, bool emissive,
+                        ThreadState& ts) const;
+  struct DirectStep {
+    Vec3 x;
+    const PhaseFunction* ph;
+    RGB sigmaS, Tw;
+    double proxy, imp;
+  };
+  void placeShadowRays(std::vector<DirectStep>& steps, const Ray& r, RNG& rng, ThreadState& ts,
+                       PathSamples* samples, RGB* L, MarchParts* parts) const;
 
   const Scene& scene_;
   PhotonSettings s_;

@@ -41,8 +41,12 @@ def ensure_inputs():
 
 
 def render_murk(scene, out, spp, seed):
-    subprocess.run([MURK, "render", scene, "-o", out, "--spp", str(spp), "--seed", str(seed),
-                    "--threads", "2", "-q", "--set", "render.integrator=path"], check=True)
+    sys.path.insert(0, os.path.join(HERE, "..", "peers"))
+    from murkpkg import runs_for  # murk.runs, measuring MURK
+
+    runs = runs_for(MURK)
+    runs.render(scene, out, runs.set_args({"render.spp": spp, "render.seed": seed, "render.integrator": "path"}),
+                threads=2)
     import mitsuba as mi
     return np.array(mi.Bitmap(out), dtype=np.float64)[..., :3]
 

@@ -243,38 +243,23 @@ py::dict statsDict(const Statistics& stats) {
   return d;
 }
 
-PyRenderResult doRender(const PyScene& scene, int threads, bool progress, bool passes, py::object crop) {
-  if (threads < 0) throw py::value_error("threads must be >= 0 (0 = all cores)");
-  const SceneDesc desc = scene.desc;
-  std::atomic<bool> cancel{false};
-  RenderResult res;
+// Runs job() (which renders with `cancel` as RenderOptions::cancel) on a
+// worker thread with the GIL released, so this thread can watch for Ctrl-C:
+// a Python signal handler that raises sets cancel, and the error
+// (KeyboardInterrupt) is raised once the worker stopped. murk::Interrupted
+// from the job becomes KeyboardInterrupt; other errors are rethrown.
+template <typename Job>
+void runInterruptible(std::atomic<bool>& cancel, const Job& job) {
   std::exception_ptr error;
   std::mutex mu;
   std::condition_variable cv;
   bool done = false;
   bool interrupted = false;  // a Python signal handler raised (Ctrl-C)
-
-  int cropBox[4] = {0, 0, -1, -1};
-  if (!crop.is_none()) {
-    const auto c = crop.cast<std::vector<int>>();
-    if (c.size() != 4) throw py::value_error("crop must be (x0, y0, x1, y1)");
-    for (int i = 0; i < 4; ++i) cropBox[i] = c[size_t(i)];
-  }
   {
     py::gil_scoped_release release;
-    // The whole job (opening files, photon maps, camera pass) runs on a
-    // worker so this thread can watch for Ctrl-C.
     std::thread worker([&] {
       try {
-        const auto scn = buildScene(desc);
-        auto integrator = makeIntegrator(*scn);
-        RenderOptions opt;
-        opt.threads = threads;
-        opt.progress = progress;
-        opt.cancel = &cancel;
-        opt.passes = passes;
-        for (int i = 0; i < 4; ++i) opt.crop[i] = cropBox[i];
-        res = render(*scn, *integrator, opt);
+        job();
       } catch (...) {
         error = std::current_exception();
       }
@@ -308,31 +293,27 @@ PyRenderResult doRender(const PyScene& scene, int threads, bool progress, bool p
       throw py::error_already_set();
     }
   }
+}
 
-  PyRenderResult r;
-  py::array_t<float> beauty = rgbArray(res.image);
-  py::object alpha = alphaArray(res.image);
-  r.beauty = beauty;
-  r.alpha = alpha;
+// result.passes: beauty, alpha and the image's layers (passes=True).
+py::dict passArrays(const Image& image, const py::object& beauty, const py::object& alpha) {
   py::dict passDict;
   passDict["beauty"] = beauty;
   passDict["alpha"] = alpha;
-  for (const ImageLayer& l : res.image.layers) {
-    std::vector<py::ssize_t> shape = {res.image.height, res.image.width};
+  for (const ImageLayer& l : image.layers) {
+    std::vector<py::ssize_t> shape = {image.height, image.width};
     if (l.channels > 1) shape.push_back(l.channels);
     py::array_t<float> a(shape);
     std::memcpy(a.mutable_data(), l.data.data(), l.data.size() * sizeof(float));
     passDict[py::str(l.name)] = a;
   }
-  r.passes = passDict;
+  return passDict;
+}
 
-  r.stats = statsDict(res.stats);
-  r.statsJson = res.stats.json();
-
-  const auto meta = renderMetadata(desc, res, desc.sourceName);
-  const std::string settingsJson = meta.at("murk:settings");
-  // The integrator reports its settings as text; numbers and booleans
-  // become Python numbers and bools (other values stay strings).
+// result.settings from the header's murk:settings JSON. The integrator
+// reports its settings as text; numbers and booleans become Python numbers
+// and bools (other values stay strings).
+py::dict settingsDict(const std::string& settingsJson) {
   py::dict settingsDict = fromJson(settingsJson);
   py::module_ json = py::module_::import("json");
   for (auto kv : settingsDict) {
@@ -346,7 +327,41 @@ PyRenderResult doRender(const PyScene& scene, int threads, bool progress, bool p
     } catch (const py::error_already_set&) {
     }
   }
-  r.settings = settingsDict;
+  return settingsDict;
+}
+
+PyRenderResult doRender(const PyScene& scene, int threads, bool progress, bool passes, py::object crop) {
+  if (threads < 0) throw py::value_error("threads must be >= 0 (0 = all cores)");
+  const SceneDesc desc = scene.desc;
+  int cropBox[4] = {0, 0, -1, -1};
+  if (!crop.is_none()) {
+    const auto c = crop.cast<std::vector<int>>();
+    if (c.size() != 4) throw py::value_error("crop must be (x0, y0, x1, y1)");
+    for (int i = 0; i < 4; ++i) cropBox[i] = c[size_t(i)];
+  }
+  std::atomic<bool> cancel{false};
+  RenderResult res;
+  // The whole job (opening files, photon maps, camera pass) runs on the worker.
+  runInterruptible(cancel, [&] {
+    const auto scn = buildScene(desc);
+    auto integrator = makeIntegrator(*scn);
+    RenderOptions opt;
+    opt.threads = threads;
+    opt.progress = progress;
+    opt.cancel = &cancel;
+    opt.passes = passes;
+    for (int i = 0; i < 4; ++i) opt.crop[i] = cropBox[i];
+    res = render(*scn, *integrator, opt);
+  });
+
+  PyRenderResult r;
+  r.beauty = rgbArray(res.image);
+  r.alpha = alphaArray(res.image);
+  r.passes = passArrays(res.image, r.beauty, r.alpha);
+  r.stats = statsDict(res.stats);
+  r.statsJson = res.stats.json();
+  const auto meta = renderMetadata(desc, res, desc.sourceName);
+  r.settings = settingsDict(meta.at("murk:settings"));
   py::dict md;
   for (const auto& [k, v] : meta) md[py::str(k)] = v;
   r.metadata = md;

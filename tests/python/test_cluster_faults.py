@@ -28,6 +28,7 @@ def scene_file(tmp_path, spp):
     return p
 
 
+@pytest.mark.slow
 def test_killed_worker_loses_no_frame(murk_bin, tmp_path):
     from dask.distributed import Client, LocalCluster
     scene = scene_file(tmp_path, spp=256)

@@ -82,6 +82,7 @@ def test_signal_stops_render_and_keeps_old_output(murk_bin, tmp_path, old_output
     assert elapsed < 10  # within a second on a quiet machine; loose for a loaded one
 
 
+@pytest.mark.slow
 def test_signal_during_photon_tracing_and_second_sigint(murk_bin, tmp_path, old_output):
     before = old_output.read_bytes()
     scene = photon_scene(tmp_path)
@@ -115,6 +116,7 @@ def test_signal_during_photon_tracing_and_second_sigint(murk_bin, tmp_path, old_
     assert old_output.read_bytes() == before and no_temp_files(old_output)
 
 
+@pytest.mark.slow
 def test_kill_9_at_random_moments_never_leaves_a_partial_output(murk_bin, tmp_path, old_output):
     before = old_output.read_bytes()
     scene = scene_file(tmp_path, spp=64)
@@ -138,6 +140,7 @@ def test_kill_9_at_random_moments_never_leaves_a_partial_output(murk_bin, tmp_pa
         assert q.name in ("out.exr", "s.json", "old.json") or q.name.startswith(".out.exr.tmp"), q.name
 
 
+@pytest.mark.slow
 def test_concurrent_writers_end_with_one_complete_image(murk_bin, tmp_path):
     a, b = scene_file(tmp_path, "a.json", spp=8), scene_file(tmp_path, "b.json", spp=8, seed=7)
     refs = []

@@ -107,6 +107,7 @@ def test_preview_cloud_shows_the_medium(murk_bin, cloud, tmp_path):
     assert diff > 0.05, diff
 
 
+@pytest.mark.slow
 def test_preview_default_output_names_and_errors(murk_bin, cloud, tmp_path):
     r = subprocess.run([murk_bin, "preview", str(cloud), "--resolution", "16x12", "--spp", "1", "-q"], cwd=tmp_path,
                        capture_output=True, text=True, env=env(), timeout=300)

@@ -5,6 +5,7 @@ import json
 import subprocess
 
 import numpy as np
+import pytest
 
 import murk
 
@@ -44,6 +45,7 @@ def test_bad_progressive_keys_name_their_path(murk_bin, tmp_path):
     assert r.returncode == 1 and "render.progressive.alpha" in r.stderr
 
 
+@pytest.mark.slow
 def test_time_budget_is_recorded_and_deterministic_in_its_passes(murk_bin, tmp_path):
     for integrator in ("photon", "path"):
         s = write(tmp_path, dict(SCENE, render=dict(SCENE["render"], integrator=integrator)))
@@ -66,6 +68,7 @@ def test_time_budget_is_recorded_and_deterministic_in_its_passes(murk_bin, tmp_p
         np.testing.assert_array_equal(rgb, murk.read_exr(str(p))[0])
 
 
+@pytest.mark.slow
 def test_checkpoint_and_resume_give_the_uninterrupted_image(murk_bin, tmp_path):
     s = write(tmp_path, SCENE)
     full = tmp_path / "full.exr"

@@ -69,6 +69,7 @@ def report(murk_bin, tmp_path_factory):
     return html
 
 
+@pytest.mark.slow
 def test_report_loads_offline_in_chromium(report):
     console, page_errors, requests, external = [], [], [], []
     with sync_playwright() as p:

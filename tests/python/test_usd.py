@@ -341,6 +341,7 @@ EXAMPLE = ROOT / "scenes" / "shot.usda"
 
 @pytest.mark.skipif(not (ROOT / "scenes" / "generated" / "cloud.vdb").exists(),
                     reason="scenes/generated/cloud.vdb absent (tools/bootstrap.sh writes it)")
+@pytest.mark.slow
 def test_example_stage_of_the_docs_renders_its_frames(tmp_path, murk_bin):
     d = musd.stage_to_dict(str(EXAMPLE), time=2, warn=lambda m: None)
     assert d["camera"]["position"] == pytest.approx([0.6, 0.3, 4.2])

@@ -229,42 +229,37 @@ py::object alphaArray(const Image& img) {
 
 struct PyRenderResult {
   py::object beauty, alpha, passes, stats, settings, metadata;
+  std::string statsJson;
 };
 
-PyRenderResult doRender(const PyScene& scene, int threads, bool progress, bool passes, py::object crop) {
-  if (threads < 0) throw py::value_error("threads must be >= 0 (0 = all cores)");
-  const SceneDesc desc = scene.desc;
-  std::atomic<bool> cancel{false};
-  RenderResult res;
-  uint64_t memoryBytes = 0;
+// The statistics as the EXR header's murk:stats:* attributes hold them
+// (Statistics::flat(): the same keys and the same text), as Python numbers.
+py::dict statsDict(const Statistics& stats) {
+  py::dict d;
+  for (const Statistics::Entry& e : stats.flat()) {
+    if (e.integer) d[py::str(e.key)] = py::int_(static_cast<unsigned long long>(std::stoull(e.text)));
+    else d[py::str(e.key)] = py::float_(std::stod(e.text));
+  }
+  return d;
+}
+
+// Runs job() (which renders with `cancel` as RenderOptions::cancel) on a
+// worker thread with the GIL released, so this thread can watch for Ctrl-C:
+// a Python signal handler that raises sets cancel, and the error
+// (KeyboardInterrupt) is raised once the worker stopped. murk::Interrupted
+// from the job becomes KeyboardInterrupt; other errors are rethrown.
+template <typename Job>
+void runInterruptible(std::atomic<bool>& cancel, const Job& job) {
   std::exception_ptr error;
   std::mutex mu;
   std::condition_variable cv;
   bool done = false;
   bool interrupted = false;  // a Python signal handler raised (Ctrl-C)
-
-  int cropBox[4] = {0, 0, -1, -1};
-  if (!crop.is_none()) {
-    const auto c = crop.cast<std::vector<int>>();
-    if (c.size() != 4) throw py::value_error("crop must be (x0, y0, x1, y1)");
-    for (int i = 0; i < 4; ++i) cropBox[i] = c[size_t(i)];
-  }
   {
     py::gil_scoped_release release;
-    // The whole job (opening files, photon maps, camera pass) runs on a
-    // worker so this thread can watch for Ctrl-C.
     std::thread worker([&] {
       try {
-        const auto scn = buildScene(desc);
-        auto integrator = makeIntegrator(*scn);
-        RenderOptions opt;
-        opt.threads = threads;
-        opt.progress = progress;
-        opt.cancel = &cancel;
-        opt.passes = passes;
-        for (int i = 0; i < 4; ++i) opt.crop[i] = cropBox[i];
-        res = render(*scn, *integrator, opt);
-        memoryBytes = uint64_t(scn->media.memoryBytes());
+        job();
       } catch (...) {
         error = std::current_exception();
       }
@@ -298,60 +293,27 @@ PyRenderResult doRender(const PyScene& scene, int threads, bool progress, bool p
       throw py::error_already_set();
     }
   }
+}
 
-  PyRenderResult r;
-  py::array_t<float> beauty = rgbArray(res.image);
-  py::object alpha = alphaArray(res.image);
-  r.beauty = beauty;
-  r.alpha = alpha;
+// result.passes: beauty, alpha and the image's layers (passes=True).
+py::dict passArrays(const Image& image, const py::object& beauty, const py::object& alpha) {
   py::dict passDict;
   passDict["beauty"] = beauty;
   passDict["alpha"] = alpha;
-  for (const ImageLayer& l : res.image.layers) {
-    std::vector<py::ssize_t> shape = {res.image.height, res.image.width};
+  for (const ImageLayer& l : image.layers) {
+    std::vector<py::ssize_t> shape = {image.height, image.width};
     if (l.channels > 1) shape.push_back(l.channels);
     py::array_t<float> a(shape);
     std::memcpy(a.mutable_data(), l.data.data(), l.data.size() * sizeof(float));
     passDict[py::str(l.name)] = a;
   }
-  r.passes = passDict;
+  return passDict;
+}
 
-  const RenderStats& s = res.stats;
-  py::dict st;
-  st["render_seconds"] = s.renderSeconds;
-  st["preprocess_seconds"] = s.preprocessSeconds;
-  st["load_seconds"] = s.loadSeconds;
-  st["samples"] = s.samples;
-  st["samples_per_second"] = double(s.samples) / std::max(1e-9, s.renderSeconds);
-  st["rays"] = s.rays;
-  st["camera_paths"] = s.cameraPaths;
-  st["scatter_events"] = s.scatterEvents;
-  st["tracking_steps"] = s.trackingSteps;
-  st["flights"] = s.flights;
-  st["nan_samples"] = s.nanSamples;
-  st["march_rays"] = s.marchRays;
-  st["march_steps"] = s.marchSteps;
-  st["march_steps_max"] = s.marchMaxSteps;
-  st["march_rejected"] = s.marchRejected;
-  st["photon_lookups"] = s.lookups;
-  st["lookup_photons"] = s.lookupPhotons;
-  st["cache_lookups"] = s.cacheLookups;
-  st["pixel_samples_max"] = s.maxPixelSamples;
-  st["passes"] = s.passes;
-  st["passes_discarded"] = s.passesDiscarded;
-  st["wall_seconds"] = s.wallSeconds;
-  st["peak_rss_bytes"] = s.peakRssBytes;
-  st["media_memory_bytes"] = memoryBytes;
-  st["threads"] = s.threads;
-  py::dict integ;
-  for (const auto& [k, v] : res.integratorStats) integ[py::str(k)] = v;
-  st["integrator"] = integ;
-  r.stats = st;
-
-  const auto meta = renderMetadata(desc, res, desc.sourceName);
-  const std::string settingsJson = meta.at("murk:settings");
-  // The integrator reports its settings as text; numbers and booleans
-  // become Python numbers and bools (other values stay strings).
+// result.settings from the header's murk:settings JSON. The integrator
+// reports its settings as text; numbers and booleans become Python numbers
+// and bools (other values stay strings).
+py::dict settingsDict(const std::string& settingsJson) {
   py::dict settingsDict = fromJson(settingsJson);
   py::module_ json = py::module_::import("json");
   for (auto kv : settingsDict) {
@@ -365,7 +327,41 @@ PyRenderResult doRender(const PyScene& scene, int threads, bool progress, bool p
     } catch (const py::error_already_set&) {
     }
   }
-  r.settings = settingsDict;
+  return settingsDict;
+}
+
+PyRenderResult doRender(const PyScene& scene, int threads, bool progress, bool passes, py::object crop) {
+  if (threads < 0) throw py::value_error("threads must be >= 0 (0 = all cores)");
+  const SceneDesc desc = scene.desc;
+  int cropBox[4] = {0, 0, -1, -1};
+  if (!crop.is_none()) {
+    const auto c = crop.cast<std::vector<int>>();
+    if (c.size() != 4) throw py::value_error("crop must be (x0, y0, x1, y1)");
+    for (int i = 0; i < 4; ++i) cropBox[i] = c[size_t(i)];
+  }
+  std::atomic<bool> cancel{false};
+  RenderResult res;
+  // The whole job (opening files, photon maps, camera pass) runs on the worker.
+  runInterruptible(cancel, [&] {
+    const auto scn = buildScene(desc);
+    auto integrator = makeIntegrator(*scn);
+    RenderOptions opt;
+    opt.threads = threads;
+    opt.progress = progress;
+    opt.cancel = &cancel;
+    opt.passes = passes;
+    for (int i = 0; i < 4; ++i) opt.crop[i] = cropBox[i];
+    res = render(*scn, *integrator, opt);
+  });
+
+  PyRenderResult r;
+  r.beauty = rgbArray(res.image);
+  r.alpha = alphaArray(res.image);
+  r.passes = passArrays(res.image, r.beauty, r.alpha);
+  r.stats = statsDict(res.stats);
+  r.statsJson = res.stats.json();
+  const auto meta = renderMetadata(desc, res, desc.sourceName);
+  r.settings = settingsDict(meta.at("murk:settings"));
   py::dict md;
   for (const auto& [k, v] : meta) md[py::str(k)] = v;
   r.metadata = md;
@@ -382,8 +378,12 @@ beauty:   float32 array (H, W, 3), linear RGB, row 0 at the top.
 alpha:    float32 array (H, W): 1 on surfaces, else 1 - transmittance.
 passes:   dict of named arrays: "beauty", "alpha", and with render(passes=True)
           the six radiance passes and "depth".
-stats:    dict of counters and timings (samples, rays, render_seconds, ...;
-          "integrator" holds the integrator's own statistics as strings).
+stats:    dict of every statistic (samples, rays, render_seconds, photons.emitted,
+          ...): the EXR header's murk:stats:* attributes as numbers (a
+          distribution such as march_steps gives march_steps_count, _mean,
+          _min, _max, _sum). docs/statistics.md lists them.
+stats_json: the same statistics with kind, unit and description, as the
+          JSON text `murk render --stats-json` writes.
 settings: dict of every setting that shaped the image (integrator, spp,
           max_depth, seed, resolution and the integrator's effective settings).
 metadata: dict of str, the EXR header the murk CLI writes for this render.
@@ -391,7 +391,9 @@ metadata: dict of str, the EXR header the murk CLI writes for this render.
       .def_readonly("beauty", &PyRenderResult::beauty, "float32 (H, W, 3) linear RGB, row 0 at the top.")
       .def_readonly("alpha", &PyRenderResult::alpha, "float32 (H, W).")
       .def_readonly("passes", &PyRenderResult::passes, "dict name -> array: 'beauty', 'alpha' (+ passes and 'depth' with passes=True).")
-      .def_readonly("stats", &PyRenderResult::stats, "Render statistics (dict).")
+      .def_readonly("stats", &PyRenderResult::stats, "Render statistics (dict name -> number; the EXR header's murk:stats:*).")
+      .def_readonly("stats_json", &PyRenderResult::statsJson,
+                    "The statistics with kind, unit and description: the text murk render --stats-json writes.")
       .def_readonly("settings", &PyRenderResult::settings, "Effective settings (dict).")
       .def_readonly("metadata", &PyRenderResult::metadata, "The murk:* EXR header attributes the CLI writes (dict of str).")
       .def(

@@ -17,6 +17,16 @@
 
 namespace murk {
 
+// Statistics of the camera pass (core/stats.h).
+static const StatCounter kMarchSteps("march_steps", StatKind::Distribution, "steps",
+                                     "ray-marcher steps per marched ray (camera and final-gather rays in media)");
+static const StatCounter kMarchHalvings("march_halvings", StatKind::Sum, "steps",
+                                        "steps the adaptive step control rejected and halved");
+static const StatCounter kPhotonsPerLookup("photons_per_lookup", StatKind::Distribution, "photons",
+                                           "photons found per photon-map lookup");
+static const StatCounter kCacheLookups("cache_lookups", StatKind::Sum, "lookups",
+                                       "estimates answered by the radiance, irradiance and view-direction caches");
+
 PhotonSettings resolvePhotonSettings(const Scene& scene) {
   const RenderDesc& r = scene.settings();
   PhotonSettings s;
@@ -244,41 +254,42 @@ std::map<std::string, std::string> PhotonIntegrator::effectiveSettings() const {
   return m;
 }
 
-std::map<std::string, std::string> PhotonIntegrator::statistics() const {
-  std::map<std::string, std::string> m;
-  m["photons.emitted"] = std::to_string(totalEmitted_);
+void PhotonIntegrator::statistics(Statistics& out) const {
+  out.setInteger("photons.emitted", "photons", uint64_t(totalEmitted_), "photons emitted (all passes of tracing)");
   const char* passes[3] = {"main", "media", "caustic"};
   for (int i = 0; i < 3; ++i)
-    if (passEmitted_[i] > 0) m[std::string("photons.emitted.") + passes[i]] = std::to_string(passEmitted_[i]);
+    if (passEmitted_[i] > 0)
+      out.setInteger(std::string("photons.emitted.") + passes[i], "photons", uint64_t(passEmitted_[i]),
+                     std::string("photons emitted by the ") + passes[i] + " tracing pass");
   size_t mem = 0;
   for (int k = 0; k < kNumMaps; ++k) {
     if (s_.budget[k] == 0) continue;
-    const std::string n = mapName(k);
-    m["photons." + n + ".stored"] = std::to_string(maps_[k].size());
-    m["photons." + n + ".emitted"] = std::to_string(emitted_[k]);
-    m["photons." + n + ".cell_size"] = strCat(cellSize_[k]);
-    if (s_.resample) m["photons." + n + ".resampled_away"] = std::to_string(resampledAway_[k]);
+    const std::string n = mapName(k), p = "photons." + n + ".";
+    out.setInteger(p + "stored", "photons", maps_[k].size(), "photons stored in the " + n + " map");
+    out.setInteger(p + "emitted", "photons", uint64_t(emitted_[k]), "photons emitted for the " + n + " map");
+    out.setReal(p + "cell_size", "scene units", cellSize_[k], "cell size of the " + n + " map's index");
+    if (s_.resample)
+      out.setInteger(p + "resampled_away", "photons", resampledAway_[k], "photons of the " + n + " map removed by resampling");
     mem += maps_[k].memoryBytes();
     if (!caches_[k].empty()) {
-      m["photons." + n + ".cache_points"] = std::to_string(caches_[k].points());
-      m["photons." + n + ".cache_spacing"] = strCat(caches_[k].spacing());
+      out.setInteger(p + "cache_points", "points", caches_[k].points(), "lattice points of the " + n + " map's radiance cache");
+      out.setReal(p + "cache_spacing", "scene units", caches_[k].spacing(), "lattice spacing of the " + n + " map's radiance cache");
       mem += caches_[k].memoryBytes();
     }
     if (!views_[k].empty()) {
-      m["photons." + n + ".view_cache_points"] = std::to_string(views_[k].points());
-      m["photons." + n + ".view_cache_spacing"] = strCat(views_[k].spacing());
+      out.setInteger(p + "view_cache_points", "points", views_[k].points(), "lattice points of the " + n + " map's view-direction cache");
+      out.setReal(p + "view_cache_spacing", "scene units", views_[k].spacing(), "lattice spacing of the " + n + " map's view-direction cache");
       mem += views_[k].memoryBytes();
     }
     if (!irradiance_[k].empty()) {
-      m["photons." + n + ".cache_points"] = std::to_string(irradiance_[k].points());
+      out.setInteger(p + "cache_points", "points", irradiance_[k].points(), "points of the " + n + " map's irradiance cache");
       mem += irradiance_[k].memoryBytes();
     }
   }
-  m["photons.memory_bytes"] = std::to_string(mem);
-  m["photons.trace_seconds"] = strCat(traceSeconds_);
-  m["photons.build_seconds"] = strCat(buildSeconds_);
-  if (s_.cache) m["photons.cache_seconds"] = strCat(cacheSeconds_);
-  return m;
+  out.setInteger("photons.memory_bytes", "bytes", mem, "memory of the photon maps and caches");
+  out.setReal("photons.trace_seconds", "s", traceSeconds_, "time tracing photons", false);
+  out.setReal("photons.build_seconds", "s", buildSeconds_, "time building the photon maps", false);
+  if (s_.cache) out.setReal("photons.cache_seconds", "s", cacheSeconds_, "time building the caches", false);
 }
 
 // Photons exist only where the medium scatters, so near its edge part of
@@ -353,14 +364,12 @@ const Neighbors* PhotonIntegrator::gather(int kind, const Vec3& x, ThreadState& 
   if (pass_ > 0) {  // progressive pass: r_i(x) = r_1(x) x the pass's factor
     const double r = passRadius(kind, x);
     map.radius(x, r, &nb);
-    ++ts.lookups;
-    ts.lookupPhotons += nb.size();
+    ts.stats.sample(kPhotonsPerLookup, nb.size());
     *r2 = r * r;
     return nb.size() > 0 && *r2 > 0 ? &nb : nullptr;
   }
   map.knn(x, s_.k, s_.maxRadius, &nb);
-  ++ts.lookups;
-  ts.lookupPhotons += nb.size();
+  ts.stats.sample(kPhotonsPerLookup, nb.size());
   if (nb.size() == 0) return nullptr;
   // With fewer than k photons inside max_radius the kernel is the whole ball.
   *r2 = PhotonKernel::knnRadius2(nb.size(), s_.k, double(nb.dist2.back()), s_.maxRadius);
@@ -371,11 +380,11 @@ RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, con
                                      const RGB& sigmaS, ThreadState& ts) const {
   RGB cached;
   if (!views_[kind].empty() && views_[kind].eval(x, -d, ph, &cached)) {  // camera rays, every pass
-    ++ts.cacheLookups;
+    ts.stats.add(kCacheLookups);
     return sigmaS * cached;
   }
   if (pass_ == 0 && !caches_[kind].empty() && caches_[kind].eval(x, -d, ph, &cached)) {
-    ++ts.cacheLookups;
+    ts.stats.add(kCacheLookups);
     return sigmaS * cached;
   }
   const PhotonMap& map = maps_[kind];
@@ -399,7 +408,7 @@ RGB PhotonIntegrator::surfaceEstimate(int kind, const Vec3& x, const Vec3& ng, c
   const double side = dot(wo, ng);
   RGB E;
   if (!irradiance_[kind].empty() && irradiance_[kind].eval(x, side < 0 ? -ng : ng, &E)) {
-    ++ts.cacheLookups;
+    ts.stats.add(kCacheLookups);
     return albedo * E * kInvPi;
   }
   const PhotonMap& map = maps_[kind];
@@ -510,26 +519,10 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
   RGB T(1.0), L(0.0);
   *Tout = T;
   if (media.empty()) return L;
-  ++ts.marchRays;
   uint64_t steps = 0;
   MajorantIterator it(media, r, tMax, *ts.media);
   MajorantSegment seg;
   const bool emissive = media.emissive();
-  // Photon-based in-scattering at x: what the step control looks at, as it
-  // is smooth (shadow-ray estimates are noisy and would force tiny steps).
-  RGB Sc;  // the volume-caustic part of the last photon source
-  auto photonSource = [&](const Vec3& x, const PhaseFunction& ph, const RGB& sigmaS) {
-    Sc = volumeEstimate(kVolumeCaustic, x, r.d, ph, sigmaS, ts);
-    RGB S = volumeEstimate(kVolume, x, r.d, ph, sigmaS, ts) + Sc;
-    if (gatherRay) S += volumeEstimate(kVolumeDirect, x, r.d, ph, sigmaS, ts);  // empty unless explicit + FG
-    return S;
-  };
-  struct DirectStep {
-    Vec3 x;
-    const PhaseFunction* ph;
-    RGB sigmaS, Tw;
-    double proxy, imp;
-  };
   thread_local std::vector<DirectStep> directSteps;
   directSteps.clear();
   const double h0 = gatherRay ? s_.maxStep : s_.step;
@@ -572,33 +565,23 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
         tm = t + hs - 0.5 * firstSpan;
       }
       if (!(hs > 1e-12 * (1 + std::abs(t)))) break;
-      RGB sigmaA, sigmaS, S, eps(0.0);
-      Vec3 x;
-      double key = 0, proxy = 0;
-      const PhaseFunction* ph = nullptr;
+      MarchPoint mp;
       bool halved = false;
       for (;;) {
-        x = r.at(tm >= 0 ? tm : t + 0.5 * hs);
-        media.coefficients(x, *ts.media, &sigmaA, &sigmaS);
-        ph = &media.phaseAt(x, *ts.media);
-        Sc = RGB(0.0);
-        S = sigmaS.maxComponent() > 0 ? photonSource(x, *ph, sigmaS) : RGB(0.0);
-        key = S.luminance() + (sigmaA + sigmaS).average();
-        if (emissive) {  // format 1.1: the step control sees the emission too
-          eps = media.emission(x, *ts.media);
-          key += eps.luminance();
-        }
-        if (explicitDirect) {
-          proxy = scene_.lights->unoccludedProxy(x);
-          key += sigmaS.luminance() * kInv4Pi * proxy;
-        }
-        if (s_.radianceRule) key = (Lrule + T * marchRuleStep(S, sigmaS, proxy, sigmaA + sigmaS, hs, explicitDirect)).luminance();
-        if (!s_.adaptive || rule.accept(key, hs)) break;
+        mp = marchPoint(r, tm >= 0 ? tm : t + 0.5 * hs, explicitDirect, gatherRay, emissive, ts);
+        if (s_.radianceRule)
+          mp.key = (Lrule + T * marchRuleStep(mp.S, mp.sigmaS, mp.proxy, mp.sigmaA + mp.sigmaS, hs, explicitDirect)).luminance();
+        if (!s_.adaptive || rule.accept(mp.key, hs)) break;
         // Halve until the change from the previous point is within tolerance.
-        ++ts.marchRejected;
+        ts.stats.add(kMarchHalvings);
         hs = rule.halve(hs);
         halved = true;
       }
+      const Vec3& x = mp.x;
+      const RGB &sigmaA = mp.sigmaA, &sigmaS = mp.sigmaS, &Sc = mp.Sc, &eps = mp.eps;
+      RGB S = mp.S;
+      const PhaseFunction* ph = mp.ph;
+      const double key = mp.key, proxy = mp.proxy;
       if (s_.adaptive) h = rule.next(key, hs, halved, h);
       if (s_.radianceRule) Lrule += T * marchRuleStep(S, sigmaS, proxy, sigmaA + sigmaS, hs, explicitDirect);
       // Exact integral of a constant source over the step: S (1 - e^{-sigma_t h}) / sigma_t.
@@ -641,39 +624,70 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
     }
     if (T.isBlack()) break;
   }
-  // Single scattering from shadow_rays shadow rays per ray, at steps drawn
-  // (stratified) from a defensive mixture: half in proportion to T w sigma_s,
-  // half to that times the lights' visibility-free proxy (which sees 1/r^2
-  // near lights but can be 0 where light still arrives). An unbiased
-  // estimate of the one-per-step sum.
   if (!directSteps.empty()) {
-    double t1 = 0, t2 = 0;
-    for (DirectStep& ds : directSteps) {
-      ds.imp = (ds.Tw * ds.sigmaS).luminance();
-      t1 += ds.imp;
-      t2 += ds.imp * ds.proxy;
-    }
-    const int M = s_.shadowRays;
-    auto pdf = [&](const DirectStep& ds) { return t2 > 0 ? 0.5 * ds.imp / t1 + 0.5 * ds.imp * ds.proxy / t2 : ds.imp / t1; };
-    size_t i = 0;
-    double cum = t1 > 0 ? pdf(directSteps[0]) : 0;
-    const double u0 = rng.uniform();
-    for (int j = 0; j < M && t1 > 0; ++j) {
-      const double u = (j + u0) / M;
-      while (cum <= u && i + 1 < directSteps.size()) cum += pdf(directSteps[++i]);
-      const DirectStep& ds = directSteps[i];
-      const double p = pdf(ds);
-      if (!(p > 0)) continue;
-      const RGB Ld = ds.Tw * directMedium(ds.x, r.d, *ds.ph, ds.sigmaS, rng, ts, samples) / (M * p);
-      L += Ld;
-      if (parts) parts->direct += Ld;
-    }
+    placeShadowRays(directSteps, r, rng, ts, samples, &L, parts);
     directSteps.clear();
   }
-  ts.marchSteps += steps;
-  ts.marchMaxSteps = std::max(ts.marchMaxSteps, steps);
+  ts.stats.sample(kMarchSteps, steps);
   *Tout = T;
   return L;
+}
+
+PhotonIntegrator::MarchPoint PhotonIntegrator::marchPoint(const Ray& r, double tPoint, bool explicitDirect,
+                                                         bool gatherRay, bool emissive, ThreadState& ts) const {
+  const MediaSystem& media = scene_.media;
+  MarchPoint p;
+  p.x = r.at(tPoint);
+  const Vec3& x = p.x;
+  media.coefficients(x, *ts.media, &p.sigmaA, &p.sigmaS);
+  p.ph = &media.phaseAt(x, *ts.media);
+  // Photon-based in-scattering at x: what the step control looks at, as it
+  // is smooth (shadow-ray estimates are noisy and would force tiny steps).
+  if (p.sigmaS.maxComponent() > 0) {
+    p.Sc = volumeEstimate(kVolumeCaustic, x, r.d, *p.ph, p.sigmaS, ts);
+    p.S = volumeEstimate(kVolume, x, r.d, *p.ph, p.sigmaS, ts) + p.Sc;
+    if (gatherRay) p.S += volumeEstimate(kVolumeDirect, x, r.d, *p.ph, p.sigmaS, ts);  // empty unless explicit + FG
+  }
+  p.key = p.S.luminance() + (p.sigmaA + p.sigmaS).average();
+  if (emissive) {  // format 1.1: the step control sees the emission too
+    p.eps = media.emission(x, *ts.media);
+    p.key += p.eps.luminance();
+  }
+  if (explicitDirect) {
+    p.proxy = scene_.lights->unoccludedProxy(x);
+    p.key += p.sigmaS.luminance() * kInv4Pi * p.proxy;
+  }
+  return p;
+}
+
+// Single scattering from shadow_rays shadow rays per ray, at steps drawn
+// (stratified) from a defensive mixture: half in proportion to T w sigma_s,
+// half to that times the lights' visibility-free proxy (which sees 1/r^2
+// near lights but can be 0 where light still arrives). An unbiased
+// estimate of the one-per-step sum; adds to *L (and parts->direct).
+void PhotonIntegrator::placeShadowRays(std::vector<DirectStep>& steps, const Ray& r, RNG& rng, ThreadState& ts,
+                                       PathSamples* samples, RGB* L, MarchParts* parts) const {
+  double t1 = 0, t2 = 0;
+  for (DirectStep& ds : steps) {
+    ds.imp = (ds.Tw * ds.sigmaS).luminance();
+    t1 += ds.imp;
+    t2 += ds.imp * ds.proxy;
+  }
+  const int M = s_.shadowRays;
+  auto pdf = [&](const DirectStep& ds) { return t2 > 0 ? 0.5 * ds.imp / t1 + 0.5 * ds.imp * ds.proxy / t2 : ds.imp / t1; };
+  size_t i = 0;
+  double cum = t1 > 0 ? pdf(steps[0]) : 0;
+  const double u0 = rng.uniform();
+  for (int j = 0; j < M && t1 > 0; ++j) {
+    const double u = (j + u0) / M;
+    while (cum <= u && i + 1 < steps.size()) cum += pdf(steps[++i]);
+    const DirectStep& ds = steps[i];
+    const double p = pdf(ds);
+    if (!(p > 0)) continue;
+    const RGB Ld = ds.Tw * directMedium(ds.x, r.d, *ds.ph, ds.sigmaS, rng, ts, samples) / (M * p);
+    *L += Ld;
+    if (parts) parts->direct += Ld;
+  }
 }
 
 RGB PhotonIntegrator::finalGather(const Vec3& p, const Vec3& ns, const Vec3& ng, const Vec3& wo,
@@ -688,7 +702,7 @@ RGB PhotonIntegrator::finalGather(const Vec3& p, const Vec3& ns, const Vec3& ng,
     Ray ray{offsetRayOrigin(p, ng, bs.wi), bs.wi};
     for (int bounce = 0; bounce < 4; ++bounce) {
       SurfaceHit hit;
-      ++ts.rays;
+      ts.stats.add(kStatRays);
       const bool hitSurface = scene_.geometry->intersect(ray, kInfinity, &hit);
       RGB T;
       sum += beta * march(ray, hitSurface ? hit.t : kInfinity, false, true, rng, ts, &T);
@@ -720,12 +734,12 @@ RadianceSample PhotonIntegrator::Li(const Ray& cameraRay, PathSamples& samples, 
   RadianceSample out;
   RGB beta(1.0);
   Ray ray = cameraRay;
-  ++ts.cameraPaths;
+  ts.stats.add(kStatCameraPaths);
   // The camera path only follows specular surfaces, so every contribution
   // is at its first non-specular event: the passes follow the estimates.
   for (int depth = 0;; ++depth) {
     SurfaceHit hit;
-    ++ts.rays;
+    ts.stats.add(kStatRays);
     const bool hitSurface = scene_.geometry->intersect(ray, kInfinity, &hit);
     RGB T;
     MarchParts mp;

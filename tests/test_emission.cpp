@@ -310,25 +310,48 @@ TEST(EmissionRender, EmittingAbsorbingSlabClosedForm) {
 }
 
 // The photon marcher at its own steps (adaptive by default, and a coarse
-// fixed step of 0.2 = 4 voxels, a third of the slab): the first piece of a
-// ray closes a step of a randomly phased grid, so the midpoint rule stays
-// unbiased for the emission at any step. Its own midpoint (as before) read
-// the slab 4% high here.
+// fixed step of 0.2 = 4 voxels, a third of the slab), with the slab's voxels
+// aligned with the 8-voxel majorant cells (index z 0..9) and shifted off them
+// (index z 3..12, the same place in the world). The ray's one step grid of
+// random phase is carried over the majorant pieces, so the midpoint rule
+// stays unbiased for the emission at any step and any alignment; the grid
+// restarting at every piece read the shifted slab 3.7% high (the aligned one
+// exactly), and the first piece's own midpoint (before that) 4% high. What
+// is left at the coarse step is second order in sigma_t h: the step closed
+// forms telescope to L = eps / sigma_t (1 - exp(-sigma_t tau_hat)), and the
+// random count of points at the slab's faces makes tau_hat unbiased but
+// exp(-sigma_t tau_hat) convex: -0.5, -0.8, -0.9% at sigma_t h = 0.2, 0.4,
+// 0.6 (measured; 1.0005 at step 0.05, the views' 1/cos).
 TEST(EmissionRender, PhotonMarcherCoarseStepsMatchClosedForm) {
-  const Slab slab = writeSlab(10, 1.0);
-  const RGB sigmaA(1, 2, 3), color(1, 0.5, 0.25);
-  for (const char* march : {"", R"(, "march": {"mode": "fixed", "step": 0.2})"}) {
-    const std::string json = std::string("{") + camera("[0, 0, 3]", "[0, 0, 0]", 8, 8, 5) +
-                             R"(, "media": [{"type": "vdb", "file": "slab.vdb", "sigma_a": [1, 2, 3], "sigma_s": 0, )"
-                             R"("emission": {"grid": "heat", "scale": 2, "color": [1, 0.5, 0.25]}}])"
-                             R"(, "render": {"integrator": "photon", "spp": 256)" + march + "}}";
-    const RenderResult r = renderJson(json, slab.dir);
-    const ImageStats s = imageStats(r.image);
-    for (int c = 0; c < 3; ++c) {
-      const double expect = 2 * color[c] / sigmaA[c] * (1 - std::exp(-sigmaA[c] * slab.depth));
-      EXPECT_NEAR(s.mean[c] / expect, 1.0, 0.003 + 4 * s.stderr_[c] / expect) << "march" << march << " channel " << c;
-    }
+  const Slab aligned = writeSlab(10, 1.0);
+  const std::string shifted = tempDir();
+  {
+    auto box = [](const char* name) {
+      auto g = openvdb::FloatGrid::create(0.0f);
+      g->tree().denseFill(openvdb::CoordBBox(openvdb::Coord(0, 0, 3), openvdb::Coord(39, 39, 12)), 1.0f, true);
+      auto xf = openvdb::math::Transform::createLinearTransform(0.05);
+      xf->postTranslate(openvdb::Vec3d(-1, -1, -0.15));
+      g->setTransform(xf);
+      g->setName(name);
+      return g;
+    };
+    writeGrids(shifted + "/slab.vdb", {box("density"), box("heat")});
   }
+  const RGB sigmaA(1, 2, 3), color(1, 0.5, 0.25);
+  for (const std::string& dir : {aligned.dir, shifted})
+    for (const char* march : {"", R"(, "march": {"mode": "fixed", "step": 0.2})"}) {
+      const std::string json = std::string("{") + camera("[0, 0, 3]", "[0, 0, 0]", 8, 8, 5) +
+                               R"(, "media": [{"type": "vdb", "file": "slab.vdb", "sigma_a": [1, 2, 3], "sigma_s": 0, )"
+                               R"("emission": {"grid": "heat", "scale": 2, "color": [1, 0.5, 0.25]}}])"
+                               R"(, "render": {"integrator": "photon", "spp": 256)" + march + "}}";
+      const RenderResult r = renderJson(json, dir);
+      const ImageStats s = imageStats(r.image);
+      for (int c = 0; c < 3; ++c) {
+        const double expect = 2 * color[c] / sigmaA[c] * (1 - std::exp(-sigmaA[c] * aligned.depth));
+        EXPECT_NEAR(s.mean[c] / expect, 1.0, 0.012 + 4 * s.stderr_[c] / expect)
+            << (dir == shifted ? "shifted" : "aligned") << " march" << march << " channel " << c;
+      }
+    }
 }
 
 // Emission where sigma_t is 0 (majorant floor in emissive cells): L = eps d.

@@ -124,22 +124,44 @@ class Murk:
 
 
 def cycles_render(scene_path, out, spp, seed, **kw):
+    """Cycles renders are cached (out/cache/, keyed by the scene's text, spp, seed and the build
+    options): Cycles does not change between runs, murk does."""
+    import hashlib
+    key = hashlib.sha1(json.dumps([open(scene_path).read(), int(spp), int(seed), mc.bpy.app.version_string,
+                                   sorted((k, str(v)) for k, v in kw.items())]).encode()).hexdigest()[:16]
+    cache = OUT / "cache" / f"{key}.exr"
+    meta = cache.with_suffix(".json")
+    if cache.exists() and meta.exists():
+        t = json.load(open(meta))["time"]
+        img = mc.read_exr(cache)
+        if out != cache:
+            import shutil
+            shutil.copyfile(cache, out)
+        return img, t, 0.0
     mc.build(scene_path, **kw)
     t0 = time.perf_counter()
     r = mc.render(out, spp, seed)
+    cache.parent.mkdir(parents=True, exist_ok=True)
+    import shutil
+    shutil.copyfile(out, cache)
+    json.dump(r, open(meta, "w"))
     return mc.read_exr(out), r["time"], time.perf_counter() - t0
 
 
-def stats(a, b):
-    """Mean of the average of two independent renders per channel, and its standard error."""
-    m = ((a + b) / 2).reshape(-1, 3).mean(0)
-    se = np.sqrt(((a - b) / 2).reshape(-1, 3).var(0) / (a.shape[0] * a.shape[1]))
-    return m, se
+def stats(*imgs):
+    """Mean of the average of n independent renders per channel, and its standard error (from the
+    per-pixel spread over the renders; for two: var_pixels(A - B) / (4 N))."""
+    a = np.stack(imgs)
+    n, N = a.shape[0], a.shape[1] * a.shape[2]
+    m = a.mean(0).reshape(-1, 3).mean(0)
+    s2 = a.var(0, ddof=1).reshape(-1, 3).mean(0)
+    return m, np.sqrt(s2 / (n * N))
 
 
-def pixel_noise(a, b):
-    """RMS per-pixel noise of the average of two independent renders."""
-    return float(np.sqrt(np.mean(((a - b) / 2) ** 2)))
+def pixel_noise(*imgs):
+    """RMS per-pixel noise of the average of n independent renders."""
+    a = np.stack(imgs)
+    return float(np.sqrt(np.mean(a.var(0, ddof=1)) / a.shape[0]))
 
 
 # ---------------------------------------------------------------- checks
@@ -149,12 +171,14 @@ def run_case(name, scene, spp, murk, args, extra=None, cycles_kw=None, photon=Tr
     odir.mkdir(parents=True, exist_ok=True)
     sp = odir / f"{name}.json"
     json.dump(scene, open(sp, "w"), indent=1)
-    res = {"scene": str(sp.relative_to(ROOT)) if sp.is_relative_to(ROOT) else str(sp), "spp": spp, "renders": {}}
+    res = {"scene": str(sp.relative_to(ROOT)) if sp.is_relative_to(ROOT) else str(sp), "spp": spp, "renders": {},
+           "seeds": list(args.seeds_for(name))}
     imgs = {}
     kinds = [("cycles", None), ("murk-path", "path")] + ([("murk-photon", "photon")] if photon else [])
+    kinds = [(k, i) for k, i in kinds if k in args.kinds]
     for k, integ in kinds:
         pair, times = [], []
-        for seed in (1, 2):
+        for seed in args.seeds_for(name):
             out = odir / f"{k}-{seed}.exr"
             if integ is None:
                 img, t, _ = cycles_render(sp, out, spp, seed, **(cycles_kw or {}))
@@ -163,11 +187,13 @@ def run_case(name, scene, spp, murk, args, extra=None, cycles_kw=None, photon=Tr
             pair.append(img)
             times.append(t)
         m, se = stats(*pair)
-        imgs[k] = (pair[0] + pair[1]) / 2
+        imgs[k] = sum(pair) / len(pair)
         res["renders"][k] = {"mean": m.tolist(), "se": se.tolist(), "pixel_noise": pixel_noise(*pair),
                              "seconds": times}
         print(f"{name}: {k:12s} mean {np.array2string(m, precision=5)} +- {' '.join(f'{x:.2g}' for x in se)} "
-              f"({times[0]:.1f} s, {times[1]:.1f} s)", flush=True)
+              f"({', '.join(f'{x:.1f} s' for x in times)})", flush=True)
+    if "cycles" not in res["renders"]:
+        return res
     c = res["renders"]["cycles"]
     for k in [x for x, _ in kinds if x != "cycles"]:
         r = res["renders"][k]
@@ -216,14 +242,20 @@ def case_emit_slab(murk, args):
     return run_case("emit-slab", sc, args.spp(64), murk, args, extra, photon=True)
 
 
-def case_emit_scatter(murk, args):
+def emit_scatter_scene(depth=16):
+    """The emitting, scattering slab (sigma_s 2, sigma_a 1, eps 2) over a floor under a dim sky."""
     h, n = 0.05, (80, 80, 20)
     vdb = OUT / "slab-center.vdb"
+    OUT.mkdir(parents=True, exist_ok=True)
     write_slab(vdb, h, n, x0=-40)
-    sc = slab_scene(vdb, 1.0, 2.0, 2.0, floor=True, env=0.05, depth=16, fov=30)
+    sc = slab_scene(vdb, 1.0, 2.0, 2.0, floor=True, env=0.05, depth=depth, fov=30)
     sc["media"][0]["transform"] = {"translate": [0.0, 0.0, 0.0]}
     sc["camera"]["position"], sc["camera"]["look_at"] = [0.0, 3.0, 6.0], [0.0, 1.5, 0.0]
-    return run_case("emit-scatter", sc, args.spp(64), murk, args)
+    return sc
+
+
+def case_emit_scatter(murk, args):
+    return run_case("emit-scatter", emit_scatter_scene(), args.spp(64), murk, args)
 
 
 def case_fireball(murk, args, blackbody="murk"):
@@ -287,7 +319,7 @@ def report(R):
     L = [f"Run of {R['meta']['date']} (Cycles {R['meta']['blender']}, {R['meta']['threads']} threads), "
          f"1-minute load average {R['meta']['loadavg_start'][0]:.1f} at the start: the machine was shared, "
          "times are wall times under that load.", ""]
-    L.append("| check | spp | renderer | image mean R, G, B | standard error | (renderer - Cycles) / Cycles | z | "
+    L.append("| check | spp x renders | renderer | image mean R, G, B | standard error | (renderer - Cycles) / Cycles | z | "
              "RMSE to Cycles (noise alone) | s per render |")
     L.append("|---|---:|---|---|---|---|---|---|---:|")
     for name in CASES:
@@ -297,9 +329,12 @@ def report(R):
         for k, v in r["renders"].items():
             vc = v.get("vs_cycles")
             f3 = lambda a, f: ", ".join(format(x, f) for x in a)
-            L.append(f"| {name} | {r['spp']} | {k} | {f3(v['mean'], '.5f')} | {f3(v['se'], '.2g')} | "
+            L.append(f"| {name} | {r['spp']} x {len(r.get('seeds', [1, 2]))} | {k} | {f3(v['mean'], '.5f')} | {f3(v['se'], '.2g')} | "
                      + (f"{f3(vc['rel_diff'], '+.4f')} | {f3(vc['z'], '.1f')} | {vc['rmse']:.4g} ({vc['rmse_noise_only']:.4g})"
                         if vc else "– | – | –") + f" | {statistics.median(v['seconds']):.0f} |")
+    L.append("")
+    L.append("Checks run: " + "; ".join(f"{n} {R[n].get('date', '?')} (murk {R[n].get('murk_commit', 'before 4aad91b')})"
+                                        for n in CASES if n in R) + ".")
     L.append("")
     if "emit-slab" in R and "closed_form_inside" in R["emit-slab"]:
         c = R["emit-slab"]["closed_form_inside"]
@@ -323,6 +358,10 @@ def main():
     ap.add_argument("--scale", type=float, default=1.0, help="multiplies every spp")
     ap.add_argument("--step-rate", type=float, default=1.0, help="Cycles volume step rate (fireball scenes)")
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--kinds", default="cycles,murk-path,murk-photon",
+                    help="renderers to run; without murk-path nothing is stored (e.g. cycles: fill the cache)")
+    ap.add_argument("--seeds", action="append", default=[],
+                    help="CHECK=1,2,3,4: the seeds of one check (default 1,2 for every check)")
     ap.add_argument("--report", action="store_true", help="print the tables of out/check.json")
     ap.add_argument("--write", action="store_true", help="with --report: into docs/checking-against-cycles.md")
     args = ap.parse_args()
@@ -335,6 +374,8 @@ def main():
             write_section(ROOT / "docs" / "checking-against-cycles.md", "cycles-check", txt)
         return
     args.spp = lambda n: max(1, int(round(n * args.scale)))
+    seeds = {k: [int(x) for x in v.split(",")] for k, v in (a.split("=", 1) for a in args.seeds)}
+    args.seeds_for = lambda name: seeds.get(name, [1, 2])
     murk = Murk(args.murk, args.threads)
     OUT.mkdir(parents=True, exist_ok=True)
     rp = OUT / "check.json"
@@ -342,9 +383,15 @@ def main():
     R.setdefault("meta", {})
     R["meta"].update({"date": f"{datetime.datetime.utcnow():%Y-%m-%d %H:%M} UTC", "blender": mc.bpy.app.version_string,
                       "loadavg_start": list(os.getloadavg()), "threads": args.threads})
+    args.kinds = args.kinds.split(",")
     for name in args.only.split(","):
+        if "murk-path" not in args.kinds or "cycles" not in args.kinds:
+            CASES[name](murk, args)  # cache filling or a look: not stored
+            continue
         R[name] = CASES[name](murk, args)
         R[name]["date"] = f"{datetime.datetime.utcnow():%Y-%m-%d %H:%M} UTC"
+        R[name]["murk_commit"] = subprocess.run(["git", "-C", str(ROOT), "describe", "--always", "--dirty"],
+                                                capture_output=True, text=True).stdout.strip()
         R[name]["loadavg"] = os.getloadavg()[0]
         json.dump(R, open(rp, "w"), indent=1)
     print(f"wrote {rp}")

@@ -537,41 +537,66 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
   double h = h0;
   MarchStepRule rule(s_.tolerance, s_.minStep, s_.maxStep);
   RGB Lrule(0.0);  // "radiance" rule: the accumulated radiance, shadow rays by their proxy
+  // Emissive media: one step grid of random phase along the whole ray,
+  // carried over the majorant pieces and the gaps between them; tGrid is
+  // the end of its open step, hGrid that step's length. (Restarting the
+  // grid at every piece's t0, as for media without emission, made the
+  // midpoint rule deterministic on every piece after the first: 11% high
+  // through a thin slab at a long step, 9% on final-gather rays.)
+  double tGrid = 0, hGrid = h;
   while (it.next(&seg)) {
     double t = seg.t0;
-    double firstStep = 0, firstSpan = 0;  // emissive media: the jittered piece becomes a first step
-    if (first) {  // jittered first step
+    double firstStep = 0, firstSpan = 0;  // emissive media: the piece [t0, tGrid] of the open step
+    if (emissive) {
+      if (first) {
+        tGrid = seg.t0 + rng.uniform() * h;
+        hGrid = h;
+        first = false;
+      } else if (tGrid < seg.t0) {  // whole steps over the gap
+        tGrid += std::ceil((seg.t0 - tGrid) / hGrid) * hGrid;
+      }
+      firstStep = std::max(0.0, tGrid - seg.t0);
+      firstSpan = hGrid;
+    } else if (first) {  // jittered first step
       const double span = std::min(h, seg.t1 - seg.t0);
-      const double jitter = rng.uniform() * span;
-      if (emissive) firstStep = jitter, firstSpan = span;
-      else t += jitter;
+      t += rng.uniform() * span;
       first = false;
     }
     while (t < seg.t1) {
       // h is the nominal step; the segment end may truncate this one step
       // without shrinking the next.
       double hs = std::min(h, seg.t1 - t);
-      // hw: the length the point stands for (hs but for the first piece); tm: where the point is.
+      // hw: the length the point stands for (hs but for the grid's cut steps); tm: where the point is.
       double hw = -1, tm = -1;
       if (firstStep > 0) {
-        // The piece [t0, t0 + j] closes the step [t0 + j - span, t0 + j] of a
-        // step grid with a random phase: its midpoint t0 + j - span/2 stands
-        // for the whole span when it lies on the ray (j >= span/2); otherwise
-        // the piece holds no point. So every point of [t0, t0 + span/2] is
-        // weighted once, as the later steps weight the rest (the midpoint
-        // rule with a random phase is unbiased for the line integral); the
-        // piece's own midpoint weighted points up to twice and an emitting
-        // slab read 0.7% high.
-        hs = std::min(hs, firstStep);
+        // The piece [t0, tGrid] of the open step [tGrid - span, tGrid]: the
+        // step's midpoint stands for the whole span when it lies on this
+        // piece; otherwise an earlier piece (or a gap) had it, or a later
+        // one will. So the midpoint rule with the grid's random phase stays
+        // unbiased for the line integral of eps (the piece's own midpoint
+        // weighted points up to twice: an emitting slab read 0.7% high).
+        const double m = tGrid - 0.5 * firstSpan;
+        hs = std::min(firstStep, seg.t1 - t);
         firstStep = 0;
-        if (hs < 0.5 * firstSpan) {
+        if (!(m >= t && m < seg.t1)) {
           t += hs;
           continue;
         }
         hw = firstSpan;
-        tm = t + hs - 0.5 * firstSpan;
+        tm = m;
+      } else if (emissive && t + h > seg.t1) {
+        // The step [t, t + h] runs past the piece's end: counted here if its
+        // midpoint is on the piece, else by the next piece (or a gap).
+        tGrid = t + h;
+        hGrid = h;
+        if (t + 0.5 * h >= seg.t1) {
+          t = seg.t1;
+          continue;
+        }
+        hw = h;
+        tm = t + 0.5 * h;
       }
-      if (!(hs > 1e-12 * (1 + std::abs(t)))) break;
+      if (hw < 0 && !(hs > 1e-12 * (1 + std::abs(t)))) break;
       RGB sigmaA, sigmaS, S, eps(0.0);
       Vec3 x;
       double key = 0, proxy = 0;
@@ -593,7 +618,8 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
           key += sigmaS.luminance() * kInv4Pi * proxy;
         }
         if (s_.radianceRule) key = (Lrule + T * marchRuleStep(S, sigmaS, proxy, sigmaA + sigmaS, hs, explicitDirect)).luminance();
-        if (!s_.adaptive || rule.accept(key, hs)) break;
+        // A jittered piece's point is fixed (tm, weight hw): never halved.
+        if (!s_.adaptive || hw > 0 || rule.accept(key, hs)) break;
         // Halve until the change from the previous point is within tolerance.
         ++ts.marchRejected;
         hs = rule.halve(hs);
@@ -630,6 +656,7 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
       }
       T *= stepT;
       t += hs;
+      if (emissive && hw < 0) tGrid = t, hGrid = hs;  // a whole step closes the grid's step at t
       ++steps;
       if (T.maxComponent() < 1e-4) {  // opaque: Russian roulette on the rest
         if (rng.uniform() < 0.5) {

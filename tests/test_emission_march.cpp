@@ -1,0 +1,109 @@
+// The photon integrator's marcher on emission, where a ray crosses several
+// majorant cells (8 voxels each) and its step is long against the medium:
+// every piece of the ray must get a step grid of random phase, closed at
+// the piece's end as it is opened at its start, or the midpoint rule turns
+// deterministic and biased. Known answers with grids built in code: a thin
+// emitting slab (4 voxels of 0.05, value 1, eps 3 x (1, 0.5, 0.25), no
+// absorption) seen straight through (L = integral of eps along the ray, for
+// the trilinear box exactly 3 * 4 * 0.05 / cos theta), and the floor under it
+// through final-gather rays (which march at the long maximum step, 32 voxels):
+// a 0.5 degree view of one floor point against a quadrature of its irradiance.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "integrators/integrator.h"
+#include "test_util.h"
+
+using namespace murk;
+using namespace murk::test;
+
+namespace {
+
+const char* kSlabMedia =
+    R"("media": [{"type": "vdb", "file": "slab.vdb", "sigma_a": 0, "sigma_s": 0, "emission": {"grid": "density", "scale": 3, "color": [1, 0.5, 0.25]}}])";
+
+std::string writeThinSlab() {
+  const std::string dir = tempDir();
+  writeGrids(dir + "/slab.vdb", {makeBoxGrid(40, 4, 40, 1.0, 0.05, openvdb::Vec3d(-0.975, 1.0, -0.975))});
+  return dir;
+}
+
+ImageStats renderStats(const std::string& json, const std::string& dir) {
+  const SceneDesc desc = parseSceneText(json, "test.json", dir);
+  auto scene = buildScene(desc);
+  auto integ = makeIntegrator(*scene);
+  RenderOptions opt;
+  opt.threads = 2;
+  return imageStats(render(*scene, *integ, opt).image);
+}
+
+}  // namespace
+
+// Camera rays straight up through the slab (y in [0.95, 1.2] with the
+// trilinear ramps; majorant cells split it at y = 1), at a fixed step of
+// 1.6 (longer than the slab) and at the default adaptive steps. With one
+// phase per ray the second cell's only point sat at its fixed midpoint
+// (y = 1.2 or 1.1 depending on the cell's clipping): 8-12% off.
+TEST(EmissionMarch, CoarseStepThroughSeveralCellsMatchesLineIntegral) {
+  const std::string dir = writeThinSlab();
+  // At the long step a ray's one point lands in the slab with probability ~1/6
+  // (weight 1.6): unbiased but noisy, hence the samples.
+  for (const char* march : {R"(, "spp": 1024, "march": {"mode": "fixed", "step": 1.6})", R"(, "spp": 64)"}) {
+    const std::string json = std::string(R"({"camera": {"position": [0.013, 0.5, 0.021], "look_at": [0.013, 2, 0.021], )"
+                                         R"("up": [0, 0, -1], "fov": 4, "resolution": [8, 8]}, )") + kSlabMedia +
+                             R"(, "render": {"integrator": "photon")" + march + "}}";
+    const ImageStats s = renderStats(json, dir);
+    // cos theta over a 4 degree view: 1/cos within 0.05%.
+    const RGB color(1, 0.5, 0.25);
+    for (int c = 0; c < 3; ++c) {
+      const double expect = 3 * 4 * 0.05 * color[c];
+      EXPECT_NEAR(s.mean[c] / expect, 1.0, 0.01 + 4 * s.stderr_[c] / expect) << "march" << march << " channel " << c;
+    }
+    std::printf("through the slab%s: %.5f expect %.5f (stderr %.5f)\n", march, s.mean[0], 0.6, s.stderr_[0]);
+  }
+}
+
+// The floor point under the slab with final gathering (64 rays per sample):
+// its radiance is albedo / pi times E = integral eps cos / r^2 dV, all of it
+// from gather rays marching through the slab (no photon map is read there:
+// the slab neither scatters nor is hit by gather rays). Read 9% high (0.322
+// against 0.2955, 4 seeds of a 16 x 12 view) when each piece restarted the grid.
+TEST(EmissionMarch, FinalGatherThroughThinSlabMatchesQuadrature) {
+  const std::string dir = writeThinSlab();
+  const std::string json = std::string(R"({"camera": {"position": [0, 0.5, 2.5], "look_at": [0, 0, 0], "fov": 0.5, )"
+                                       R"("resolution": [4, 4]}, )") +
+                           R"("materials": {"floor": {"type": "diffuse", "albedo": 0.8}},
+       "shapes": [{"type": "quad", "corner": [-5, 0, 5], "u": [10, 0, 0], "v": [0, 0, -10], "material": "floor"}], )" +
+                           kSlabMedia +
+                           R"(, "render": {"integrator": "photon", "spp": 256, "max_depth": 4, "final_gather": {"rays": 64}, )"
+                           // Fixed steps (camera rays 0.01; gather rays take the maximum, 1.6), as
+                           // the anomaly was seen: the adaptive rule's halving hid part of it (+3.5%).
+                           R"("march": {"mode": "fixed", "step": 0.01}, )"
+                           // No photon map is read at the floor point: few photons.
+                           R"("photons": {"direct": 1000, "indirect": 1000}}})";
+  const SceneDesc desc = parseSceneText(json, "test.json", dir);
+  auto scene = buildScene(desc);
+  // Quadrature of E at the origin over the slab's support (4 points per voxel edge).
+  auto ctx = scene->media.makeContext();
+  const double h = 0.0125;
+  double E = 0;
+  for (double x = -1.05 + 0.5 * h; x < 1.05; x += h)
+    for (double z = -1.05 + 0.5 * h; z < 1.05; z += h)
+      for (double y = 0.95 + 0.5 * h; y < 1.2; y += h) {
+        const double eps = scene->media.emission(Vec3(x, y, z), *ctx).r;
+        if (eps <= 0) continue;
+        const double r2 = x * x + y * y + z * z;
+        E += eps * (y / std::sqrt(r2)) / r2 * h * h * h;
+      }
+  ASSERT_GT(E, 0.1);
+  const ImageStats s = renderStats(json, dir);
+  const RGB color(1, 0.5, 0.25);
+  for (int c = 0; c < 3; ++c) {
+    const double expect = 0.8 / kPi * E * color[c];
+    // The 16 pixels are independent estimates of one point: their spread is noise.
+    EXPECT_NEAR(s.mean[c] / expect, 1.0, 0.015 + 4 * s.stderr_[c] / expect) << "channel " << c;
+  }
+  std::printf("final gather under the slab: %.5f expect %.5f (stderr %.5f)\n", s.mean[0], 0.8 / kPi * E, s.stderr_[0]);
+}

@@ -56,6 +56,7 @@ PhotonSettings resolvePhotonSettings(const Scene& scene) {
   s.maxStep = r.marchMaxStep ? *r.marchMaxStep : std::max(s.step, 32 * base);
   if (s.minStep > s.step) s.minStep = s.step;
   if (s.maxStep < s.step) s.maxStep = s.step;
+  s.emissiveMaxStep = std::min(s.maxStep, std::max(s.step, 4 * base));
   s.tolerance = r.marchTolerance ? *r.marchTolerance : 0.25;
   s.shadowRays = r.marchShadowRays ? *r.marchShadowRays : 4;
   s.maxDepth = r.maxDepth;
@@ -514,7 +515,6 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
   uint64_t steps = 0;
   MajorantIterator it(media, r, tMax, *ts.media);
   MajorantSegment seg;
-  const bool emissive = media.emissive();
   // Photon-based in-scattering at x: what the step control looks at, as it
   // is smooth (shadow-ray estimates are noisy and would force tiny steps).
   RGB Sc;  // the volume-caustic part of the last photon source
@@ -532,7 +532,14 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
   };
   thread_local std::vector<DirectStep> directSteps;
   directSteps.clear();
-  const double h0 = gatherRay ? s_.maxStep : s_.step;
+  const bool emissive = media.emissive();
+  // Emissive media: steps stay at most the default step. The step closed
+  // forms telescope to eps / sigma_t (1 - exp(-sigma_t tau_hat)) along a
+  // ray, with tau_hat the grid's unbiased but random optical depth, whose
+  // convexity costs ~ -sigma_t^2 Var(tau_hat) / 2: with steps grown to 32
+  // voxels an emitting slab of optical depth 1 read 2.3% low.
+  const double h0 = emissive ? (gatherRay ? s_.emissiveMaxStep : std::min(s_.step, s_.emissiveMaxStep))
+                             : gatherRay ? s_.maxStep : s_.step;
   bool first = true;
   double h = h0;
   MarchStepRule rule(s_.tolerance, s_.minStep, s_.maxStep);
@@ -626,6 +633,7 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
         halved = true;
       }
       if (s_.adaptive) h = rule.next(key, hs, halved, h);
+      if (emissive) h = std::min(h, s_.emissiveMaxStep);
       if (s_.radianceRule) Lrule += T * marchRuleStep(S, sigmaS, proxy, sigmaA + sigmaS, hs, explicitDirect);
       // Exact integral of a constant source over the step: S (1 - e^{-sigma_t h}) / sigma_t.
       const RGB sigmaT = sigmaA + sigmaS;

@@ -29,6 +29,9 @@ struct PhotonSettings {
   bool adaptive = true;
   bool radianceRule = false;  // render.march.rule = "radiance" (integrators/march_rule.h)
   double step = 0, minStep = 0, maxStep = 0, tolerance = 0.05;
+  // Emissive media: no step longer than this (the default step, 4 voxels),
+  // on camera and gather rays alike (photon.cpp, march).
+  double emissiveMaxStep = 0;
   int shadowRays = 0;  // explicit single scattering: shadow rays per camera ray, 0 = one per step
   bool volumeDirectExplicit = true;
   bool cache = true;  // radiance caches: volume (global volume maps) and surface irradiance (global surface maps)

@@ -51,9 +51,10 @@ TEST(EmissionMarch, CoarseStepThroughSeveralCellsMatchesLineIntegral) {
   // At the long step a ray's one point lands in the slab with probability ~1/6
   // (weight 1.6): unbiased but noisy, hence the samples.
   for (const char* march : {R"(, "spp": 1024, "march": {"mode": "fixed", "step": 1.6})", R"(, "spp": 64)"}) {
-    const std::string json = std::string(R"({"camera": {"position": [0.013, 0.5, 0.021], "look_at": [0.013, 2, 0.021], )"
-                                         R"("up": [0, 0, -1], "fov": 4, "resolution": [8, 8]}, )") + kSlabMedia +
-                             R"(, "render": {"integrator": "photon")" + march + "}}";
+    const std::string json =
+        std::string(R"({"camera": {"position": [0.013, 0.5, 0.021], "look_at": [0.013, 2, 0.021], )"
+                    R"("up": [0, 0, -1], "fov": 4, "resolution": [8, 8]}, )") +
+        kSlabMedia + R"(, "render": {"integrator": "photon")" + march + "}}";
     const ImageStats s = renderStats(json, dir);
     // cos theta over a 4 degree view: 1/cos within 0.05%.
     const RGB color(1, 0.5, 0.25);
@@ -72,17 +73,18 @@ TEST(EmissionMarch, CoarseStepThroughSeveralCellsMatchesLineIntegral) {
 // against 0.2955, 4 seeds of a 16 x 12 view) when each piece restarted the grid.
 TEST(EmissionMarch, FinalGatherThroughThinSlabMatchesQuadrature) {
   const std::string dir = writeThinSlab();
-  const std::string json = std::string(R"({"camera": {"position": [0, 0.5, 2.5], "look_at": [0, 0, 0], "fov": 0.5, )"
-                                       R"("resolution": [4, 4]}, )") +
-                           R"("materials": {"floor": {"type": "diffuse", "albedo": 0.8}},
+  const std::string json =
+      std::string(R"({"camera": {"position": [0, 0.5, 2.5], "look_at": [0, 0, 0], "fov": 0.5, )"
+                  R"("resolution": [4, 4]}, )") +
+      R"("materials": {"floor": {"type": "diffuse", "albedo": 0.8}},
        "shapes": [{"type": "quad", "corner": [-5, 0, 5], "u": [10, 0, 0], "v": [0, 0, -10], "material": "floor"}], )" +
-                           kSlabMedia +
-                           R"(, "render": {"integrator": "photon", "spp": 256, "max_depth": 4, "final_gather": {"rays": 64}, )"
-                           // Fixed steps (camera rays 0.01; gather rays take the maximum, 1.6), as
-                           // the anomaly was seen: the adaptive rule's halving hid part of it (+3.5%).
-                           R"("march": {"mode": "fixed", "step": 0.01}, )"
-                           // No photon map is read at the floor point: few photons.
-                           R"("photons": {"direct": 1000, "indirect": 1000}}})";
+      kSlabMedia +
+      R"(, "render": {"integrator": "photon", "spp": 256, "max_depth": 4, "final_gather": {"rays": 64}, )"
+      // Fixed steps (camera rays 0.01; gather rays take the maximum, 1.6), as
+      // the anomaly was seen: the adaptive rule's halving hid part of it (+3.5%).
+      R"("march": {"mode": "fixed", "step": 0.01}, )"
+      // No photon map is read at the floor point: few photons.
+      R"("photons": {"direct": 1000, "indirect": 1000}}})";
   const SceneDesc desc = parseSceneText(json, "test.json", dir);
   auto scene = buildScene(desc);
   // Quadrature of E at the origin over the slab's support (4 points per voxel edge).

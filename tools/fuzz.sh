@@ -43,8 +43,9 @@ cp -n "$ROOT/tests/fuzz/corpus/$TARGET/"* "$BUILD/corpus/$TARGET/" 2>/dev/null |
 DICT=()
 [[ "$TARGET" == scene ]] && DICT=(-dict="$ROOT/tests/fuzz/scene.dict")
 ASAN_DEFAULT=detect_leaks=1:abort_on_error=1
-# Full stacks for allocations, so the suppressions (dependency leaks) match.
-[[ "$TARGET" == exr ]] && ASAN_DEFAULT+=:fast_unwind_on_malloc=0
+# (The EXR target skips PNG inputs under libFuzzer, so the PNG leak
+# suppressed in lsan.supp, whose match needs fast_unwind_on_malloc=0, a
+# several-fold slowdown, is not reached in a campaign.)
 # Only the reader the file's extension names, not every OIIO plugin in turn.
 [[ "$TARGET" == exr ]] && export OPENIMAGEIO_OPTIONS="${OPENIMAGEIO_OPTIONS:-try_all_readers=0}"
 export ASAN_OPTIONS="${ASAN_OPTIONS:-$ASAN_DEFAULT}"

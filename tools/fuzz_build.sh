@@ -25,7 +25,7 @@ case "$TARGET" in
          # Tree destructor) casts a marker pointer (0x3) to a node: UBSan's
          # alignment check stops the first input. Not murk's code.
          FLAGS+=(-fno-sanitize=alignment) ;;
-  exr)   SRCS=(image/image_io.cpp image/image_check.cpp core/interrupt.cpp)
+  exr)   SRCS=(image/image_io.cpp image/exr_header.cpp image/image_check.cpp core/interrupt.cpp)
          LIBS=(-lOpenImageIO -lOpenImageIO_Util -lpthread) ;;
   *) echo "unknown target $TARGET" >&2; exit 2 ;;
 esac

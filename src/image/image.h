@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstdint>
 #include <map>
 #include <string>
 #include <vector>
@@ -31,7 +32,12 @@ void writeImage(const std::string& path, const Image& img,
                 const std::map<std::string, std::string>& metadata = {});
 
 // Reads RGB (and A if present) as linear floats; metadata filled if asked.
-Image readImage(const std::string& path, std::map<std::string, std::string>* metadata = nullptr);
+// Images of more than maxValues values (width x height x channels), or
+// more than 65536 pixels per side, are refused; for EXR files before
+// OpenEXR sizes its buffers from the header (image/exr_header.h).
+inline constexpr uint64_t kMaxImageReadValues = uint64_t(1) << 31;
+Image readImage(const std::string& path, std::map<std::string, std::string>* metadata = nullptr,
+                uint64_t maxValues = kMaxImageReadValues);
 
 // The colour space of EXR output, stored as murk:colorspace (with the
 // chromaticities attribute: Rec.709 primaries, D65 white).

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 
@@ -5,6 +6,8 @@
 #include <unistd.h>
 
 #include "core/error.h"
+#include "core/limits.h"
+#include "image/exr_header.h"
 #include "image/image.h"
 #include "core/interrupt.h"
 
@@ -79,32 +82,32 @@ void writeImage(const std::string& path, const Image& img, const std::map<std::s
   }
 }
 
-Image readImage(const std::string& path, std::map<std::string, std::string>* metadata) {
+Image readImage(const std::string& path, std::map<std::string, std::string>* metadata, uint64_t maxValues) {
+  // A corrupt header must not make us allocate without bound. OpenEXR sizes
+  // its buffers from the header as the file is opened, so that is checked
+  // first.
+  checkExrHeaderSizes(path, readExrHeaderSizes(path), maxValues, limits::kMaxResolution);
   auto in = OIIO::ImageInput::open(path);
   if (!in) fail(path, ": cannot read image: ", OIIO::geterror());
   const OIIO::ImageSpec& spec = in->spec();
-  if (spec.nchannels < 3) fail(path, ": expected at least 3 channels (RGB), found ", spec.nchannels);
-  // A corrupt header must not make us allocate without bound.
-  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels > 1024 ||
-      double(spec.width) * spec.height * spec.nchannels > double(1u << 31))
-    fail(path, ": image of ", spec.width, "x", spec.height, " with ", spec.nchannels, " channels is not readable here");
+  const int nc = spec.nchannels;
+  if (nc < 3) fail(path, ": expected at least 3 channels (RGB), found ", nc);
+  if (spec.width <= 0 || spec.height <= 0 || spec.width > limits::kMaxResolution ||
+      spec.height > limits::kMaxResolution || nc > 1024 || double(spec.width) * spec.height * nc > double(maxValues))
+    fail(path, ": image of ", spec.width, "x", spec.height, " with ", nc, " channels is not readable here (at most ",
+         limits::kMaxResolution, " pixels per side, ", maxValues, " values)");
+  // A volume (depth > 1, from another OIIO reader of a file named .exr)
+  // would not fit the buffers below.
+  if (spec.depth > 1) fail(path, ": image is a volume of depth ", spec.depth, "; expected a 2D image");
   Image img;
   img.width = spec.width;
   img.height = spec.height;
-  std::vector<float> data(size_t(spec.width) * spec.height * spec.nchannels);
-  if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, data.data()))
-    fail(path, ": cannot read pixels: ", in->geterror());
-  const size_t n = size_t(spec.width) * spec.height;
-  img.rgb.resize(n * 3);
-  const bool hasAlpha = spec.alpha_channel >= 0 || spec.nchannels >= 4;
+  const size_t w = size_t(spec.width);
+  const bool hasAlpha = spec.alpha_channel >= 0 || nc >= 4;
   const int ai = spec.alpha_channel >= 0 ? spec.alpha_channel : 3;
-  if (hasAlpha) img.alpha.resize(n);
-  for (size_t i = 0; i < n; ++i) {
-    for (int c = 0; c < 3; ++c) img.rgb[i * 3 + c] = data[i * spec.nchannels + c];
-    if (hasAlpha) img.alpha[i] = data[i * spec.nchannels + ai];
-  }
   // Layers "name.R/G/B" or "name.Y" after the beauty channels.
-  for (int c = 0; c < spec.nchannels; ++c) {
+  std::vector<int> layerFirst;
+  for (int c = 0; c < nc; ++c) {
     const std::string& cn = spec.channelnames[c];
     const size_t dot = cn.rfind('.');
     if (dot == std::string::npos) continue;
@@ -113,11 +116,52 @@ Image readImage(const std::string& path, std::map<std::string, std::string>* met
       ImageLayer l;
       l.name = layer;
       l.channels = ch == "Y" ? 1 : 3;
-      if (c + l.channels > spec.nchannels) continue;
-      l.data.resize(n * l.channels);
-      for (size_t i = 0; i < n; ++i)
-        for (int k = 0; k < l.channels; ++k) l.data[i * l.channels + k] = data[i * spec.nchannels + c + k];
+      if (c + l.channels > nc) continue;
       img.layers.push_back(std::move(l));
+      layerFirst.push_back(c);
+    }
+  }
+  // Pixels in bands of rows (whole rows of tiles for a tiled file), so that
+  // memory grows with the pixels actually decoded: a corrupt header that
+  // declares a huge image over a small file fails at its first missing
+  // chunk having allocated one band, not the whole declared image.
+  const bool tiled = spec.tile_width > 0;
+  const int unit = tiled ? std::max(1, spec.tile_height) : 1;
+  constexpr size_t kBandValues = size_t(1) << 18;
+  const int bandRows = int(std::min<size_t>(size_t(spec.height), std::max<size_t>(1, kBandValues / (w * nc * unit)) * unit));
+  // Scan lines of one format are read natively and converted here:
+  // OpenImageIO's converting read_scanlines allocates 64 MB per call,
+  // whatever the number of lines asked for.
+  const bool native = !tiled && spec.channelformats.empty();
+  std::vector<float> band;
+  std::vector<unsigned char> raw;
+  for (int y0 = 0; y0 < spec.height; y0 += bandRows) {
+    const int y1 = std::min(spec.height, y0 + bandRows);
+    const size_t m = size_t(y1 - y0) * w, first = size_t(y0) * w;
+    band.resize(m * nc);
+    bool ok;
+    if (tiled) {
+      ok = in->read_tiles(0, 0, spec.x, spec.x + spec.width, spec.y + y0, spec.y + y1, spec.z, spec.z + 1, 0, nc,
+                          OIIO::TypeDesc::FLOAT, band.data());
+    } else if (native) {
+      raw.resize(m * nc * spec.format.size());
+      ok = in->read_native_scanlines(0, 0, spec.y + y0, spec.y + y1, spec.z, 0, nc, raw.data()) &&
+           OIIO::convert_pixel_values(spec.format, raw.data(), OIIO::TypeDesc::FLOAT, band.data(), int(m * nc));
+    } else {
+      ok = in->read_scanlines(0, 0, spec.y + y0, spec.y + y1, spec.z, 0, nc, OIIO::TypeDesc::FLOAT, band.data());
+    }
+    if (!ok) fail(path, ": cannot read pixels: ", in->geterror());
+    img.rgb.resize((first + m) * 3);
+    if (hasAlpha) img.alpha.resize(first + m);
+    for (size_t i = 0; i < m; ++i) {
+      for (int c = 0; c < 3; ++c) img.rgb[(first + i) * 3 + c] = band[i * nc + c];
+      if (hasAlpha) img.alpha[first + i] = band[i * nc + ai];
+    }
+    for (size_t k = 0; k < img.layers.size(); ++k) {
+      ImageLayer& l = img.layers[k];
+      l.data.resize((first + m) * l.channels);
+      for (size_t i = 0; i < m; ++i)
+        for (int j = 0; j < l.channels; ++j) l.data[(first + i) * l.channels + j] = band[i * nc + layerFirst[k] + j];
     }
   }
   if (metadata) {

@@ -104,6 +104,7 @@ class VdbMedium final : public Medium {
     emissive_ = bool(x_.emission) && x_.emissionScale > 0 &&
                 (x_.blackbody || x_.color.maxComponent() > 0);
     moving_ = bool(x_.velocity) && x_.velocityScale != 0;
+    if (emissive_) checkEmissiveVoxels();
     buildMajorant();
     if (emissive_) buildEmissionSampler();
   }
@@ -343,42 +344,53 @@ class VdbMedium final : public Medium {
   }
 
  private:
-  // Marks into `cells` the maximum of `v` over every coarse cell that a
-  // trilinear sample can see voxel box b from: voxel i influences points in
-  // (i-1, i+1), cells floor((i-1)/8) .. floor(i/8).
+  // The coarse cells that a trilinear sample can see voxel box b from: voxel
+  // i influences points in (i-1, i+1), cells floor((i-1)/8) .. floor(i/8).
+  static openvdb::CoordBBox cellBox(const openvdb::CoordBBox& b) {
+    return openvdb::CoordBBox(
+        openvdb::Coord(floorDiv(b.min().x() - 1), floorDiv(b.min().y() - 1), floorDiv(b.min().z() - 1)),
+        openvdb::Coord(floorDiv(b.max().x()), floorDiv(b.max().y()), floorDiv(b.max().z())));
+  }
+  // Raises every cell of box b to at least v.
   static void splat(openvdb::FloatGrid::Accessor& cells, const openvdb::CoordBBox& b, float v) {
-    const openvdb::Coord lo(floorDiv(b.min().x() - 1), floorDiv(b.min().y() - 1), floorDiv(b.min().z() - 1));
-    const openvdb::Coord hi(floorDiv(b.max().x()), floorDiv(b.max().y()), floorDiv(b.max().z()));
-    for (int x = lo.x(); x <= hi.x(); ++x)
-      for (int y = lo.y(); y <= hi.y(); ++y)
-        for (int z = lo.z(); z <= hi.z(); ++z) {
+    for (int x = b.min().x(); x <= b.max().x(); ++x)
+      for (int y = b.min().y(); y <= b.max().y(); ++y)
+        for (int z = b.min().z(); z <= b.max().z(); ++z) {
           const openvdb::Coord cc(x, y, z);
           if (cells.getValue(cc) < v) cells.setValue(cc, v);
         }
   }
-  static openvdb::FloatGrid::Ptr cellMaxima(const openvdb::FloatGrid& g) {
-    auto cells = openvdb::FloatGrid::create(0.0f);
-    auto acc = cells->getAccessor();
+  // out(c) = max over the positive active values of g whose box(value's
+  // bbox) holds c. Tiles (a constant region: 8^3 to 4096^3 voxels) are
+  // filled box by box in increasing value, as tiles where a box covers whole
+  // nodes, so each cell ends with the largest tile value over it and a tile
+  // costs its boundary, not its volume; voxels then raise the few cells they
+  // touch.
+  template <class BoxOf>
+  static openvdb::FloatGrid::Ptr maxOverBoxes(const openvdb::FloatGrid& g, BoxOf box) {
+    auto out = openvdb::FloatGrid::create(0.0f);
+    std::vector<std::pair<float, openvdb::CoordBBox>> tiles;
     for (auto it = g.tree().cbeginValueOn(); it; ++it)
-      if (*it > 0) splat(acc, it.getBoundingBox(), *it);
-    return cells;
+      if (*it > 0 && it.isTileValue()) tiles.emplace_back(*it, box(it.getBoundingBox()));
+    std::stable_sort(tiles.begin(), tiles.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    for (const auto& [v, b] : tiles) out->tree().fill(b, v, true);
+    auto acc = out->getAccessor();
+    for (auto it = g.tree().cbeginValueOn(); it; ++it)
+      if (*it > 0 && it.isVoxelValue()) splat(acc, box(it.getBoundingBox()), *it);
+    return out;
   }
+  // Largest value per coarse cell, over the voxels a trilinear sample in
+  // the cell can see.
+  static openvdb::FloatGrid::Ptr cellMaxima(const openvdb::FloatGrid& g) { return maxOverBoxes(g, cellBox); }
   // Max filter over +-r cells along each axis in turn (separable).
   static openvdb::FloatGrid::Ptr dilateMax(const openvdb::FloatGrid::Ptr& g, int r) {
     openvdb::FloatGrid::Ptr cur = g;
-    for (int axis = 0; axis < 3 && r > 0; ++axis) {
-      auto next = openvdb::FloatGrid::create(0.0f);
-      auto acc = next->getAccessor();
-      for (auto it = cur->tree().cbeginValueOn(); it; ++it) {
-        const openvdb::Coord c0 = it.getCoord();
-        for (int k = -r; k <= r; ++k) {
-          openvdb::Coord c = c0;
-          c[axis] += k;
-          if (acc.getValue(c) < *it) acc.setValue(c, *it);
-        }
-      }
-      cur = next;
-    }
+    for (int axis = 0; axis < 3 && r > 0; ++axis)
+      cur = maxOverBoxes(*cur, [&](openvdb::CoordBBox b) {
+        b.min()[axis] -= r;
+        b.max()[axis] += r;
+        return b;
+      });
     return cur;
   }
 
@@ -419,6 +431,9 @@ class VdbMedium final : public Medium {
     // over the cell's temperature range [0, max T] (T >= 0, background 0).
     if (emissive_) {
       auto gmax = cellMaxima(*x_.emission);
+      // Cell by cell below (the temperature bound varies inside a tile);
+      // bounded, as the emissive voxels are (checked before this).
+      gmax->tree().voxelizeActiveTiles();
       openvdb::FloatGrid::Ptr tmax = x_.blackbody ? cellMaxima(*x_.temperature) : nullptr;
       // Where a cell emits, its majorant extinction is at least a floor of
       // kEmissiveCollisionsPerVoxel tentative collisions per voxel edge, so
@@ -448,6 +463,7 @@ class VdbMedium final : public Medium {
         emissionBounds_.expand(indexToWorld_.point(q));
       }
       eBound = dilateMax(eBound, dilate);
+      eBound->tree().voxelizeActiveTiles();
       majorant_ = dilateMax(majorant_, dilate);
       // Encode: emissive cells hold -max(sigma_maj, floor) (an extinction),
       // the others +max density as before.
@@ -483,16 +499,20 @@ class VdbMedium final : public Medium {
     return pdfGrid_->tree().getValue(openvdb::Coord(c[0], c[1], c[2]));
   }
 
-  void buildEmissionSampler() {
-    auto eacc = x_.emission->getConstAccessor();
-    std::optional<openvdb::FloatGrid::ConstAccessor> tacc;
-    if (x_.temperature) tacc.emplace(x_.temperature->getConstAccessor());
-    // One entry per emitting voxel (tiles expanded): bounded up front, as a
-    // constant tile of a huge grid would otherwise allocate without end.
+  // One sampler entry per emitting voxel (tiles expanded): bounded up front,
+  // as a constant tile of a huge grid would otherwise allocate without end
+  // (the emission's majorant cells are bounded by it too).
+  void checkEmissiveVoxels() const {
     const uint64_t nActive = x_.emission->activeVoxelCount();
     if (nActive > limits::kMaxEmissiveVoxels)
       fail(name_, ": emission grid \"", x_.emission->getName(), "\" has ", nActive,
            " active voxels; the emissive-voxel sampler takes at most ", limits::kMaxEmissiveVoxels);
+  }
+
+  void buildEmissionSampler() {
+    auto eacc = x_.emission->getConstAccessor();
+    std::optional<openvdb::FloatGrid::ConstAccessor> tacc;
+    if (x_.temperature) tacc.emplace(x_.temperature->getConstAccessor());
     std::vector<double> w;
     auto add = [&](const openvdb::Coord& c, double G) {
       if (!(G > 0)) return;

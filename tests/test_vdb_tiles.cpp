@@ -1,0 +1,189 @@
+// VDB media whose grids hold active tiles (constant regions of 8^3, 128^3
+// or 4096^3 voxels): the coarse majorant is the same cell maxima a voxel by
+// voxel splat gives (brute force over the expanded tiles), with and without
+// the motion-blur dilation, and a 4096^3 tile costs its boundary, not its
+// volume (issue 14: the fuzzer's VDB target spent seconds per such grid).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <vector>
+
+#include "core/error.h"
+#include "test_util.h"
+
+using namespace murk;
+using namespace murk::test;
+
+namespace {
+
+constexpr int kCell = 8;  // coarse majorant cells span 8^3 voxels (vdb_medium.cpp)
+int floorDiv(int a) { return a >> 3; }
+
+MediumDesc vdbDesc(const std::string& file) {
+  MediumDesc d;
+  d.type = MediumDesc::Type::Vdb;
+  d.file = file;
+  d.sigmaA = RGB(0.25);
+  d.sigmaS = RGB(0.75);  // sigma_t max 1: majorantAt is the cell's density bound
+  d.jsonPath = "media[0]";
+  return d;
+}
+
+// Two 128^3 tiles side by side (2 and, above it in y, 1: where their cells
+// meet the larger must win), 8^3 tiles, and voxels of other values around
+// them at unaligned places, so that the cells' boundary slabs mix tile and
+// voxel maxima.
+openvdb::FloatGrid::Ptr tiledGrid() {
+  initVdb();
+  auto g = openvdb::FloatGrid::create(0.0f);
+  g->setName("density");
+  g->tree().addTile(2, openvdb::Coord(0, 0, 0), 2.0f, true);
+  g->tree().addTile(2, openvdb::Coord(0, 128, 0), 1.0f, true);
+  g->tree().addTile(1, openvdb::Coord(128, 0, 0), 5.0f, true);
+  g->tree().addTile(1, openvdb::Coord(-8, 120, 64), 0.5f, true);
+  RNG rng(3);
+  auto acc = g->getAccessor();
+  for (int placed = 0; placed < 300;) {
+    const openvdb::Coord c(int(rng.uniform() * 152) - 12, int(rng.uniform() * 280) - 12, int(rng.uniform() * 152) - 12);
+    const bool inBigTiles = c.x() >= 0 && c.x() < 128 && c.y() >= 0 && c.y() < 256 && c.z() >= 0 && c.z() < 128;
+    if (inBigTiles) continue;  // keep them whole tiles
+    acc.setValue(c, float(rng.uniform() * 6));
+    ++placed;
+  }
+  g->setTransform(openvdb::math::Transform::createLinearTransform(1.0));
+  return g;
+}
+
+// Brute force over the cells lo - r .. hi + r (dense): every active voxel
+// (tiles expanded) raises the cells floor((i-1)/8) .. floor(i/8) along each
+// axis; then a max filter of +-r cells along x, y and z in turn.
+struct Cells {
+  openvdb::Coord lo, hi;
+  std::vector<float> v;
+  float& at(int x, int y, int z) {
+    const int nx = hi.x() - lo.x() + 1, ny = hi.y() - lo.y() + 1;
+    return v[(size_t(z - lo.z()) * ny + size_t(y - lo.y())) * nx + size_t(x - lo.x())];
+  }
+};
+Cells bruteCells(const openvdb::FloatGrid& g, int r) {
+  const openvdb::CoordBBox box = g.evalActiveVoxelBoundingBox();
+  Cells cells;
+  for (int a = 0; a < 3; ++a) {
+    cells.lo[a] = floorDiv(box.min()[a] - 1) - r;
+    cells.hi[a] = floorDiv(box.max()[a]) + r;
+  }
+  const openvdb::Coord n = cells.hi - cells.lo + openvdb::Coord(1);
+  cells.v.assign(size_t(n.x()) * n.y() * n.z(), 0.0f);
+  for (auto it = g.tree().cbeginValueOn(); it; ++it) {
+    if (!(*it > 0)) continue;
+    const openvdb::CoordBBox b = it.getBoundingBox();
+    for (auto v = b.begin(); v; ++v) {
+      const openvdb::Coord c = *v;
+      for (int x = floorDiv(c.x() - 1); x <= floorDiv(c.x()); ++x)
+        for (int y = floorDiv(c.y() - 1); y <= floorDiv(c.y()); ++y)
+          for (int z = floorDiv(c.z() - 1); z <= floorDiv(c.z()); ++z) {
+            float& m = cells.at(x, y, z);
+            m = std::max(m, *it);
+          }
+    }
+  }
+  for (int axis = 0; axis < 3 && r > 0; ++axis) {
+    Cells next = cells;
+    for (int x = cells.lo.x(); x <= cells.hi.x(); ++x)
+      for (int y = cells.lo.y(); y <= cells.hi.y(); ++y)
+        for (int z = cells.lo.z(); z <= cells.hi.z(); ++z)
+          for (int k = -r; k <= r; ++k) {
+            openvdb::Coord d(x, y, z);
+            d[axis] += k;
+            if (d[axis] < cells.lo[axis] || d[axis] > cells.hi[axis]) continue;
+            float& m = next.at(x, y, z);
+            m = std::max(m, cells.at(d.x(), d.y(), d.z()));
+          }
+    cells = std::move(next);
+  }
+  return cells;
+}
+
+// majorantAt at every cell centre inside the medium's index clip (the
+// active box widened by 1 voxel and the displacement disp per axis).
+void expectSameCells(const Medium& m, const openvdb::FloatGrid& g, Cells& ref, const Vec3& disp) {
+  const openvdb::CoordBBox box = g.evalActiveVoxelBoundingBox();
+  auto ts = m.makeThreadState();
+  int checked = 0, nonzero = 0;
+  for (int x = ref.lo.x(); x <= ref.hi.x(); ++x)
+    for (int y = ref.lo.y(); y <= ref.hi.y(); ++y)
+      for (int z = ref.lo.z(); z <= ref.hi.z(); ++z) {
+        const openvdb::Coord c(x, y, z);
+        const Vec3 p((x + 0.5) * kCell, (y + 0.5) * kCell, (z + 0.5) * kCell);  // voxel size 1
+        bool inside = true;
+        for (int a = 0; a < 3; ++a)
+          inside = inside && p[a] >= box.min()[a] - 1 - disp[a] && p[a] <= box.max()[a] + 1 + disp[a];
+        if (!inside) continue;
+        ASSERT_EQ(m.majorantAt(p, ts.get()), double(ref.at(x, y, z))) << "cell " << c;
+        ++checked;
+        nonzero += ref.at(x, y, z) > 0;
+      }
+  EXPECT_GT(checked, 10000);
+  EXPECT_GT(nonzero, 5000);
+}
+
+}  // namespace
+
+TEST(VdbTiles, MajorantCellsMatchAVoxelByVoxelSplat) {
+  const std::string dir = tempDir();
+  auto g = tiledGrid();
+  writeGrids(dir + "/tiles.vdb", {g});
+  auto m = loadVdbMedium(vdbDesc(dir + "/tiles.vdb"), "s.json");
+  Cells ref = bruteCells(*g, 0);
+  expectSameCells(*m, *g, ref, Vec3(0.0));
+}
+
+// Motion blur dilates the cells by ceil(max displacement / 8) along each
+// axis: a uniform velocity (16, 0, 0) voxels per second over a shutter
+// reaching 1 s displaces 16 voxels, 2 cells.
+TEST(VdbTiles, DilatedMajorantCellsMatchTheBruteForceMaxFilter) {
+  const std::string dir = tempDir();
+  auto g = tiledGrid();
+  auto vel = openvdb::Vec3SGrid::create(openvdb::Vec3s(16.0f, 0.0f, 0.0f));
+  vel->setName("vel");
+  vel->setTransform(g->transform().copy());
+  writeGrids(dir + "/tiles.vdb", {g, vel});
+  MediumDesc d = vdbDesc(dir + "/tiles.vdb");
+  d.velocity.enabled = true;
+  d.velocity.grid = "vel";
+  d.velocity.scale = 1;
+  auto m = loadVdbMedium(d, "s.json", 1.0);
+  EXPECT_NE(m->describe().find("max displacement 16 voxels"), std::string::npos) << m->describe();
+  // The clip widens by the displacement along x only (the velocity's axis).
+  Cells ref = bruteCells(*g, 2);
+  expectSameCells(*m, *g, ref, Vec3(16, 0, 0));
+}
+
+// A root-level tile of 4096^3 voxels (6.9e10): the majorant is a few tiles
+// and the leaves of its boundary, tens of MB (a voxel by voxel splat made
+// 513^3 cells: over 500 MB and seconds).
+TEST(VdbTiles, HugeTileMajorantCostsItsBoundary) {
+  const std::string dir = tempDir();
+  initVdb();
+  auto g = openvdb::FloatGrid::create(0.0f);
+  g->setName("density");
+  g->tree().addTile(3, openvdb::Coord(0), 1.0f, true);
+  g->setTransform(openvdb::math::Transform::createLinearTransform(1e-3));
+  writeGrids(dir + "/huge.vdb", {g});
+  auto m = loadVdbMedium(vdbDesc(dir + "/huge.vdb"), "s.json");
+  EXPECT_LT(m->memoryBytes(), size_t(100) << 20);
+  auto ts = m->makeThreadState();
+  for (const double u : {0.0, 0.001, 0.5, 0.999, 4.095})
+    EXPECT_EQ(m->majorantAt(Vec3(u, u, 4.095 - u), ts.get()), 1.0) << u;
+  EXPECT_EQ(m->majorantAt(Vec3(4.2, 1, 1), ts.get()), 0.0);
+  // A ray through it: the segments cover it end to end with majorant 1.
+  SegmentCursor c;
+  m->beginSegments(Ray{Vec3(-1, 1, 1), Vec3(1, 0, 0)}, 0, 10, &c);
+  MajorantSegment seg;
+  double covered = 0;
+  while (m->nextSegment(&c, ts.get(), &seg)) {
+    EXPECT_EQ(seg.sigmaMaj, 1.0);
+    covered += seg.t1 - seg.t0;
+  }
+  EXPECT_NEAR(covered, 4.097, 1e-6);  // the index clip: voxels -1 .. 4096
+}

@@ -24,7 +24,8 @@ case "$TARGET" in
          # TBB's concurrent_hash_map (OpenVDB's accessor registry, in every
          # Tree destructor) casts a marker pointer (0x3) to a node: UBSan's
          # alignment check stops the first input. Not murk's code.
-         FLAGS+=(-fno-sanitize=alignment) ;;
+         FLAGS+=(-fno-sanitize=alignment
+                 -fsanitize-coverage-ignorelist="$ROOT/tests/fuzz/vdb_coverage_ignore.txt") ;;
   exr)   SRCS=(image/image_io.cpp image/exr_header.cpp image/image_check.cpp core/interrupt.cpp)
          LIBS=(-lOpenImageIO -lOpenImageIO_Util -lpthread) ;;
   *) echo "unknown target $TARGET" >&2; exit 2 ;;

@@ -9,7 +9,8 @@ if(MURK_FUZZ)
   # destructor) casts a marker pointer (0x3) to a node: UBSan's alignment
   # check stops the first input. Not murk's code, but in the headers of every
   # source that uses OpenVDB, so the check is off in those (as in
-  # tools/fuzz_build.sh for the vdb target).
+  # tools/fuzz_build.sh for the vdb target); and OpenVDB's templates are
+  # left out of coverage tracing (vdb_coverage_ignore.txt).
   file(GLOB_RECURSE murk_fuzz_sources ${PROJECT_SOURCE_DIR}/src/*.cpp ${PROJECT_SOURCE_DIR}/tests/*.cpp)
   foreach(f ${murk_fuzz_sources})
     file(READ ${f} text)
@@ -26,7 +27,8 @@ if(MURK_FUZZ)
       else()
         continue()
       endif()
-      set_property(SOURCE ${f} DIRECTORY ${scope} APPEND PROPERTY COMPILE_OPTIONS -fno-sanitize=alignment)
+      set_property(SOURCE ${f} DIRECTORY ${scope} APPEND PROPERTY COMPILE_OPTIONS -fno-sanitize=alignment
+                   -fsanitize-coverage-ignorelist=${CMAKE_CURRENT_SOURCE_DIR}/vdb_coverage_ignore.txt)
     endif()
   endforeach()
 endif()

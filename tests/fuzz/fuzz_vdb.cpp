@@ -60,8 +60,10 @@ typename GridT::Ptr makeGrid(Bytes& b, const V& zero, const std::string& name, i
   for (int i = 0; i < nVoxels && b.n > 0; ++i) {
     const uint8_t kind = b.get<uint8_t>();
     openvdb::Coord c;
-    if (kind & 1) {
-      c = openvdb::Coord(b.get<int32_t>(), b.get<int32_t>(), b.get<int32_t>());  // anywhere
+    // Anywhere for 1 entry in 8: each far-apart coordinate is a new
+    // internal node of 32^3 + 16^3 table entries to write and read.
+    if ((kind & 0xc1) == 0xc1) {
+      c = openvdb::Coord(b.get<int32_t>(), b.get<int32_t>(), b.get<int32_t>());
     } else {
       c = openvdb::Coord(b.get<int8_t>(), b.get<int8_t>(), b.get<int8_t>());
     }

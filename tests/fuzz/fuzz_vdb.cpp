@@ -165,8 +165,11 @@ int structured(const uint8_t* data, size_t size) {
   }
   if (flags & 16) {
     auto e = makeGrid<openvdb::FloatGrid>(b, 0.0f, "heat", nVoxels / 2 + 1);
-    e->setTransform((flags & 64) ? makeTransform(b) : xf);
-    if (!e->transformPtr()) return 0;
+    // A transform of its own (rarely null: one OpenVDB refuses; setTransform
+    // throws on null, which ended the second campaign's first minute).
+    const openvdb::math::Transform::Ptr ex = (flags & 64) ? makeTransform(b) : xf;
+    if (!ex) return 0;
+    e->setTransform(ex);
     grids.push_back(e);
     d.emission.enabled = true;
     d.emission.grid = "heat";

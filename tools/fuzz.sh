@@ -8,8 +8,9 @@
 #   TARGET: scene | obj | vdb | exr
 # Rates on the shared 2-core machine under load (session 6): OBJ ~2,000-7,000
 # exec/s, scene ~1,200-1,900, EXR ~1,400 (EXR files only: PNG inputs are
-# skipped under libFuzzer and replayed by CTest), VDB (structured grids) see
-# docs/status.md. Two campaigns at a time is what the machine takes.
+# skipped under libFuzzer and replayed by CTest), VDB (structured grids)
+# ~30, so 2 hours bounds its campaign. Two campaigns at a time is what the
+# machine takes.
 # The corpus grows in $BUILD/corpus/TARGET (seeded from tests/fuzz/corpus);
 # crashing inputs land in $BUILD/artifacts/TARGET: fix the bug, then copy the
 # input into tests/fuzz/regressions/TARGET so CTest (FuzzReplay.TARGET)

@@ -6,6 +6,11 @@
 # A campaign as issue 14 asks (10^7 executions or 2 hours, in the background):
 #   nohup bash tools/fuzz.sh TARGET 7200 -runs=10000000 > fuzzlogs/TARGET.log 2>&1 &
 #   TARGET: scene | obj | vdb | exr
+# Rates on the shared 2-core machine under load (session 6): OBJ ~2,000-7,000
+# exec/s, scene ~1,200-1,900, EXR ~1,400 (EXR files only: PNG inputs are
+# skipped under libFuzzer and replayed by CTest), VDB (structured grids)
+# ~30, so 2 hours bounds its campaign. Two campaigns at a time is what the
+# machine takes.
 # The corpus grows in $BUILD/corpus/TARGET (seeded from tests/fuzz/corpus);
 # crashing inputs land in $BUILD/artifacts/TARGET: fix the bug, then copy the
 # input into tests/fuzz/regressions/TARGET so CTest (FuzzReplay.TARGET)
@@ -43,8 +48,9 @@ cp -n "$ROOT/tests/fuzz/corpus/$TARGET/"* "$BUILD/corpus/$TARGET/" 2>/dev/null |
 DICT=()
 [[ "$TARGET" == scene ]] && DICT=(-dict="$ROOT/tests/fuzz/scene.dict")
 ASAN_DEFAULT=detect_leaks=1:abort_on_error=1
-# Full stacks for allocations, so the suppressions (dependency leaks) match.
-[[ "$TARGET" == exr ]] && ASAN_DEFAULT+=:fast_unwind_on_malloc=0
+# (The EXR target skips PNG inputs under libFuzzer, so the PNG leak
+# suppressed in lsan.supp, whose match needs fast_unwind_on_malloc=0, a
+# several-fold slowdown, is not reached in a campaign.)
 # Only the reader the file's extension names, not every OIIO plugin in turn.
 [[ "$TARGET" == exr ]] && export OPENIMAGEIO_OPTIONS="${OPENIMAGEIO_OPTIONS:-try_all_readers=0}"
 export ASAN_OPTIONS="${ASAN_OPTIONS:-$ASAN_DEFAULT}"

@@ -60,8 +60,10 @@ typename GridT::Ptr makeGrid(Bytes& b, const V& zero, const std::string& name, i
   for (int i = 0; i < nVoxels && b.n > 0; ++i) {
     const uint8_t kind = b.get<uint8_t>();
     openvdb::Coord c;
-    if (kind & 1) {
-      c = openvdb::Coord(b.get<int32_t>(), b.get<int32_t>(), b.get<int32_t>());  // anywhere
+    // Anywhere for 1 entry in 8: each far-apart coordinate is a new
+    // internal node of 32^3 + 16^3 table entries to write and read.
+    if ((kind & 0xc1) == 0xc1) {
+      c = openvdb::Coord(b.get<int32_t>(), b.get<int32_t>(), b.get<int32_t>());
     } else {
       c = openvdb::Coord(b.get<int8_t>(), b.get<int8_t>(), b.get<int8_t>());
     }
@@ -163,8 +165,11 @@ int structured(const uint8_t* data, size_t size) {
   }
   if (flags & 16) {
     auto e = makeGrid<openvdb::FloatGrid>(b, 0.0f, "heat", nVoxels / 2 + 1);
-    e->setTransform((flags & 64) ? makeTransform(b) : xf);
-    if (!e->transformPtr()) return 0;
+    // A transform of its own (rarely null: one OpenVDB refuses; setTransform
+    // throws on null, which ended the second campaign's first minute).
+    const openvdb::math::Transform::Ptr ex = (flags & 64) ? makeTransform(b) : xf;
+    if (!ex) return 0;
+    e->setTransform(ex);
     grids.push_back(e);
     d.emission.enabled = true;
     d.emission.grid = "heat";

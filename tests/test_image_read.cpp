@@ -23,42 +23,12 @@
 #include "image/image.h"
 #include "test_util.h"
 
-namespace {
-std::atomic<size_t> gLive{0}, gPeak{0};
-void* countedAlloc(size_t n) {
-  void* p = std::malloc(n + 16);
-  if (!p) throw std::bad_alloc();
-  *static_cast<size_t*>(p) = n;
-  const size_t live = gLive += n;
-  size_t peak = gPeak.load();
-  while (live > peak && !gPeak.compare_exchange_weak(peak, live)) {}
-  return static_cast<char*>(p) + 16;
-}
-void countedFree(void* q) {
-  if (!q) return;
-  void* p = static_cast<char*>(q) - 16;
-  gLive -= *static_cast<size_t*>(p);
-  std::free(p);
-}
-}  // namespace
-
-void* operator new(size_t n) { return countedAlloc(n); }
-void* operator new[](size_t n) { return countedAlloc(n); }
-void operator delete(void* p) noexcept { countedFree(p); }
-void operator delete[](void* p) noexcept { countedFree(p); }
-void operator delete(void* p, size_t) noexcept { countedFree(p); }
-void operator delete[](void* p, size_t) noexcept { countedFree(p); }
+#include "alloc_counter.h"
 
 namespace murk {
 namespace {
 
-template <class F>
-size_t peakOf(F&& f) {
-  const size_t base = gLive.load();
-  gPeak = base;
-  f();
-  return gPeak.load() - base;
-}
+using test::peakOf;
 
 std::vector<float> randomValues(size_t n, uint64_t seed) {
   RNG rng(seed);

@@ -112,12 +112,7 @@ std::string writeFloorGrids() {
 }
 
 ImageStats renderStats(const std::string& json, const std::string& dir) {
-  const SceneDesc desc = parseSceneText(json, "test.json", dir);
-  auto scene = buildScene(desc);
-  auto integ = makeIntegrator(*scene);
-  RenderOptions opt;
-  opt.threads = 2;
-  return imageStats(render(*scene, *integ, opt).image);
+  return imageStats(renderJson(json, dir).image);
 }
 
 }  // namespace

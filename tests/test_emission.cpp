@@ -580,18 +580,7 @@ TEST(EmissionRender, EmittingSlabLightsADiffuseFloor) {
          "render": {"integrator": "path", "spp": 2048, "max_depth": 1}})";
   const SceneDesc desc = parseSceneText(json, "test.json", dir);
   auto scene = buildScene(desc);
-  // Quadrature of E at the origin over the slab's support (voxel 0.05, 4 points per voxel edge).
-  auto ctx = scene->media.makeContext();
-  const double h = 0.0125;
-  double E = 0;
-  for (double x = -1.05 + 0.5 * h; x < 1.05; x += h)
-    for (double z = -1.05 + 0.5 * h; z < 1.05; z += h)
-      for (double y = 0.95 + 0.5 * h; y < 1.2; y += h) {
-        const double eps = scene->media.emission(Vec3(x, y, z), *ctx).r;
-        if (eps <= 0) continue;
-        const double r2 = x * x + y * y + z * z;
-        E += eps * (y / std::sqrt(r2)) / r2 * h * h * h;
-      }
+  const double E = slabFloorIrradiance(*scene);
   ASSERT_GT(E, 0.1);
   auto integ = makeIntegrator(*scene);
   RenderOptions opt;

@@ -112,4 +112,23 @@ inline std::string writeBallCloud(const std::string& dir, const char* name, bool
   return name;
 }
 
+// Irradiance at the origin from volume emission (red channel) under a slab
+// of the emission tests (support x, z in [-1.05, 1.05], y in [0.95, 1.2];
+// voxel 0.05, 4 quadrature points per voxel edge): the quadrature of
+// eps(x) cos(theta) / r^2 over the slab.
+inline double slabFloorIrradiance(const Scene& scene) {
+  auto ctx = scene.media.makeContext();
+  const double h = 0.0125;
+  double E = 0;
+  for (double x = -1.05 + 0.5 * h; x < 1.05; x += h)
+    for (double z = -1.05 + 0.5 * h; z < 1.05; z += h)
+      for (double y = 0.95 + 0.5 * h; y < 1.2; y += h) {
+        const double eps = scene.media.emission(Vec3(x, y, z), *ctx).r;
+        if (eps <= 0) continue;
+        const double r2 = x * x + y * y + z * z;
+        E += eps * (y / std::sqrt(r2)) / r2 * h * h * h;
+      }
+  return E;
+}
+
 }  // namespace murk::test

@@ -14,7 +14,7 @@
 // with T_i~ the trilinear interpolation of the lattice values. phi is a
 // deterministic function of x (the lattice point's values depend only on
 // the point: a stream of its own, a fresh media context at the shutter's
-// default time), used identically when sampling and in the MIS pmf, and
+// midpoint), used identically when sampling and in the MIS pmf, and
 // phi >= delta > 0 wherever I_i > 0, so the estimator stays unbiased; only
 // the variance changes. Lattice points are filled lazily, so memory follows
 // the regions paths reach, never the whole bounding box.

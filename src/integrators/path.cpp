@@ -47,14 +47,14 @@ RGB PathIntegrator::directEmission(const Vec3& origin, const F& fPdf, RNG& rng, 
   return f * L * (emissionNeeWeight(pN, dirPdf) / pN);
 }
 
-RGB PathIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, PathSamples& samples,
+RGB PathIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, const double* phi,
+                                 PathSamples& samples,
                                  RNG& rng, ThreadState& ts) const {
   LightSample ls;
   const double uSel = rng.uniform();
   double u1, u2;
   samples.get2D(&u1, &u2);
-  double phi[LightVisibility::kMaxLights];
-  if (!lightSampler_.sample({p, Vec3(0, 0, 0)}, uSel, u1, u2, &ls, visibility_.factors(p, phi))) return RGB(0.0);
+  if (!lightSampler_.sample({p, Vec3(0, 0, 0)}, uSel, u1, u2, &ls, phi)) return RGB(0.0);
   const double f = ph.eval(dot(ls.wi, d));  // cos t between light's travel directions
   if (f <= 0 || ls.Li.isBlack()) return RGB(0.0);
   const RGB Tr = shadowTransmittance(scene_, p, p, ls, rng, ts);
@@ -64,13 +64,13 @@ RGB PathIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFuncti
 }
 
 RGB PathIntegrator::directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng, int material,
+                                  const double* phi,
                                   PathSamples& samples, RNG& rng, ThreadState& ts) const {
   LightSample ls;
   const double uSel = rng.uniform();
   double u1, u2;
   samples.get2D(&u1, &u2);
-  double phi[LightVisibility::kMaxLights];
-  if (!lightSampler_.sample({p, ns}, uSel, u1, u2, &ls, visibility_.factors(p, phi))) return RGB(0.0);
+  if (!lightSampler_.sample({p, ns}, uSel, u1, u2, &ls, phi)) return RGB(0.0);
   const Material& m = scene_.material(material);
   const RGB f = m.eval(wo, ls.wi, ns, ng);
   if (f.isBlack() || ls.Li.isBlack()) return RGB(0.0);
@@ -124,6 +124,10 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
   bool specularBounce = true;  // emitters seen directly or via delta BSDFs take full weight
   double prevPdf = 0;
   LightSampleContext prev;  // the last scattering vertex, as next-event estimation saw it there
+  // Light-selection factors at prev (LightVisibility), computed once for its
+  // NEE and reused by the MIS pmf when the next ray hits a light.
+  double phiBuf[LightVisibility::kMaxLights];
+  const double* prevPhi = nullptr;
   Ray ray = cameraRay;
   ts.stats.add(kStatCameraPaths);
 
@@ -159,7 +163,8 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
         if (++depth > maxDepth_) break;
         if (++nonSpecular == 1) firstInVolume = true;
         const Vec3 p = ray.at(ff.t);
-        out.add(passOf(true), beta * directMedium(p, ray.d, *ff.phase, samples, rng, ts));
+        prevPhi = visibility_.factors(p, phiBuf);
+        out.add(passOf(true), beta * directMedium(p, ray.d, *ff.phase, prevPhi, samples, rng, ts));
         if (emissiveNee) {
           const PhaseFunction& ph = *ff.phase;
           const Vec3 d = ray.d;
@@ -184,11 +189,10 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
 
     if (!hitSurface) {
       if (lights.hasEnvironment()) {
-        double phi[LightVisibility::kMaxLights];
         const double w =
             specularBounce ? 1.0
                            : powerHeuristic(prevPdf, lightSampler_.pmf(prev, lights.environmentIndex(),
-                                                                       visibility_.factors(prev.p, phi)) *
+                                                                       prevPhi) *
                                                          uniformSpherePdf());
         out.add(passOf(false), beta * lights.environmentRadiance() * w);
       }
@@ -197,9 +201,8 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
     if (hit.light >= 0) {  // quad lights are opaque and reflect nothing
       const RGB Le = lights.quadEmission(hit.light, ray.d);
       if (!Le.isBlack()) {
-        double phi[LightVisibility::kMaxLights];
         const double lightPdf = specularBounce ? 0.0
-                                               : lightSampler_.pmf(prev, hit.light, visibility_.factors(prev.p, phi)) *
+                                               : lightSampler_.pmf(prev, hit.light, prevPhi) *
                                                      lights.quadSolidAnglePdf(hit.light, prev.p, hit.p);
         const double w = specularBounce ? 1.0 : powerHeuristic(prevPdf, lightPdf);
         out.add(passOf(false), beta * Le * w);
@@ -212,7 +215,9 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
       const Vec3 wo = -ray.d;
       if (!m.isSpecular()) {
         if (++nonSpecular == 1) firstInVolume = false;
-        out.add(passOf(true), beta * directSurface(hit.p, wo, hit.ns, hit.ng, hit.material, samples, rng, ts));
+        prevPhi = visibility_.factors(hit.p, phiBuf);
+        out.add(passOf(true),
+                beta * directSurface(hit.p, wo, hit.ns, hit.ng, hit.material, prevPhi, samples, rng, ts));
         if (emissiveNee) {
           out.add(passOf(true), beta * directEmission(offsetRayOrigin(hit.p, hit.ng, wo),
                                                       [&](const Vec3& wi, double* pdf) {

@@ -27,9 +27,10 @@ class PathIntegrator final : public Integrator {
   // pick-up on the directional pdfs (media/emission_line_pdf.h).
   template <typename F>
   RGB directEmission(const Vec3& origin, const F& fPdf, RNG& rng, ThreadState& ts) const;
-  RGB directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, PathSamples& samples, RNG& rng,
-                   ThreadState& ts) const;
-  RGB directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng, int material,
+  // phi: the light-selection factors at p (LightVisibility::factors; nullptr: none).
+  RGB directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, const double* phi, PathSamples& samples,
+                   RNG& rng, ThreadState& ts) const;
+  RGB directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng, int material, const double* phi,
                     PathSamples& samples, RNG& rng, ThreadState& ts) const;
 
   const Scene& scene_;

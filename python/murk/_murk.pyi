@@ -144,6 +144,11 @@ def compare_exr(a: _Path, b: _Path) -> Dict[str, Any]:
     them (width, height, rmse, relmse, mae, ssim, mean_a, mean_b,
     nonfinite_a, nonfinite_b), without FLIP. Raises Error on size mismatch."""
 
+def unfinished_output(path: _Path) -> Optional[str]:
+    """Why an existing output would not count as done (missing, truncated,
+    corrupt, a checkpoint), or None when it reads back as a finished image:
+    the test --skip-existing makes."""
+
 def read_exr(path: _Path) -> Tuple[_F32, Optional[_F32], Dict[str, str]]:
     """Read an image as linear float: (rgb (H, W, 3), alpha (H, W) or None,
     metadata: every header attribute as str)."""

@@ -3,9 +3,10 @@ from __future__ import annotations
 
 import os
 import re
+import sys
 from typing import Dict, Iterable, List, Optional, Union
 
-from ._murk import Scene, render
+from ._murk import Scene, render, unfinished_output
 
 _PATTERN = re.compile(r"#+|%(\d*)d")
 
@@ -55,6 +56,21 @@ def scene_for_frame(scene: Scene, frame: int) -> Scene:
     return Scene.from_dict(d, base_dir=scene.base_dir)
 
 
+def keep_existing(out: str) -> bool:
+    """--skip-existing: keep an output that reads back as a finished image.
+
+    A file that exists but is truncated, corrupt or a checkpoint is rendered
+    again, and stderr says so (as the CLI does).
+    """
+    if not os.path.exists(out):
+        return False
+    why = unfinished_output(out)
+    if why is None:
+        return True
+    print(f"murk: {out} exists but is not a complete image ({why}); rendering it again", file=sys.stderr)
+    return False
+
+
 def render_sequence(scene: Union[Scene, str], frames: Iterable[int], output: str, *, threads: int = 0,
                     skip_existing: bool = False, passes: bool = False) -> Dict[int, Optional[str]]:
     """Render ``frames`` to ``output`` (with ``####``); returns frame -> error message or None.
@@ -70,7 +86,7 @@ def render_sequence(scene: Union[Scene, str], frames: Iterable[int], output: str
     status: Dict[int, Optional[str]] = {}
     for f in frames:
         out = substitute_frame(output, f)
-        if skip_existing and os.path.exists(out):
+        if skip_existing and keep_existing(out):
             status[f] = None
             continue
         try:

@@ -23,6 +23,7 @@
 
 #include "core/error.h"
 #include "image/image.h"
+#include "image/image_check.h"
 #include "image/metrics.h"
 #include "integrators/integrator.h"
 #include "media/vdb_medium.h"
@@ -513,6 +514,25 @@ Error metrics of image a against the reference b, as `murk compare --json`
 computes them (without FLIP): dict with width, height, rmse, relmse
 (mean of (a-b)^2 / (b^2 + 0.01)), mae, ssim (luminance), mean_a, mean_b,
 nonfinite_a, nonfinite_b. Raises murk.Error when sizes differ.
+)doc");
+  m.def(
+      "unfinished_output",
+      [](const py::object& path) -> py::object {
+        const std::string p = py::str(path);
+        std::error_code ec;
+        if (!std::filesystem::exists(p, ec)) return py::str("it does not exist");
+        std::string why;
+        if (imageFileComplete(p, &why)) return py::none();
+        return py::str(why);
+      },
+      py::arg("path"), R"doc(
+Why an existing output would not count as done, or None when it does.
+
+None when path reads back as a whole image that is not a progressive
+render's checkpoint (murk:checkpoint); else the reason ("it does not
+exist", a read error for a truncated or corrupt file, "it is a checkpoint
+...") as a short string. This is the test `--skip-existing` makes, in the
+CLI, murk.sequence and murk.cluster.
 )doc");
   m.def("read_exr", &readExr, py::arg("path"), R"doc(
 Read an image (EXR or anything OpenImageIO reads) as linear float.

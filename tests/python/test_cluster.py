@@ -116,3 +116,71 @@ def test_python_sequence_equals_cli_on_smoke_cache(murk_bin, tmp_path):
     for f in (150, 151, 152):
         np.testing.assert_array_equal(murk.read_exr(str(tmp_path / f"c.{f:04d}.exr"))[0],
                                       murk.read_exr(str(tmp_path / f"p.{f:04d}.exr"))[0])
+
+
+def test_skip_existing_on_cluster_rerenders_truncated_frames(cluster, murk_bin, tmp_path, capfd):
+    # --skip-existing through the cluster keeps whole frames and renders a
+    # truncated or garbage one again, as the CLI does (issue 14, item 6).
+    lc, client = cluster
+    scene = make_frames(murk_bin, tmp_path)
+    out = str(tmp_path / "s.####.exr")
+    assert murk.cluster.render_frames(client, str(scene), [1, 2, 3], out) == {1: None, 2: None, 3: None}
+    f1, f2, f3 = (tmp_path / f"s.{f:04d}.exr" for f in (1, 2, 3))
+    whole = f2.read_bytes()
+    pixels = murk.read_exr(str(f2))[0]
+    f2.write_bytes(whole[: len(whole) // 2])
+    f3.write_bytes(b"garbage")
+    stamp = f1.stat().st_mtime_ns
+    assert murk.cluster.render_frames(client, str(scene), [1, 2, 3], out, skip_existing=True) == {1: None, 2: None, 3: None}
+    assert f1.stat().st_mtime_ns == stamp  # kept
+    np.testing.assert_array_equal(murk.read_exr(str(f2))[0], pixels)  # rendered again
+    assert murk.unfinished_output(str(f3)) is None
+    # The Python sequence API makes the same test.
+    f2.write_bytes(b"")
+    status = murk.render_sequence(str(scene), [1, 2], out, skip_existing=True)
+    assert status == {1: None, 2: None}
+    assert f1.stat().st_mtime_ns == stamp and murk.unfinished_output(str(f2)) is None
+    assert "s.0002.exr exists but is not a complete image" in capfd.readouterr().err
+
+
+def test_stats_json_on_cluster(cluster, murk_bin, tmp_path):
+    lc, client = cluster
+    scene = make_frames(murk_bin, tmp_path)
+    env = dict(os.environ, MURK_PYTHON=sys.executable)
+    r = subprocess.run([murk_bin, "render", str(scene), "--frames", "1-2", "-o", str(tmp_path / "c.####.exr"),
+                        "--stats-json", str(tmp_path / "c.####.json"), "--scheduler", lc.scheduler_address, "-q"],
+                       capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr
+    # Per frame: the statistics the plain CLI writes for that frame.
+    r = subprocess.run([murk_bin, "render", str(scene), "--frames", "2", "-o", str(tmp_path / "p.exr"),
+                        "--stats-json", str(tmp_path / "p.json"), "-q"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    a = json.loads((tmp_path / "c.0002.json").read_text())["stats"]
+    b = json.loads((tmp_path / "p.json").read_text())["stats"]
+    assert a.keys() == b.keys()
+    for name in b:
+        if b[name]["deterministic"]:
+            assert a[name] == b[name], name
+    # One frame in tiles: per-pixel work adds up to the single render's, and
+    # the header carries the merged statistics too.
+    one = tmp_path / "one.json"
+    s = json.loads(scene.read_text())
+    s["media"][0]["file"] = "cloud.0003.vdb"
+    one.write_text(json.dumps(s))
+    r = subprocess.run([murk_bin, "render", str(one), "-o", str(tmp_path / "t.exr"), "--scheduler", lc.scheduler_address,
+                        "--tile", "8", "--stats-json", str(tmp_path / "t.json"), "-q"],
+                       capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run([murk_bin, "render", str(one), "-o", str(tmp_path / "p1.exr"), "--stats-json",
+                        str(tmp_path / "p1.json"), "-q"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    t = json.loads((tmp_path / "t.json").read_text())
+    p = json.loads((tmp_path / "p1.json").read_text())["stats"]
+    assert t["tiles"] == 3 * 2  # 20 x 14 pixels in 8-pixel tiles
+    for name in ("samples", "camera_paths", "rays", "flights", "scatter_events", "media_memory_bytes"):
+        assert t["stats"][name]["value"] == p[name]["value"], name
+    for k in ("count", "sum", "min", "max"):
+        assert t["stats"]["march_steps"][k] == p["march_steps"][k]
+    _, _, md = murk.read_exr(str(tmp_path / "t.exr"))
+    assert md["murk:stats:samples"] == str(p["samples"]["value"])
+    assert md["murk:stats:rays"] == str(p["rays"]["value"])

@@ -384,3 +384,17 @@ def test_reference_in_process_matches_cli(murk_bin, tmp_path):
         murk.reference(str(scene), spp=1, cache=str(cache))
     with pytest.raises(murk.Error, match="nope.json"):
         murk.reference(str(tmp_path / "nope.json"), spp=4, cache=str(cache))
+
+
+def test_unfinished_output_says_why(tmp_path):
+    # The test --skip-existing makes (C++ imageFileComplete), from Python.
+    p = tmp_path / "a.exr"
+    assert murk.unfinished_output(str(p)) == "it does not exist"
+    murk.write_exr(str(p), np.ones((4, 5, 3), np.float32))
+    assert murk.unfinished_output(str(p)) is None
+    murk.write_exr(str(p), np.ones((4, 5, 3), np.float32), metadata={"murk:checkpoint": "1"})
+    assert "checkpoint" in murk.unfinished_output(str(p))
+    data = p.read_bytes()
+    p.write_bytes(data[: len(data) // 2])
+    why = murk.unfinished_output(p)
+    assert why is not None and why != "it does not exist"

@@ -20,7 +20,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <string>
+#include <type_traits>
 
 #include <openvdb/openvdb.h>
 
@@ -51,10 +53,24 @@ struct Bytes {
   }
 };
 
+// A voxel value from a fuzzed double. Integer grids get it clamped (NaN to
+// 0): a double outside int's range cast to int is undefined behaviour in the
+// harness, not a finding in murk (UBSan float-cast-overflow stopped a run).
+template <class V>
+V valueOf(double d) {
+  if constexpr (std::is_integral_v<V>) {
+    if (!(d == d)) return V(0);
+    const double lo = double(std::numeric_limits<V>::lowest()), hi = double(std::numeric_limits<V>::max());
+    return d <= lo ? std::numeric_limits<V>::lowest() : d >= hi ? std::numeric_limits<V>::max() : V(d);
+  } else {
+    return V(d);
+  }
+}
+
 template <class GridT, class V>
 typename GridT::Ptr makeGrid(Bytes& b, const V& zero, const std::string& name, int nVoxels) {
   V bg = zero;
-  if (b.get<uint8_t>() < 24) bg = V(b.number());
+  if (b.get<uint8_t>() < 24) bg = valueOf<V>(b.number());
   auto g = GridT::create(bg);
   g->setName(name);
   for (int i = 0; i < nVoxels && b.n > 0; ++i) {
@@ -67,7 +83,7 @@ typename GridT::Ptr makeGrid(Bytes& b, const V& zero, const std::string& name, i
     } else {
       c = openvdb::Coord(b.get<int8_t>(), b.get<int8_t>(), b.get<int8_t>());
     }
-    const V v = V(b.number());
+    const V v = valueOf<V>(b.number());
     if (kind & 2) {
       g->tree().addTile(1 + (kind >> 2) % 3, c, v, true);  // 8^3, 128^3 or 4096^3 voxels
     } else {

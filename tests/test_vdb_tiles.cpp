@@ -187,3 +187,57 @@ TEST(VdbTiles, HugeTileMajorantCostsItsBoundary) {
   }
   EXPECT_NEAR(covered, 4.097, 1e-6);  // the index clip: voxels -1 .. 4096
 }
+
+// A velocity along all three axes: the dilation is ceil(max displacement /
+// 8) cells on every axis (5 here, the line sweep's windows overlapping and
+// leaving gaps between the scattered voxels), still the brute-force filter.
+TEST(VdbTiles, DiagonalMotionDilatesLikeTheBruteForceFilter) {
+  const std::string dir = tempDir();
+  auto g = tiledGrid();
+  auto vel = openvdb::Vec3SGrid::create(openvdb::Vec3s(40.0f, -24.0f, 16.0f));
+  vel->setName("vel");
+  vel->setTransform(g->transform().copy());
+  writeGrids(dir + "/tiles.vdb", {g, vel});
+  MediumDesc d = vdbDesc(dir + "/tiles.vdb");
+  d.velocity.enabled = true;
+  d.velocity.grid = "vel";
+  d.velocity.scale = 1;
+  auto m = loadVdbMedium(d, "s.json", 1.0);
+  Cells ref = bruteCells(*g, 5);
+  expectSameCells(*m, *g, ref, Vec3(40, 24, 16));
+}
+
+// One voxel displaced 4000 voxels over the shutter would widen the majorant
+// to ~10^9 cells (it used to be filled cell by cell: minutes); refused up
+// front, naming the velocity grid and the settings to lower. 400 voxels
+// (101^3 cells) builds, and the majorant reaches the displaced voxel.
+TEST(VdbTiles, HugeDisplacementIsRefusedBeforeTheWork) {
+  const std::string dir = tempDir();
+  initVdb();
+  auto g = openvdb::FloatGrid::create(0.0f);
+  g->setName("density");
+  g->tree().setValue(openvdb::Coord(3, 3, 3), 1.0f);
+  g->setTransform(openvdb::math::Transform::createLinearTransform(1.0));
+  auto vel = openvdb::Vec3SGrid::create(openvdb::Vec3s(4000.0f, 0.0f, 0.0f));
+  vel->setName("vel");
+  vel->setTransform(g->transform().copy());
+  writeGrids(dir + "/fast.vdb", {g, vel});
+  MediumDesc d = vdbDesc(dir + "/fast.vdb");
+  d.velocity.enabled = true;
+  d.velocity.grid = "vel";
+  d.velocity.scale = 1;
+  try {
+    loadVdbMedium(d, "s.json", 1.0);
+    FAIL() << "a 4000-voxel displacement of one voxel was accepted";
+  } catch (const Error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("velocity \"vel\""), std::string::npos) << m;
+    EXPECT_NE(m.find("widens the majorant"), std::string::npos) << m;
+    EXPECT_NE(m.find("lower velocity.scale or the shutter"), std::string::npos) << m;
+  }
+  d.velocity.scale = 0.1;
+  auto m = loadVdbMedium(d, "s.json", 1.0);
+  auto ts = m->makeThreadState();
+  EXPECT_EQ(m->majorantAt(Vec3(3.5 + 390, 3.5, 3.5), ts.get()), 1.0);
+  EXPECT_EQ(m->majorantAt(Vec3(3.5 - 390, 3.5, 3.5), ts.get()), 1.0);
+}

@@ -29,6 +29,9 @@ constexpr double kMaxTemperature = 1e9;
 constexpr double kMaxDisplacementVoxels = 4096;
 // Emitting voxels in one medium's next-event sampler (~20 bytes each).
 constexpr uint64_t kMaxEmissiveVoxels = uint64_t(1) << 28;
+// Majorant cells (8^3 voxels) after widening by the displacement over the
+// shutter, estimated as min(box, active cells x (2 d + 1)^3).
+constexpr double kMaxDilatedMajorantCells = double(uint64_t(1) << 25);
 constexpr double kMaxOpticalDepth = 1e7;
 // Ray-march steps across a medium's bounding box diagonal.
 constexpr double kMaxMarchSteps = 1e6;

@@ -382,16 +382,75 @@ class VdbMedium final : public Medium {
   // Largest value per coarse cell, over the voxels a trilinear sample in
   // the cell can see.
   static openvdb::FloatGrid::Ptr cellMaxima(const openvdb::FloatGrid& g) { return maxOverBoxes(g, cellBox); }
-  // Max filter over +-r cells along each axis in turn (separable).
+  // Max filter over +-r cells along each axis in turn (separable). Tiles
+  // are filled as boxes widened by r (maxOverBoxes); voxels are swept line
+  // by line (dilateVoxelsAlong), so a pass costs the cells it writes, not
+  // (2r + 1) per voxel: a sparse grid under a long shutter was (2r + 1)^3
+  // per voxel (fuzzing: seconds, and minutes under ASan).
   static openvdb::FloatGrid::Ptr dilateMax(const openvdb::FloatGrid::Ptr& g, int r) {
     openvdb::FloatGrid::Ptr cur = g;
-    for (int axis = 0; axis < 3 && r > 0; ++axis)
-      cur = maxOverBoxes(*cur, [&](openvdb::CoordBBox b) {
-        b.min()[axis] -= r;
-        b.max()[axis] += r;
-        return b;
-      });
+    for (int axis = 0; axis < 3 && r > 0; ++axis) {
+      auto out = openvdb::FloatGrid::create(0.0f);
+      std::vector<std::pair<float, openvdb::CoordBBox>> tiles;
+      for (auto it = cur->tree().cbeginValueOn(); it; ++it)
+        if (*it > 0 && it.isTileValue()) {
+          openvdb::CoordBBox b = it.getBoundingBox();
+          b.min()[axis] -= r;
+          b.max()[axis] += r;
+          tiles.emplace_back(*it, b);
+        }
+      std::stable_sort(tiles.begin(), tiles.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+      for (const auto& [v, b] : tiles) out->tree().fill(b, v, true);
+      dilateVoxelsAlong(*cur, axis, r, *out);
+      cur = out;
+    }
     return cur;
+  }
+  // out(c) = max(out(c), max of g's positive active voxels within r of c
+  // along axis): the voxels sorted into lines, each line swept once with a
+  // sliding-window maximum over the union of the windows [p - r, p + r].
+  static void dilateVoxelsAlong(const openvdb::FloatGrid& g, int axis, int r, openvdb::FloatGrid& out) {
+    const int u = (axis + 1) % 3, w = (axis + 2) % 3;
+    struct Entry {
+      int cu, cw, p;
+      float v;
+    };
+    std::vector<Entry> e;
+    for (auto it = g.tree().cbeginValueOn(); it; ++it)
+      if (*it > 0 && it.isVoxelValue()) {
+        const openvdb::Coord c = it.getCoord();
+        e.push_back({c[u], c[w], c[axis], *it});
+      }
+    std::sort(e.begin(), e.end(), [](const Entry& a, const Entry& b) {
+      return a.cu != b.cu ? a.cu < b.cu : a.cw != b.cw ? a.cw < b.cw : a.p < b.p;
+    });
+    auto acc = out.getAccessor();
+    std::vector<size_t> window;  // indices into e with decreasing values (monotonic deque)
+    for (size_t lo = 0; lo < e.size();) {
+      size_t hi = lo;
+      while (hi < e.size() && e[hi].cu == e[lo].cu && e[hi].cw == e[lo].cw) ++hi;
+      // Line [lo, hi): cells x with some p in [x - r, x + r].
+      window.clear();
+      size_t head = 0, next = lo;
+      int64_t x = int64_t(e[lo].p) - r;
+      while (next < hi || head < window.size()) {
+        if (head == window.size() && next < hi) x = std::max(x, int64_t(e[next].p) - r);  // gap: jump
+        while (next < hi && int64_t(e[next].p) - r <= x) {
+          while (window.size() > head && e[window.back()].v <= e[next].v) window.pop_back();
+          window.push_back(next++);
+        }
+        while (head < window.size() && int64_t(e[window[head]].p) + r < x) ++head;
+        if (head == window.size()) continue;
+        openvdb::Coord c;
+        c[axis] = int(x);
+        c[u] = e[lo].cu;
+        c[w] = e[lo].cw;
+        const float v = e[window[head]].v;
+        if (acc.getValue(c) < v) acc.setValue(c, v);
+        ++x;
+      }
+      lo = hi;
+    }
   }
 
   void buildMajorant() {
@@ -426,6 +485,17 @@ class VdbMedium final : public Medium {
            maxDisplacement_, " voxels (max |V| x velocity.scale x max(|open|, |close|)), more than ",
            limits::kMaxDisplacementVoxels, "; lower velocity.scale or the shutter");
     const int dilate = int(std::ceil(maxDisplacement_ / kCell));
+    if (dilate > 0) {  // before the work: the widened majorant's cells
+      double box = 1;
+      for (int a = 0; a < 3; ++a) box *= double(floorDiv(ibox.max()[a]) - floorDiv(ibox.min()[a] - 1) + 1 + 2 * dilate);
+      double active = double(majorant_->activeVoxelCount());
+      if (emissive_) active += double(x_.emission->activeVoxelCount());
+      const double cells = std::min(box, active * std::pow(2.0 * dilate + 1, 3));
+      if (cells > limits::kMaxDilatedMajorantCells)
+        fail(name_, ": velocity \"", x_.velocity->getName(), "\": the displacement over the shutter (", maxDisplacement_,
+             " voxels) widens the majorant to about ", cells, " cells of ", kCell, "^3 voxels, more than ",
+             limits::kMaxDilatedMajorantCells, "; lower velocity.scale or the shutter");
+    }
 
     // Emission bound per cell: max eps component <= max G * scale * max b(T')
     // over the cell's temperature range [0, max T] (T >= 0, background 0).

@@ -262,6 +262,7 @@ def case_fireball(murk, args, blackbody="murk"):
     sc = json.load(open(ROOT / "scenes" / "fireball.json"))
     sc["media"][0]["file"] = str(ROOT / "scenes" / "generated" / "fireball.vdb")
     del sc["media"][0]["velocity"]
+    sc["camera"].pop("shutter", None)  # the static fireball
     sc["camera"]["resolution"] = [160, 120]
     name = "fireball" if blackbody == "murk" else "fireball-cyclesbb"
     kw = {"blackbody": blackbody, "step_rate": args.step_rate}

@@ -129,6 +129,7 @@ def fireball_scene(res):
     sc = json.load(open(ck.ROOT / "scenes" / "fireball.json"))
     sc["media"][0]["file"] = str(ck.ROOT / "scenes" / "generated" / "fireball.vdb")
     del sc["media"][0]["velocity"]
+    sc["camera"].pop("shutter", None)  # the static fireball
     sc["camera"]["resolution"] = list(res)
     return sc
 

@@ -93,3 +93,52 @@ TEST(EmissionMarch, FinalGatherThroughThinSlabMatchesQuadrature) {
   }
   std::printf("final gather under the slab: %.5f expect %.5f (stderr %.5f)\n", s.mean[0], 0.8 / kPi * E, s.stderr_[0]);
 }
+
+// The adaptive step control halves a step when its point's value differs
+// from the previous point's by more than the tolerance: the steps then
+// depend on the values they sample, and the midpoint rule is no longer
+// unbiased for the line integral of eps, whatever the grid's random phase.
+// Emissive media march one fixed grid of random phase, exact in expectation
+// for any eps. Known answer: a slab of 48 voxel layers of 0.025 along y in
+// blocks of 4 equal layers, block values in [0.1, 1] from a fixed
+// pseudo-random sequence, no absorption, seen straight through: the
+// trilinear eps along y is piecewise linear through the layer values, so
+// its integral is 0.025 * 3 * sum_i v_i (times the colour). The adaptive
+// rule read 1.65% low here (stderr 0.02%; 0.1% to 1.6% low for seeds 1-8
+// of the sequence, one 0.4% high), fixed steps +0.04% (the 4 degree view's
+// 1/cos).
+TEST(EmissionMarch, DefaultStepsThroughVaryingLayersMatchLineIntegral) {
+  const std::string dir = tempDir();
+  initVdb();
+  auto g = openvdb::FloatGrid::create(0.0f);
+  constexpr int kLayers = 48, kBlock = 4;
+  double sum = 0;
+  uint32_t state = 6;
+  for (int b = 0; b < kLayers / kBlock; ++b) {
+    state = state * 1664525u + 1013904223u;
+    const float v = float(0.1 + 0.9 * double((state >> 8) & 0xFFFFu) / 65535.0);
+    sum += kBlock * double(v);
+    g->tree().denseFill(openvdb::CoordBBox(openvdb::Coord(0, b * kBlock, 0), openvdb::Coord(39, b * kBlock + kBlock - 1, 39)),
+                        v, true);
+  }
+  auto xf = openvdb::math::Transform::createLinearTransform(0.025);
+  xf->postTranslate(openvdb::Vec3d(-0.4875, 1.0, -0.4875));
+  g->setTransform(xf);
+  g->setName("density");
+  g->setGridClass(openvdb::GRID_FOG_VOLUME);
+  writeGrids(dir + "/layers.vdb", {g});
+  const std::string json =
+      R"({"camera": {"position": [0.013, 0.5, 0.021], "look_at": [0.013, 2, 0.021], "up": [0, 0, -1], )"
+      R"("fov": 4, "resolution": [8, 8]}, )"
+      R"("media": [{"type": "vdb", "file": "layers.vdb", "sigma_a": 0, "sigma_s": 0, )"
+      R"("emission": {"grid": "density", "scale": 3, "color": [1, 0.5, 0.25]}}], )"
+      R"("render": {"integrator": "photon", "spp": 64}})";
+  const ImageStats s = renderStats(json, dir);
+  const RGB color(1, 0.5, 0.25);
+  for (int c = 0; c < 3; ++c) {
+    // cos theta over a 4 degree view: 1/cos within 0.05%.
+    const double expect = 3 * 0.025 * sum * color[c];
+    EXPECT_NEAR(s.mean[c] / expect, 1.0, 0.002 + 4 * s.stderr_[c] / expect) << "channel " << c;
+  }
+  std::printf("through the layers: %.5f expect %.5f (stderr %.5f)\n", s.mean[0], 3 * 0.025 * sum, s.stderr_[0]);
+}

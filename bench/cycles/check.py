@@ -43,6 +43,7 @@ import murk2cycles as mc  # noqa: E402  (imports bpy)
 import openvdb  # noqa: E402  (bpy's own, on sys.path after murk2cycles)
 
 OUT = HERE / "out"
+CACHE_ROOT = ""  # --cache-root (cycles_render)
 
 
 # ---------------------------------------------------------------- grids in code
@@ -127,7 +128,12 @@ def cycles_render(scene_path, out, spp, seed, **kw):
     """Cycles renders are cached (out/cache/, keyed by the scene's text, spp, seed and the build
     options): Cycles does not change between runs, murk does."""
     import hashlib
-    key = hashlib.sha1(json.dumps([open(scene_path).read(), int(spp), int(seed), mc.bpy.app.version_string,
+    # --cache-root: the scene text as a checkout at that path wrote it (its absolute file paths), so
+    # another worktree's cache of the same scenes can be reused.
+    text = open(scene_path).read()
+    if CACHE_ROOT:
+        text = text.replace(str(ROOT), CACHE_ROOT)
+    key = hashlib.sha1(json.dumps([text, int(spp), int(seed), mc.bpy.app.version_string,
                                    sorted((k, str(v)) for k, v in kw.items())]).encode()).hexdigest()[:16]
     cache = OUT / "cache" / f"{key}.exr"
     meta = cache.with_suffix(".json")
@@ -364,7 +370,12 @@ def main():
                     help="CHECK=1,2,3,4: the seeds of one check (default 1,2 for every check)")
     ap.add_argument("--report", action="store_true", help="print the tables of out/check.json")
     ap.add_argument("--write", action="store_true", help="with --report: into docs/checking-against-cycles.md")
+    ap.add_argument("--cache-root", default="",
+                    help="key Cycles' cache by the scene text as written from this checkout path (reuse the "
+                         "out/cache of another worktree, copied here)")
     args = ap.parse_args()
+    global CACHE_ROOT
+    CACHE_ROOT = args.cache_root
     if args.report:
         txt = report(json.load(open(OUT / "check.json")))
         print(txt)

@@ -176,6 +176,8 @@ void PhotonIntegrator::beginPass(int pass, int threads) {
   const double ratio = progressiveRadiusRatio(pass, scene_.settings().progressiveAlpha);
   radiusScale2D_ = std::sqrt(ratio);
   radiusScale3D_ = std::cbrt(ratio);
+  // Emissive media: the marcher's step follows the volume kernel's radius (march).
+  if (scene_.media.emissive()) emissiveScale_ = radiusScale3D_;
   PhotonTraceSettings ts;
   ts.budget = s_.budget;
   ts.volumeDirectInGlobal = !s_.volumeDirectExplicit;
@@ -531,7 +533,14 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
   // ray, with tau_hat the grid's unbiased but random optical depth, whose
   // convexity costs ~ -sigma_t^2 Var(tau_hat) / 2: with steps grown to 32
   // voxels an emitting slab of optical depth 1 read 2.3% low.
-  const double h0 = emissive ? (gatherRay ? s_.emissiveMaxStep : std::min(s_.step, s_.emissiveMaxStep))
+  // And they are not adaptive: the step control halves on the values it
+  // sees, which makes the midpoint rule biased for the line integral of eps
+  // (1.65% low through the layers of tests/test_emission_march.cpp), while
+  // one fixed grid of random phase is unbiased for it, whatever eps. The
+  // step shrinks with the progressive passes as the kernel radius does
+  // (emissiveScale_), so its second-order bias vanishes with them.
+  const double hE = s_.emissiveMaxStep * emissiveScale_;
+  const double h0 = emissive ? (gatherRay ? hE : std::min(s_.step * emissiveScale_, hE))
                              : gatherRay ? s_.maxStep : s_.step;
   bool first = true;
   double h = h0;
@@ -604,7 +613,7 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
         if (s_.radianceRule)
           mp.key = (Lrule + T * marchRuleStep(mp.S, mp.sigmaS, mp.proxy, mp.sigmaA + mp.sigmaS, hs, explicitDirect)).luminance();
         // A jittered piece's point is fixed (tm, weight hw): never halved.
-        if (!s_.adaptive || hw > 0 || rule.accept(mp.key, hs)) break;
+        if (!s_.adaptive || emissive || hw > 0 || rule.accept(mp.key, hs)) break;
         // Halve until the change from the previous point is within tolerance.
         ts.stats.add(kMarchHalvings);
         hs = rule.halve(hs);
@@ -615,8 +624,7 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
       RGB S = mp.S;
       const PhaseFunction* ph = mp.ph;
       const double key = mp.key, proxy = mp.proxy;
-      if (s_.adaptive) h = rule.next(key, hs, halved, h);
-      if (emissive) h = std::min(h, s_.emissiveMaxStep);
+      if (s_.adaptive && !emissive) h = rule.next(key, hs, halved, h);
       if (s_.radianceRule) Lrule += T * marchRuleStep(S, sigmaS, proxy, sigmaA + sigmaS, hs, explicitDirect);
       // Exact integral of a constant source over the step: S (1 - e^{-sigma_t h}) / sigma_t.
       const RGB sigmaT = sigmaA + sigmaS;

@@ -31,7 +31,8 @@ struct PhotonSettings {
   bool radianceRule = false;  // render.march.rule = "radiance" (integrators/march_rule.h)
   double step = 0, minStep = 0, maxStep = 0, tolerance = 0.05;
   // Emissive media: no step longer than this (the default step, 4 voxels),
-  // on camera and gather rays alike (photon.cpp, march).
+  // on camera and gather rays alike, and a fixed (not adaptive) step grid
+  // there, shrinking with the progressive passes (photon.cpp, march).
   double emissiveMaxStep = 0;
   int shadowRays = 0;  // explicit single scattering: shadow rays per camera ray, 0 = one per step
   bool volumeDirectExplicit = true;
@@ -143,6 +144,9 @@ class PhotonIntegrator final : public Integrator {
   int pass_ = 0;
   std::array<PhotonMap, kNumMaps> pilot_;
   double radiusScale2D_ = 1, radiusScale3D_ = 1;
+  // Emissive media: the marcher's steps of this pass over the first pass's
+  // (radiusScale3D_: h_i / r_i constant, as the view cache's spacing).
+  double emissiveScale_ = 1;
 };
 
 }  // namespace murk

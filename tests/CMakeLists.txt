@@ -6,7 +6,7 @@ include(GoogleTest)
 # over ~1 s on 2 busy cores (renders, photon-map brute-force checks).
 set(MURK_SLOW_TESTS "Adaptive.EdgePixels*:Progressive.Furnace*:Progressive.SmallCloud*:Determinism.*:Furnace.*:IrradianceCache.*:Passes.*:PhotonCaustics.*"
   ":PhotonMap.*BruteForce:PhotonMap.HugeExtent*:PhotonMediaPass.*:PhotonIntegrator.*:RadianceCache.*"
-  ":RayMarcher.*:Scenes/Stability.*:SingleLightImages.*:ViewCache.*:MultiLightImages.*:LightVisibility.TwoLight*:Slab.*:StabilityTrend.*:Surfaces.*"
+  ":RayMarcher.*:Scenes/Stability.*:SingleLightImages.*:ViewCache.*:MultiLightImages.*:LightVisibility.TwoLight*:Slab.*:StabilityTrend.*:Scenes/PhotonConsistency.*:Surfaces.*"
   ":MotionBlur.*:MotionBlurPhoton.*:EmissionBalance.*:EmissionPhotons.Slab*:EmissionRender.HeterogeneousGrid*"
   ":EmissionRender.EmittingAbsorbingSlab*:Progressive.Deterministic*:Progressive.TimeLimit*")
 string(REPLACE ";" "" MURK_SLOW_TESTS "${MURK_SLOW_TESTS}")

@@ -13,10 +13,16 @@ namespace murk {
 static const StatCounter kScatterEvents("scatter_events", StatKind::Sum, "events", "real collisions in media (path tracer)");
 
 PathIntegrator::PathIntegrator(const Scene& scene)
-    : scene_(scene), maxDepth_(scene.maxDepth()), lightSampler_(*scene.lights), visibility_(scene) {}
+    : scene_(scene),
+      maxDepth_(scene.maxDepth()),
+      emissionDistanceMis_(scene.settings().emissionDistance == "mis" && scene.anyMediumScatters()),
+      lightSampler_(*scene.lights),
+      visibility_(scene) {}
 
 std::map<std::string, std::string> PathIntegrator::effectiveSettings() const {
-  return {{"integrator", "path"}, {"max_depth", std::to_string(maxDepth_)}};
+  std::map<std::string, std::string> m{{"integrator", "path"}, {"max_depth", std::to_string(maxDepth_)}};
+  if (scene_.media.emissive()) m["emission_distance"] = scene_.settings().emissionDistance;
+  return m;
 }
 
 template <typename F>
@@ -45,6 +51,28 @@ RGB PathIntegrator::directEmission(const Vec3& origin, const F& fPdf, RNG& rng, 
   const RGB L = media.emissionAlong(ray, tMax, rng, *ts.media);
   if (L.isBlack()) return RGB(0.0);
   return f * L * (emissionNeeWeight(pN, dirPdf) / pN);
+}
+
+RGB PathIntegrator::equiangularEmission(const Ray& r, const EmissionDistance& ed, RNG& rng,
+                                        ThreadState& ts) const {
+  const MediaSystem& media = scene_.media;
+  const double t = ed.sample(rng.uniform());
+  const double pdf = ed.pdf(t);
+  if (!(pdf > 0)) return RGB(0.0);
+  const Vec3 p = r.at(t);
+  RGB sigmaA, sigmaS;
+  media.coefficients(p, *ts.media, &sigmaA, &sigmaS);
+  if (sigmaS.isBlack()) return RGB(0.0);
+  const double w = ed.weightEquiangular(t);
+  if (!(w > 0)) return RGB(0.0);
+  const PhaseFunction& ph = media.phaseAt(p, *ts.media);
+  const RGB G = directEmission(p, [&](const Vec3& wi, double* phPdf) {
+    *phPdf = ph.eval(dot(r.d, wi));
+    return RGB(*phPdf);
+  }, rng, ts);
+  if (G.isBlack()) return RGB(0.0);
+  const RGB T = media.transmittance(r, t, rng, *ts.media);
+  return T * sigmaS * G * (w / pdf);
 }
 
 RGB PathIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, const double* phi,
@@ -147,6 +175,18 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
       // along the whole line; the pick-up along the flight then stays off.
       const bool lineEmission = media.emissive() && specularBounce;
       if (lineEmission) out.add(passOf(false), beta * media.emissionAlong(ray, tMax, rng, *ts.media));
+      // Format 1.1: in-scattered emission by a second distance technique
+      // towards the emission, MIS against the free flight's vertex below
+      // (integrators/emission_distance.h); only where that vertex could
+      // still take NEE (depth < max_depth).
+      EmissionDistance ed;
+      const bool edActive = emissiveNee && emissionDistanceMis_ && depth < maxDepth_ &&
+                            ed.begin(media, ray, tMax, rng, *ts.media);
+      if (edActive) {
+        const int pass = nonSpecular == 0 ? kPassVolumeDirect
+                                          : (firstInVolume ? kPassVolumeIndirect : kPassSurfaceIndirect);
+        out.add(pass, beta * equiangularEmission(ray, ed, rng, ts));
+      }
       const FreeFlight ff = media.sampleFreeFlight(ray, tMax, rng, *ts.media, hero,
                                                    media.emissive() && !lineEmission ? &spectral.rMedium : nullptr,
                                                    emissiveNee && !specularBounce ? prevPdf : 0.0,
@@ -168,7 +208,8 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
         if (emissiveNee) {
           const PhaseFunction& ph = *ff.phase;
           const Vec3 d = ray.d;
-          out.add(passOf(true), beta * directEmission(p, [&](const Vec3& wi, double* pdf) {
+          const double wFF = edActive ? ed.weightFreeFlight(ff.t) : 1.0;
+          out.add(passOf(true), beta * wFF * directEmission(p, [&](const Vec3& wi, double* pdf) {
             *pdf = ph.eval(dot(d, wi));
             return RGB(*pdf);
           }, rng, ts));

@@ -5,6 +5,7 @@
 // (LightSampler), Russian roulette on the throughput.
 #pragma once
 
+#include "integrators/emission_distance.h"
 #include "integrators/integrator.h"
 #include "integrators/light_visibility.h"
 #include "lights/light_sampler.h"
@@ -27,6 +28,11 @@ class PathIntegrator final : public Integrator {
   // pick-up on the directional pdfs (media/emission_line_pdf.h).
   template <typename F>
   RGB directEmission(const Vec3& origin, const F& fPdf, RNG& rng, ThreadState& ts) const;
+  // Format 1.1: the equiangular estimator of the in-scattered emission on
+  // one ray segment (integrators/emission_distance.h): t from ed, the
+  // emission NEE at r(t) times T(0, t) by ratio tracking, sigma_s(t) and the
+  // MIS weight, over p_eq(t). Multiply by the throughput at r.o.
+  RGB equiangularEmission(const Ray& r, const EmissionDistance& ed, RNG& rng, ThreadState& ts) const;
   // phi: the light-selection factors at p (LightVisibility::factors; nullptr: none).
   RGB directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, const double* phi, PathSamples& samples,
                    RNG& rng, ThreadState& ts) const;
@@ -35,6 +41,7 @@ class PathIntegrator final : public Integrator {
 
   const Scene& scene_;
   int maxDepth_;
+  bool emissionDistanceMis_;  // render.emission_distance == "mis" and some medium scatters
   LightSampler lightSampler_;
   LightVisibility visibility_;  // occlusion-aware selection factors (inactive: phi = 1)
 };

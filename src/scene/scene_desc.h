@@ -114,6 +114,9 @@ struct RenderDesc {
   std::optional<double> marchStep, marchMinStep, marchMaxStep, marchTolerance;
   std::optional<int> marchShadowRays;  // extension: render.march.shadow_rays
   std::string volumeDirect = "explicit";  // "explicit" | "photons"
+  // Extension: render.emission_distance (path): "mis" adds equiangular
+  // distances towards emissive media (integrators/emission_distance.h).
+  std::string emissionDistance = "mis";  // "mis" | "free_flight"
   // Extension: render.adaptive. Pixels whose mean is still uncertain get
   // more samples, in doubling rounds from spp up to adaptiveMaxSpp.
   bool adaptive = false;

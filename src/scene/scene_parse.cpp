@@ -840,6 +840,7 @@ RenderDesc parseRender(const Value& v) {
               " and max_step " + fmtNumber(*r.marchMaxStep));
   }
   if (auto x = o.optional("volume_direct")) r.volumeDirect = x->oneOf({"explicit", "photons"});
+  if (auto x = o.optional("emission_distance")) r.emissionDistance = x->oneOf({"mis", "free_flight"});
   if (auto x = o.optional("progressive")) {
     Object pr = x->object();
     if (auto n = pr.optional("passes")) r.progressivePasses = n->intIn(1);

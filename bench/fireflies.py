@@ -91,11 +91,12 @@ def main(argv=None):
     mask = (ref_alpha > 0.3) & (ref_em < 0.05 * ref) & (ref > 0)
     n_mask = int(mask.sum())
 
-    xs, pass_vals = [], {k: [] for k in PASSES}
+    xs, pass_vals, whole = [], {k: [] for k in PASSES}, []
     t0 = cpu_user()
     for i in range(a.renders):
         b, _, parts = render(murk, scene, a.seed0 + i, a.spp, a.threads)
         xs.append(b[mask])
+        whole.append(b.mean())
         for k in PASSES:
             pass_vals[k].append(parts[k][mask] if k in parts else np.zeros(n_mask))
     cpu = cpu_user() - t0
@@ -118,6 +119,8 @@ def main(argv=None):
         "mask_mean": float(x.mean()),
         "mask_mean_se": float(img_means.std(ddof=1) / np.sqrt(a.renders)),
         "ref_mask_mean": float(ref[mask].mean()),
+        "image_mean": float(np.mean(whole)),
+        "image_mean_se": float(np.std(whole, ddof=1) / np.sqrt(a.renders)),
         "cpu_user_s": cpu,
         "cpu_us_per_sample": 1e6 * cpu / (a.renders * a.spp * a.res[0] * a.res[1]),
         "m2_share_by_pass": {k: float((P[k] * x).sum() / m2) for k in PASSES},
@@ -136,6 +139,7 @@ def main(argv=None):
           f"{100 * res['outlier_m2_share']:.1f}% of the second moment, largest {res['max_ratio']:.1f}x")
     print(f"  per-pixel variance x spp: mean {res['var_x_spp_mean']:.5f}, median {res['var_x_spp_median']:.2e}")
     print(f"  mask mean {res['mask_mean']:.5f} +- {res['mask_mean_se']:.5f} (reference {res['ref_mask_mean']:.5f})")
+    print(f"  image mean {res['image_mean']:.5f} +- {res['image_mean_se']:.5f}")
     print(f"  user CPU {cpu:.2f} s, {res['cpu_us_per_sample']:.1f} us per sample; "
           f"variance x CPU per sample {res['var_x_spp_x_cpu']:.5f}")
     print("  second moment by pass (all / outliers): " + ", ".join(

@@ -46,7 +46,7 @@ struct EquiangularSampler {
 // The deterministic stand-in for the free-flight density (MIS weights only).
 class FlightDensityProxy {
  public:
-  static constexpr int kStations = 32;
+  static constexpr int kStations = 16;
   void build(const MediaSystem& media, const Ray& r, double a, double b, MediaContext& ctx);
   double density(double t) const;  // sigma_t~(t) exp(-tau~(t)), 0 outside [a, b]
 

@@ -118,7 +118,7 @@ constexpr double kSlabZ = 0.6, kSigmaS = 0.8, kSigmaA = 0.2, kEmitScale = 40;
 // A thin homogeneous slab |z| < kSlabZ (isotropic, albedo 0.8) holding the
 // emitting (non-extinguishing) ball; a camera on the z axis with a tiny
 // field of view, so every pixel sees nearly the same ray; single scattering.
-std::string slabScene(int res, int spp, int seed, const char* distance) {
+std::string slabScene(int res, int spp, int seed, const char* distance, double guiding = 0) {
   char buf[2048];
   std::snprintf(buf, sizeof buf, R"({"camera": {"position": [0, 0, 3], "look_at": [0, 0, 0], "fov": 0.2,
                        "resolution": [%d, %d]},
@@ -126,8 +126,8 @@ std::string slabScene(int res, int spp, int seed, const char* distance) {
                 {"type": "vdb", "file": "ball.vdb", "sigma_a": 0, "sigma_s": 0,
                  "emission": {"grid": "density", "scale": %g}}],
       "render": {"integrator": "path", "spp": %d, "seed": %d, "max_depth": 1,
-                 "emission_distance": "%s"}})",
-                res, res, -kSlabZ, kSlabZ, kSigmaA, kSigmaS, kEmitScale, spp, seed, distance);
+                 "emission_distance": "%s", "emission_guiding": %g}})",
+                res, res, -kSlabZ, kSlabZ, kSigmaA, kSigmaS, kEmitScale, spp, seed, distance, guiding);
   return buf;
 }
 
@@ -191,9 +191,12 @@ TEST(EmissionDistanceWeights, ProxyExactInHomogeneousMedium) {
   EXPECT_EQ(ed.weightEquiangular(b + 0.1), 0.0) << "outside the segment only free flights count";
 }
 
-// Unbiasedness: with and without the equiangular technique, the image mean
-// equals the quadrature within 4 standard errors (of the pixel spread) plus
-// 0.5% (the quadrature and the pixel footprint).
+// Unbiasedness: with and without the equiangular technique, and with the
+// continuation guided towards the emission (render.emission_guiding: the
+// vertex's NEE and the pick-up along the continuation then compare the
+// mixture pdf), the image mean equals the quadrature within 4 standard
+// errors (of the pixel spread) plus 0.5% (the quadrature and the pixel
+// footprint).
 TEST(EmissionDistanceRender, SingleScatterMatchesQuadrature) {
   for (const Vec3& centre : {Vec3(0.3, 0, 0.1), Vec3(0.13, 0, 0.2)}) {
     const std::string dir = tempDir();
@@ -201,12 +204,17 @@ TEST(EmissionDistanceRender, SingleScatterMatchesQuadrature) {
     auto scene = buildScene(parseSceneText(slabScene(16, 1, 0, "mis"), "test.json", dir));
     const double Lq = singleScatterQuadrature(*scene, centre);
     ASSERT_GT(Lq, 0.005);
-    for (const char* mode : {"free_flight", "mis"}) {
-      const RenderResult r = renderJson(slabScene(16, 256, 7, mode), dir);
+    for (const char* mode : {"free_flight", "mis", "mis+guiding"}) {
+      const bool guided = std::string(mode) == "mis+guiding";
+      const RenderResult r = renderJson(slabScene(16, 256, 7, guided ? "mis" : mode, guided ? 0.5 : 0), dir);
       const ImageStats s = imageStats(r.image);
       std::printf("ball at x %.2f, %s: mean %.6f stderr %.6f, quadrature %.6f\n", centre.x, mode, s.mean[0],
                   s.stderr_[0], Lq);
       EXPECT_NEAR(s.mean[0], Lq, 4 * s.stderr_[0] + 0.005 * Lq) << mode << " ball at x " << centre.x;
+      if (guided) {
+        EXPECT_EQ(r.settings.at("emission_guiding"), "0.5");
+        continue;
+      }
       EXPECT_LT(s.stderr_[0], 0.01 * Lq) << "the test must resolve 4% errors";
       EXPECT_EQ(r.settings.at("emission_distance"), mode);
     }
@@ -269,4 +277,49 @@ TEST(EmissionDistanceRender, HeavyTailReduced) {
   EXPECT_GT(t[0].shareAbove8, 0.15) << "the scene must have a heavy tail without the new technique";
   EXPECT_LT(t[1].shareAbove8, 0.4 * t[0].shareAbove8);
   EXPECT_LT(t[1].maxRatio, t[0].maxRatio);
+}
+
+namespace {
+
+// A diffuse floor (y = 0) under a small ball (radius 0.1 at height 0.3)
+// that emits and scatters strongly (albedo 0.9); the camera sees one floor
+// point beside the ball through a tiny field of view. The floor's light
+// scattered by the ball reaches that point only through BSDF-sampled
+// directions that hit the ball (a small solid angle) unless the
+// continuation is guided towards the emission.
+std::string floorScene(int res, int spp, int seed, double guiding) {
+  char buf[2048];
+  std::snprintf(buf, sizeof buf, R"({"camera": {"position": [0.4, 1.5, 1.5], "look_at": [0.4, 0, 0], "fov": 0.2,
+                       "resolution": [%d, %d]},
+      "materials": {"floor": {"type": "diffuse", "albedo": 0.8}},
+      "shapes": [{"type": "quad", "corner": [-3, 0, 3], "u": [6, 0, 0], "v": [0, 0, -6], "material": "floor"}],
+      "media": [{"type": "vdb", "file": "ball.vdb", "sigma_a": 1, "sigma_s": 9,
+                 "emission": {"grid": "density", "scale": 20}}],
+      "render": {"integrator": "path", "spp": %d, "seed": %d, "max_depth": 16, "emission_guiding": %g}})",
+                res, res, spp, seed, guiding);
+  return buf;
+}
+
+}  // namespace
+
+// Guiding: the floor point's per-sample variance and the share of its
+// second moment in the samples above 8x the mean fall by a clear factor,
+// and its mean stays within 4 standard errors (of the difference).
+TEST(EmissionDistanceRender, GuidingReducesFloorVariance) {
+  const std::string dir = tempDir();
+  writeEmitterBall(dir + "/ball.vdb", Vec3(0, 0.3, 0));
+  Tail t[2];
+  for (int k = 0; k < 2; ++k) {
+    const double g = k == 0 ? 0.0 : 0.25;
+    const RenderResult r = renderJson(floorScene(128, 1, 13, g), dir);
+    t[k] = tailOf(r.image);
+    std::printf("guiding %.2f: mean %.5f, variance per sample %.3g, second moment above 8x mean %.3f, largest %.1fx\n",
+                g, t[k].mean, t[k].varPerSample, t[k].shareAbove8, t[k].maxRatio);
+  }
+  const double n = 128.0 * 128.0;
+  EXPECT_NEAR(t[0].mean, t[1].mean, 4 * std::sqrt((t[0].varPerSample + t[1].varPerSample) / n));
+  // Measured: variance 0.0319 -> 0.00479 (6.7x), share of the second
+  // moment above 8x the mean 0.96 -> 0.42.
+  EXPECT_GT(t[0].varPerSample, 3 * t[1].varPerSample);
+  EXPECT_LT(t[1].shareAbove8, 0.7 * t[0].shareAbove8);
 }

@@ -2,6 +2,8 @@
 
 #include "integrators/shadow.h"
 
+#include <cstdio>
+
 #include "core/error.h"
 #include "core/sampling.h"
 #include "materials/bsdf.h"
@@ -16,17 +18,24 @@ PathIntegrator::PathIntegrator(const Scene& scene)
     : scene_(scene),
       maxDepth_(scene.maxDepth()),
       emissionDistanceMis_(scene.settings().emissionDistance == "mis" && scene.anyMediumScatters()),
+      guide_(scene.media.emissive() ? scene.settings().emissionGuiding : 0.0),
       lightSampler_(*scene.lights),
       visibility_(scene) {}
 
 std::map<std::string, std::string> PathIntegrator::effectiveSettings() const {
   std::map<std::string, std::string> m{{"integrator", "path"}, {"max_depth", std::to_string(maxDepth_)}};
-  if (scene_.media.emissive()) m["emission_distance"] = scene_.settings().emissionDistance;
+  if (scene_.media.emissive()) {
+    m["emission_distance"] = scene_.settings().emissionDistance;
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%g", guide_);
+    m["emission_guiding"] = buf;
+  }
   return m;
 }
 
 template <typename F>
-RGB PathIntegrator::directEmission(const Vec3& origin, const F& fPdf, RNG& rng, ThreadState& ts) const {
+RGB PathIntegrator::directEmission(const Vec3& origin, const F& fPdf, double alpha, RNG& rng,
+                                   ThreadState& ts) const {
   const MediaSystem& media = scene_.media;
   Vec3 x;
   double pdfV = 0;
@@ -44,6 +53,7 @@ RGB PathIntegrator::directEmission(const Vec3& origin, const F& fPdf, RNG& rng, 
   // is the emission along the whole line up to the first surface.
   const double pN = media.emissionLinePdf(origin, wi, *ts.media);
   if (!(pN > 0)) return RGB(0.0);
+  if (alpha > 0) dirPdf = (1 - alpha) * dirPdf + alpha * pN;  // the continuation's mixture pdf
   const Ray ray{origin, wi};
   ts.stats.add(kStatRays);
   SurfaceHit hit;
@@ -53,7 +63,18 @@ RGB PathIntegrator::directEmission(const Vec3& origin, const F& fPdf, RNG& rng, 
   return f * L * (emissionNeeWeight(pN, dirPdf) / pN);
 }
 
-RGB PathIntegrator::equiangularEmission(const Ray& r, const EmissionDistance& ed, RNG& rng,
+bool PathIntegrator::sampleEmissionDirection(const Vec3& o, Vec3* wi, RNG& rng) const {
+  Vec3 x;
+  double pdfV = 0;
+  const double uSel = rng.uniform(), u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform();
+  if (!scene_.media.sampleEmission(uSel, u0, u1, u2, u3, &x, &pdfV)) return false;
+  const double s2 = length2(x - o);
+  if (!(s2 > 0)) return false;
+  *wi = (x - o) / std::sqrt(s2);
+  return true;
+}
+
+RGB PathIntegrator::equiangularEmission(const Ray& r, const EmissionDistance& ed, double alpha, RNG& rng,
                                         ThreadState& ts) const {
   const MediaSystem& media = scene_.media;
   const double t = ed.sample(rng.uniform());
@@ -69,7 +90,7 @@ RGB PathIntegrator::equiangularEmission(const Ray& r, const EmissionDistance& ed
   const RGB G = directEmission(p, [&](const Vec3& wi, double* phPdf) {
     *phPdf = ph.eval(dot(r.d, wi));
     return RGB(*phPdf);
-  }, rng, ts);
+  }, alpha, rng, ts);
   if (G.isBlack()) return RGB(0.0);
   const RGB T = media.transmittance(r, t, rng, *ts.media);
   return T * sigmaS * G * (w / pdf);
@@ -151,6 +172,10 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
   int depth = 0;
   bool specularBounce = true;  // emitters seen directly or via delta BSDFs take full weight
   double prevPdf = 0;
+  // The continuation's pdf that MIS against NEE towards emission compares:
+  // prevPdf, or with guiding the mixture's (the lights' MIS keeps prevPdf,
+  // the unmixed pdf: any weights that sum to 1 per direction are unbiased).
+  double prevPdfEm = 0;
   LightSampleContext prev;  // the last scattering vertex, as next-event estimation saw it there
   // Light-selection factors at prev (LightVisibility), computed once for its
   // NEE and reused by the MIS pmf when the next ray hits a light.
@@ -185,11 +210,11 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
       if (edActive) {
         const int pass = nonSpecular == 0 ? kPassVolumeDirect
                                           : (firstInVolume ? kPassVolumeIndirect : kPassSurfaceIndirect);
-        out.add(pass, beta * equiangularEmission(ray, ed, rng, ts));
+        out.add(pass, beta * equiangularEmission(ray, ed, guideAt(depth + 1), rng, ts));
       }
       const FreeFlight ff = media.sampleFreeFlight(ray, tMax, rng, *ts.media, hero,
                                                    media.emissive() && !lineEmission ? &spectral.rMedium : nullptr,
-                                                   emissiveNee && !specularBounce ? prevPdf : 0.0,
+                                                   emissiveNee && !specularBounce ? prevPdfEm : 0.0,
                                                    /*albedoWeighted=*/true);
       // Format 1.1: volume emission picked up along the flight.
       if (!ff.Le.isBlack()) out.add(passOf(false), beta * ff.Le);
@@ -212,15 +237,26 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
           out.add(passOf(true), beta * wFF * directEmission(p, [&](const Vec3& wi, double* pdf) {
             *pdf = ph.eval(dot(d, wi));
             return RGB(*pdf);
-          }, rng, ts));
+          }, guideAt(depth), rng, ts));
         }
         double pdf = 0;
         double u1, u2;
         samples.get2D(&u1, &u2);
-        const Vec3 wi = ff.phase->sample(ray.d, u1, u2, &pdf);
+        Vec3 wi = ff.phase->sample(ray.d, u1, u2, &pdf);
         // Exact sampling: phase / pdf == 1, beta unchanged.
+        double pdfEm = pdf;
+        if (const double alpha = guideAt(depth); alpha > 0) {
+          // Format 1.1: a one-sample mixture with directions towards the
+          // emission; f / p = phase / ((1 - alpha) phase + alpha P_N).
+          if (rng.uniform() < alpha && !sampleEmissionDirection(p, &wi, rng)) break;
+          pdf = ff.phase->eval(dot(ray.d, wi));
+          pdfEm = (1 - alpha) * pdf + alpha * media.emissionLinePdf(p, wi, *ts.media);
+          if (!(pdf > 0) || !(pdfEm > 0)) break;
+          beta *= pdf / pdfEm;
+        }
         specularBounce = false;
         prevPdf = pdf;
+        prevPdfEm = pdfEm;
         prev = {p, Vec3(0, 0, 0)};
         ray = Ray{p, wi};
         if (!russianRoulette(depth, beta, etaScale, rng)) break;
@@ -264,7 +300,7 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
                                                       [&](const Vec3& wi, double* pdf) {
             *pdf = m.pdf(wo, wi, hit.ns, hit.ng);
             return m.eval(wo, wi, hit.ns, hit.ng);
-          }, rng, ts));
+          }, guideAt(depth), rng, ts));
         }
       } else if (nonSpecular > 0) {
         specularSinceFirst = true;
@@ -273,11 +309,33 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
       const double uc = rng.uniform();
       double u1, u2;
       samples.get2D(&u1, &u2);
-      if (!m.sample(wo, hit.ns, hit.ng, uc, u1, u2, TransportMode::Radiance, &bs)) break;
+      const double alpha = m.isSpecular() ? 0.0 : guideAt(depth);
+      if (alpha > 0) {
+        // Format 1.1: a one-sample mixture of BSDF sampling and directions
+        // towards the emission (from the origin NEE uses; a diffuse
+        // material reflects only to wo's side, where the ray starts there too).
+        const Vec3 o = offsetRayOrigin(hit.p, hit.ng, wo);
+        if (rng.uniform() < alpha) {
+          if (!sampleEmissionDirection(o, &bs.wi, rng)) break;
+        } else if (!m.sample(wo, hit.ns, hit.ng, uc, u1, u2, TransportMode::Radiance, &bs)) {
+          break;
+        }
+        const RGB f = m.eval(wo, bs.wi, hit.ns, hit.ng);
+        bs.pdf = m.pdf(wo, bs.wi, hit.ns, hit.ng);
+        const double pdfMix = (1 - alpha) * bs.pdf + alpha * media.emissionLinePdf(o, bs.wi, *ts.media);
+        if (f.isBlack() || !(bs.pdf > 0) || !(pdfMix > 0)) break;
+        bs.weight = f * (1.0 / pdfMix);
+        bs.specular = false;
+        bs.etaSq = 1;
+        prevPdfEm = pdfMix;
+      } else if (!m.sample(wo, hit.ns, hit.ng, uc, u1, u2, TransportMode::Radiance, &bs)) {
+        break;
+      }
       beta *= bs.weight;
       etaScale *= bs.etaSq;
       specularBounce = bs.specular;
       prevPdf = bs.pdf;
+      if (!(alpha > 0)) prevPdfEm = bs.pdf;
       prev = {hit.p, hit.ns};
       ray = Ray{offsetRayOrigin(hit.p, hit.ng, bs.wi), bs.wi};
     }

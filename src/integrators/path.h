@@ -26,13 +26,15 @@ class PathIntegrator final : public Integrator {
   // its sampling pdf. A direction from the emissive-voxel sampler, the
   // emission along its whole line; power heuristic against the free-flight
   // pick-up on the directional pdfs (media/emission_line_pdf.h).
+  // alpha: the vertex's guiding probability (guideAt), which mixes the
+  // directional pdf that NEE's MIS weight compares.
   template <typename F>
-  RGB directEmission(const Vec3& origin, const F& fPdf, RNG& rng, ThreadState& ts) const;
+  RGB directEmission(const Vec3& origin, const F& fPdf, double alpha, RNG& rng, ThreadState& ts) const;
   // Format 1.1: the equiangular estimator of the in-scattered emission on
   // one ray segment (integrators/emission_distance.h): t from ed, the
   // emission NEE at r(t) times T(0, t) by ratio tracking, sigma_s(t) and the
   // MIS weight, over p_eq(t). Multiply by the throughput at r.o.
-  RGB equiangularEmission(const Ray& r, const EmissionDistance& ed, RNG& rng, ThreadState& ts) const;
+  RGB equiangularEmission(const Ray& r, const EmissionDistance& ed, double alpha, RNG& rng, ThreadState& ts) const;
   // phi: the light-selection factors at p (LightVisibility::factors; nullptr: none).
   RGB directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, const double* phi, PathSamples& samples,
                    RNG& rng, ThreadState& ts) const;
@@ -42,6 +44,21 @@ class PathIntegrator final : public Integrator {
   const Scene& scene_;
   int maxDepth_;
   bool emissionDistanceMis_;  // render.emission_distance == "mis" and some medium scatters
+  // render.emission_guiding with emissive media (else 0): the probability
+  // alpha of continuing towards the emission; every directional pdf that
+  // MIS compares with NEE towards emission is then the mixture's
+  // (1 - alpha) p_dir + alpha P_N.
+  double guide_;
+  // Guiding only at the first kGuideDepth vertices of a path: the mixture's
+  // throughput factors f / p_mix (up to 1 / (1 - alpha) where P_N = 0) make
+  // the throughput of long paths a multiplicative random walk (in a white
+  // furnace the image mean sank 20% below its expectation at 16k samples),
+  // while the fire's fireflies come from the first bounces (docs/performance.md).
+  static constexpr int kGuideDepth = 2;
+  double guideAt(int depth) const { return depth <= kGuideDepth ? guide_ : 0.0; }
+  // The guided branch: the direction from o towards a point of the
+  // emissive-voxel sampler (false if none could be drawn).
+  bool sampleEmissionDirection(const Vec3& o, Vec3* wi, RNG& rng) const;
   LightSampler lightSampler_;
   LightVisibility visibility_;  // occlusion-aware selection factors (inactive: phi = 1)
 };

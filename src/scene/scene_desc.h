@@ -117,6 +117,10 @@ struct RenderDesc {
   // Extension: render.emission_distance (path): "mis" adds equiangular
   // distances towards emissive media (integrators/emission_distance.h).
   std::string emissionDistance = "mis";  // "mis" | "free_flight"
+  // Extension: render.emission_guiding (path): the probability that a
+  // medium or diffuse vertex continues towards a point of the emission
+  // (a one-sample mixture with phase / BSDF sampling); 0 turns it off.
+  double emissionGuiding = 0.25;
   // Extension: render.adaptive. Pixels whose mean is still uncertain get
   // more samples, in doubling rounds from spp up to adaptiveMaxSpp.
   bool adaptive = false;

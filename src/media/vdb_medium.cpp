@@ -130,6 +130,7 @@ class VdbMedium final : public Medium {
   double emissionPointPdf(const Vec3& x, MediumThreadState* mts) const override {
     if (!pdfGrid_) return 0;
     const Vec3 q = worldToIndex_.point(x);
+    if (!sampleable(q)) return 0;
     const openvdb::Coord c(int(std::floor(q.x + 0.5)), int(std::floor(q.y + 0.5)), int(std::floor(q.z + 0.5)));
     return double(static_cast<VdbThreadState*>(mts)->emissionPdf->getValue(c)) / voxelVolume_;
   }
@@ -211,19 +212,30 @@ class VdbMedium final : public Medium {
   // time: q - t * scale * V(x) (first-order Eulerian advection, format 1.1).
   Vec3 lookupPoint(const Vec3& p, VdbThreadState* ts) const {
     const Vec3 q = worldToIndex_.point(p);
-    if (!moving_ || ts->time == 0) return q;
+    if (!moving_ || ts->time == 0 || !sampleable(q)) return q;
     const Vec3 qv = x_.worldToVelocityIndex.point(p);
     const openvdb::Vec3R c(qv.x, qv.y, qv.z);
-    const openvdb::Vec3f v = x_.staggered ? openvdb::tools::StaggeredBoxSampler::sample(*ts->velocity, c)
-                                          : openvdb::tools::BoxSampler::sample(*ts->velocity, c);
+    openvdb::Vec3f v = x_.velocity->background();
+    if (sampleable(qv))
+      v = x_.staggered ? openvdb::tools::StaggeredBoxSampler::sample(*ts->velocity, c)
+                       : openvdb::tools::BoxSampler::sample(*ts->velocity, c);
     const Vec3 d = x_.velocityToIndex.vector(Vec3(v.x(), v.y(), v.z()));
     return q - d * (ts->time * x_.velocityScale);
+  }
+
+  // OpenVDB's samplers floor the index point to int: a point past int's
+  // range (far outside the grid; the fuzzer found world points that map to
+  // 2.8e11) is undefined behaviour there, and reads the background (0) here.
+  static bool sampleable(const Vec3& q) {
+    constexpr double kMax = 2147475456.0;  // 2^31 - 2^13: room for the sampler's +1
+    return std::abs(q.x) < kMax && std::abs(q.y) < kMax && std::abs(q.z) < kMax;  // false for NaN
   }
 
   void coefficients(const Vec3& p, MediumThreadState* mts, RGB* sa, RGB* ss) const override {
     auto* ts = static_cast<VdbThreadState*>(mts);
     const Vec3 q = lookupPoint(p, ts);
-    const double d = openvdb::tools::BoxSampler::sample(ts->density, openvdb::Vec3R(q.x, q.y, q.z));
+    const double d =
+        sampleable(q) ? openvdb::tools::BoxSampler::sample(ts->density, openvdb::Vec3R(q.x, q.y, q.z)) : 0.0;
     *sa = sigmaA_ * d;
     *ss = sigmaS_ * d;
   }
@@ -235,6 +247,7 @@ class VdbMedium final : public Medium {
     if (!emissive_) return RGB(0.0);
     auto* ts = static_cast<VdbThreadState*>(mts);
     const Vec3 q = lookupPoint(p, ts);
+    if (!sampleable(q)) return RGB(0.0);
     const openvdb::Vec3R c(q.x, q.y, q.z);
     const double G = openvdb::tools::BoxSampler::sample(*ts->emission, c);
     if (!(G > 0)) return RGB(0.0);

@@ -127,6 +127,22 @@ void expectSameCells(const Medium& m, const openvdb::FloatGrid& g, Cells& ref, c
   EXPECT_GT(nonzero, 5000);
 }
 
+// g with a uniform velocity grid "vel" (voxel units per second, g's
+// transform), written to dir/name; the medium description reads it with
+// velocity.scale 1.
+MediumDesc movingDesc(const std::string& dir, const std::string& name, const openvdb::FloatGrid::Ptr& g,
+                      const openvdb::Vec3s& v) {
+  auto vel = openvdb::Vec3SGrid::create(v);
+  vel->setName("vel");
+  vel->setTransform(g->transform().copy());
+  writeGrids(dir + "/" + name, {g, vel});
+  MediumDesc d = vdbDesc(dir + "/" + name);
+  d.velocity.enabled = true;
+  d.velocity.grid = "vel";
+  d.velocity.scale = 1;
+  return d;
+}
+
 }  // namespace
 
 TEST(VdbTiles, MajorantCellsMatchAVoxelByVoxelSplat) {
@@ -144,15 +160,7 @@ TEST(VdbTiles, MajorantCellsMatchAVoxelByVoxelSplat) {
 TEST(VdbTiles, DilatedMajorantCellsMatchTheBruteForceMaxFilter) {
   const std::string dir = tempDir();
   auto g = tiledGrid();
-  auto vel = openvdb::Vec3SGrid::create(openvdb::Vec3s(16.0f, 0.0f, 0.0f));
-  vel->setName("vel");
-  vel->setTransform(g->transform().copy());
-  writeGrids(dir + "/tiles.vdb", {g, vel});
-  MediumDesc d = vdbDesc(dir + "/tiles.vdb");
-  d.velocity.enabled = true;
-  d.velocity.grid = "vel";
-  d.velocity.scale = 1;
-  auto m = loadVdbMedium(d, "s.json", 1.0);
+  auto m = loadVdbMedium(movingDesc(dir, "tiles.vdb", g, openvdb::Vec3s(16.0f, 0.0f, 0.0f)), "s.json", 1.0);
   EXPECT_NE(m->describe().find("max displacement 16 voxels"), std::string::npos) << m->describe();
   // The clip widens by the displacement along x only (the velocity's axis).
   Cells ref = bruteCells(*g, 2);
@@ -194,15 +202,7 @@ TEST(VdbTiles, HugeTileMajorantCostsItsBoundary) {
 TEST(VdbTiles, DiagonalMotionDilatesLikeTheBruteForceFilter) {
   const std::string dir = tempDir();
   auto g = tiledGrid();
-  auto vel = openvdb::Vec3SGrid::create(openvdb::Vec3s(40.0f, -24.0f, 16.0f));
-  vel->setName("vel");
-  vel->setTransform(g->transform().copy());
-  writeGrids(dir + "/tiles.vdb", {g, vel});
-  MediumDesc d = vdbDesc(dir + "/tiles.vdb");
-  d.velocity.enabled = true;
-  d.velocity.grid = "vel";
-  d.velocity.scale = 1;
-  auto m = loadVdbMedium(d, "s.json", 1.0);
+  auto m = loadVdbMedium(movingDesc(dir, "tiles.vdb", g, openvdb::Vec3s(40.0f, -24.0f, 16.0f)), "s.json", 1.0);
   Cells ref = bruteCells(*g, 5);
   expectSameCells(*m, *g, ref, Vec3(40, 24, 16));
 }
@@ -218,14 +218,7 @@ TEST(VdbTiles, HugeDisplacementIsRefusedBeforeTheWork) {
   g->setName("density");
   g->tree().setValue(openvdb::Coord(3, 3, 3), 1.0f);
   g->setTransform(openvdb::math::Transform::createLinearTransform(1.0));
-  auto vel = openvdb::Vec3SGrid::create(openvdb::Vec3s(4000.0f, 0.0f, 0.0f));
-  vel->setName("vel");
-  vel->setTransform(g->transform().copy());
-  writeGrids(dir + "/fast.vdb", {g, vel});
-  MediumDesc d = vdbDesc(dir + "/fast.vdb");
-  d.velocity.enabled = true;
-  d.velocity.grid = "vel";
-  d.velocity.scale = 1;
+  MediumDesc d = movingDesc(dir, "fast.vdb", g, openvdb::Vec3s(4000.0f, 0.0f, 0.0f));
   try {
     loadVdbMedium(d, "s.json", 1.0);
     FAIL() << "a 4000-voxel displacement of one voxel was accepted";

@@ -1,6 +1,7 @@
 #include "media/vdb_medium.h"
 
 #include <fcntl.h>
+#include <poll.h>
 #include <signal.h>
 #include <sys/prctl.h>
 #include <sys/resource.h>
@@ -16,7 +17,10 @@
 #include <mutex>
 #include <algorithm>
 #include <array>
+#include <iterator>
 #include <optional>
+#include <sstream>
+#include <string>
 
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/Count.h>
@@ -754,7 +758,50 @@ void readInChildFirst(const std::string& path, const std::string& where, const s
   ::close(fds[1]);
   std::string msg;
   char buf[512];
-  for (ssize_t n; (n = ::read(fds[0], buf, sizeof buf)) > 0;) msg.append(buf, size_t(n));
+  // A child forked from a process whose TBB workers are running (Python,
+  // after a render) can deadlock in OpenVDB's first parallel reduce: the
+  // workers do not exist in the child. A child that uses no CPU for 10 s is
+  // taken for that, killed, and the file is read in process (unisolated, as
+  // with MURK_VDB_CHILD=0) instead of hanging.
+  auto cpuTicks = [pid] {
+    std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
+    std::string st((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    const size_t close = st.rfind(')');
+    if (close == std::string::npos) return -1LL;
+    std::istringstream rest(st.substr(close + 2));
+    std::string field;
+    long long ticks = 0;
+    for (int i = 3; i <= 15 && rest >> field; ++i)
+      if (i >= 14) ticks += std::atoll(field.c_str());
+    return ticks;
+  };
+  long long lastTicks = -2;
+  int idleSeconds = 0;
+  for (;;) {
+    struct pollfd pfd = {fds[0], POLLIN, 0};
+    const int r = ::poll(&pfd, 1, 1000);
+    if (r < 0 && errno == EINTR) continue;
+    if (r > 0) {
+      const ssize_t n = ::read(fds[0], buf, sizeof buf);
+      if (n > 0) {
+        msg.append(buf, size_t(n));
+        continue;
+      }
+      if (n < 0 && errno == EINTR) continue;
+      break;  // EOF: the child exited
+    }
+    if (r < 0) break;
+    const long long t = cpuTicks();
+    idleSeconds = t == lastTicks ? idleSeconds + 1 : 0;
+    lastTicks = t;
+    if (idleSeconds >= 10) {
+      ::kill(pid, SIGKILL);
+      while (::waitpid(pid, nullptr, 0) < 0 && errno == EINTR) {
+      }
+      ::close(fds[0]);
+      return;
+    }
+  }
   ::close(fds[0]);
   int status = 0;
   while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {

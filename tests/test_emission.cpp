@@ -586,13 +586,7 @@ TEST(EmissionRender, EmittingSlabLightsADiffuseFloor) {
   RenderOptions opt;
   opt.threads = 2;
   const RenderResult r = render(*scene, *integ, opt);
-  const ImageStats s = imageStats(r.image);
-  const RGB color(1, 0.5, 0.25);
-  for (int c = 0; c < 3; ++c) {
-    const double expect = 0.8 / kPi * E * color[c];
-    EXPECT_NEAR(s.mean[c] / expect, 1.0, 0.01 + 4 * s.stderr_[c] / expect) << "channel " << c;
-  }
-  std::printf("floor under emitting slab: mean %.5f expect %.5f, stderr %.5f\n", s.mean[0], 0.8 / kPi * E, s.stderr_[0]);
+  expectFloorUnderSlab(imageStats(r.image), E, 0.01, "floor under emitting slab");
 }
 
 // The emissive-voxel sampler of NEE: voxels chosen in proportion to their

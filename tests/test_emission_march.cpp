@@ -84,14 +84,7 @@ TEST(EmissionMarch, FinalGatherThroughThinSlabMatchesQuadrature) {
   auto scene = buildScene(desc);
   const double E = slabFloorIrradiance(*scene);
   ASSERT_GT(E, 0.1);
-  const ImageStats s = renderStats(json, dir);
-  const RGB color(1, 0.5, 0.25);
-  for (int c = 0; c < 3; ++c) {
-    const double expect = 0.8 / kPi * E * color[c];
-    // The 16 pixels are independent estimates of one point: their spread is noise.
-    EXPECT_NEAR(s.mean[c] / expect, 1.0, 0.015 + 4 * s.stderr_[c] / expect) << "channel " << c;
-  }
-  std::printf("final gather under the slab: %.5f expect %.5f (stderr %.5f)\n", s.mean[0], 0.8 / kPi * E, s.stderr_[0]);
+  expectFloorUnderSlab(renderStats(json, dir), E, 0.015, "final gather under the slab");
 }
 
 // The adaptive step control halves a step when its point's value differs

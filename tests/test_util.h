@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <string>
 
@@ -129,6 +130,18 @@ inline double slabFloorIrradiance(const Scene& scene) {
         E += eps * (y / std::sqrt(r2)) / r2 * h * h * h;
       }
   return E;
+}
+
+// The floor (albedo 0.8) under that slab, whose emission has colour
+// (1, 0.5, 0.25): each channel's pixel mean equals 0.8 / pi E colour within
+// tol + 4 standard errors (the pixels are independent estimates of one point).
+inline void expectFloorUnderSlab(const ImageStats& s, double E, double tol, const char* what) {
+  const RGB color(1, 0.5, 0.25);
+  for (int c = 0; c < 3; ++c) {
+    const double expect = 0.8 / kPi * E * color[c];
+    EXPECT_NEAR(s.mean[c] / expect, 1.0, tol + 4 * s.stderr_[c] / expect) << what << ", channel " << c;
+  }
+  std::printf("%s: mean %.5f expect %.5f (stderr %.5f)\n", what, s.mean[0], 0.8 / kPi * E, s.stderr_[0]);
 }
 
 }  // namespace murk::test

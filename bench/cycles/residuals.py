@@ -68,6 +68,12 @@ def rel(d, ref):
     return (np.array(d) / np.array(ref)).tolist()
 
 
+def difference(a, b):
+    """Mean of result a minus result b, and the standard error of that difference."""
+    d = np.array(a["mean"]) - np.array(b["mean"])
+    return d, np.sqrt(np.array(a["se"]) ** 2 + np.array(b["se"]) ** 2)
+
+
 def exp_depth(murk, args, R):
     seeds = args.seed_list
     res = {}
@@ -87,8 +93,8 @@ def exp_depth(murk, args, R):
     for D in (16, 64):
         for kind in ("murk-path", "murk-photon"):
             a, b = res[f"{kind} depth {D}"], res[f"cycles depth {D}"]
-            d = np.array(a["mean"]) - np.array(b["mean"])
-            z = d / np.sqrt(np.array(a["se"]) ** 2 + np.array(b["se"]) ** 2)
+            d, se = difference(a, b)
+            z = d / se
             res[f"{kind} - cycles, depth {D}"] = {"rel": rel(d, b["mean"]), "z": z.tolist()}
             print(f"depth {D}: {kind} - cycles rel {np.array2string(np.array(rel(d, b['mean'])), precision=4)} "
                   f"z {np.array2string(z, precision=2)}", flush=True)
@@ -106,8 +112,7 @@ def exp_steprate(murk, args, R):
                                                             {"step_rate": rate, "max_steps": steps})
     # Independent random numbers only if Cycles' pattern does not depend on the step: treat as independent.
     a, b = res["cycles step rate 1.0"], res["cycles step rate 0.25"]
-    d = np.array(b["mean"]) - np.array(a["mean"])
-    se = np.sqrt(np.array(a["se"]) ** 2 + np.array(b["se"]) ** 2)
+    d, se = difference(b, a)
     res["rate 0.25 - rate 1"] = {"diff": d.tolist(), "se": se.tolist(), "rel": rel(d, a["mean"])}
     print(f"cycles step rate 0.25 - 1: rel {np.array2string(np.array(rel(d, a['mean'])), precision=4)} "
           f"z {np.array2string(d / se, precision=2)}", flush=True)

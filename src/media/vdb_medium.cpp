@@ -377,6 +377,18 @@ class VdbMedium final : public Medium {
           if (cells.getValue(cc) < v) cells.setValue(cc, v);
         }
   }
+  // A grid holding g's positive active tiles, each filled over box(tile's
+  // bbox) in increasing value, so that where boxes overlap the largest wins.
+  template <class BoxOf>
+  static openvdb::FloatGrid::Ptr fillTileBoxes(const openvdb::FloatGrid& g, BoxOf box) {
+    auto out = openvdb::FloatGrid::create(0.0f);
+    std::vector<std::pair<float, openvdb::CoordBBox>> tiles;
+    for (auto it = g.tree().cbeginValueOn(); it; ++it)
+      if (*it > 0 && it.isTileValue()) tiles.emplace_back(*it, box(it.getBoundingBox()));
+    std::stable_sort(tiles.begin(), tiles.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    for (const auto& [v, b] : tiles) out->tree().fill(b, v, true);
+    return out;
+  }
   // out(c) = max over the positive active values of g whose box(value's
   // bbox) holds c. Tiles (a constant region: 8^3 to 4096^3 voxels) are
   // filled box by box in increasing value, as tiles where a box covers whole
@@ -385,12 +397,7 @@ class VdbMedium final : public Medium {
   // touch.
   template <class BoxOf>
   static openvdb::FloatGrid::Ptr maxOverBoxes(const openvdb::FloatGrid& g, BoxOf box) {
-    auto out = openvdb::FloatGrid::create(0.0f);
-    std::vector<std::pair<float, openvdb::CoordBBox>> tiles;
-    for (auto it = g.tree().cbeginValueOn(); it; ++it)
-      if (*it > 0 && it.isTileValue()) tiles.emplace_back(*it, box(it.getBoundingBox()));
-    std::stable_sort(tiles.begin(), tiles.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-    for (const auto& [v, b] : tiles) out->tree().fill(b, v, true);
+    auto out = fillTileBoxes(g, box);
     auto acc = out->getAccessor();
     for (auto it = g.tree().cbeginValueOn(); it; ++it)
       if (*it > 0 && it.isVoxelValue()) splat(acc, box(it.getBoundingBox()), *it);
@@ -407,17 +414,11 @@ class VdbMedium final : public Medium {
   static openvdb::FloatGrid::Ptr dilateMax(const openvdb::FloatGrid::Ptr& g, int r) {
     openvdb::FloatGrid::Ptr cur = g;
     for (int axis = 0; axis < 3 && r > 0; ++axis) {
-      auto out = openvdb::FloatGrid::create(0.0f);
-      std::vector<std::pair<float, openvdb::CoordBBox>> tiles;
-      for (auto it = cur->tree().cbeginValueOn(); it; ++it)
-        if (*it > 0 && it.isTileValue()) {
-          openvdb::CoordBBox b = it.getBoundingBox();
-          b.min()[axis] -= r;
-          b.max()[axis] += r;
-          tiles.emplace_back(*it, b);
-        }
-      std::stable_sort(tiles.begin(), tiles.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-      for (const auto& [v, b] : tiles) out->tree().fill(b, v, true);
+      auto out = fillTileBoxes(*cur, [&](openvdb::CoordBBox b) {
+        b.min()[axis] -= r;
+        b.max()[axis] += r;
+        return b;
+      });
       dilateVoxelsAlong(*cur, axis, r, *out);
       cur = out;
     }

@@ -7,8 +7,8 @@
 // program aborts on any difference. Prints a markdown table to stdout.
 //
 //   bench_photon_map [--quick]
-#include <nanoflann.hpp>
 #include <tbb/global_control.h>
+#include <nanoflann.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -107,7 +107,9 @@ struct PhotonCloud {
   size_t kdtree_get_point_count() const { return photons->size(); }
   double kdtree_get_pt(uint32_t i, size_t dim) const { return (*photons)[i].p[dim]; }
   template <class BBox>
-  bool kdtree_get_bbox(BBox&) const { return false; }
+  bool kdtree_get_bbox(BBox&) const {
+    return false;
+  }
 };
 using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, PhotonCloud, double>,
                                                    PhotonCloud, 3, uint32_t>;
@@ -163,8 +165,7 @@ double distance2(const Photon& ph, const Vec3& x) {  // as PhotonMap computes it
 // Same distances in the same order and the same photons, except that among
 // photons tied at the cut-off distance either may be kept (nanoflann breaks
 // ties arbitrarily, PhotonMap by index).
-bool sameSets(std::vector<std::pair<double, uint32_t>> a, std::vector<std::pair<double, uint32_t>> b,
-              bool truncated) {
+bool sameSets(std::vector<std::pair<double, uint32_t>> a, std::vector<std::pair<double, uint32_t>> b, bool truncated) {
   if (a.size() != b.size()) return false;
   std::sort(a.begin(), a.end());
   std::sort(b.begin(), b.end());
@@ -249,8 +250,8 @@ Row run(size_t n, size_t nq, int reps, int k) {
     for (const auto& [j, d] : rad) b.emplace_back(d, j);
     ok = ok && sameSets(a, b, false);
     if (!ok) {
-      std::fprintf(stderr, "MISMATCH at query %zu (%g %g %g), n = %zu: PhotonMap and nanoflann disagree\n", i,
-                   x.x, x.y, x.z, n);
+      std::fprintf(stderr, "MISMATCH at query %zu (%g %g %g), n = %zu: PhotonMap and nanoflann disagree\n", i, x.x, x.y,
+                   x.z, n);
       std::abort();
     }
   }
@@ -308,17 +309,17 @@ int main(int argc, char** argv) {
 
   std::printf("Machine: %s (%u hardware threads); single thread; k = %d; %zu queries; build: median of %d.\n\n",
               machine().c_str(), std::thread::hardware_concurrency(), k, nq, reps);
-  std::printf("| photons | radius | build murk ms | build kd ms | ratio | k-NN murk ms | k-NN kd ms | ratio "
-              "| found | radius murk ms | radius kd ms | ratio | found | index MB murk | index MB kd |\n");
+  std::printf(
+      "| photons | radius | build murk ms | build kd ms | ratio | k-NN murk ms | k-NN kd ms | ratio "
+      "| found | radius murk ms | radius kd ms | ratio | found | index MB murk | index MB kd |\n");
   std::printf("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (size_t n : sizes) {
     const Row r = run(n, nq, reps, k);
-    std::printf("| %zuk | %.4f | %s | %s | %s | %s | %s | %s | %.1f | %s | %s | %s | %.1f | %.1f | %.1f |\n",
-                n / 1000, r.radius, millis(r.buildMurk).c_str(), millis(r.buildKd).c_str(),
-                ratio(r.buildMurk, r.buildKd).c_str(), millis(r.knnMurk).c_str(), millis(r.knnKd).c_str(),
-                ratio(r.knnMurk, r.knnKd).c_str(), r.knnFound, millis(r.radMurk).c_str(),
-                millis(r.radKd).c_str(), ratio(r.radMurk, r.radKd).c_str(), r.radFound, r.memMurk / 1e6,
-                r.memKd / 1e6);
+    std::printf("| %zuk | %.4f | %s | %s | %s | %s | %s | %s | %.1f | %s | %s | %s | %.1f | %.1f | %.1f |\n", n / 1000,
+                r.radius, millis(r.buildMurk).c_str(), millis(r.buildKd).c_str(), ratio(r.buildMurk, r.buildKd).c_str(),
+                millis(r.knnMurk).c_str(), millis(r.knnKd).c_str(), ratio(r.knnMurk, r.knnKd).c_str(), r.knnFound,
+                millis(r.radMurk).c_str(), millis(r.radKd).c_str(), ratio(r.radMurk, r.radKd).c_str(), r.radFound,
+                r.memMurk / 1e6, r.memKd / 1e6);
     std::fflush(stdout);
   }
   return 0;

@@ -26,3 +26,13 @@ foreach(src ${MURK_TEST_SOURCES})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-${MURK_SLOW_TESTS}"
     PROPERTIES ENVIRONMENT "MURK_BIN=$<TARGET_FILE:murk>")
 endforeach()
+
+# The C++ tree is kept formatted to .clang-format (Debian's clang-format 14,
+# installed by tools/bootstrap.sh); skipped where clang-format is absent.
+find_program(MURK_CLANG_FORMAT NAMES clang-format clang-format-14)
+find_program(MURK_GIT git)
+if(MURK_CLANG_FORMAT AND MURK_GIT AND EXISTS ${PROJECT_SOURCE_DIR}/.git)
+  add_test(NAME Lint.ClangFormat
+           COMMAND bash -c "git ls-files -z '*.cpp' '*.h' | xargs -0 '${MURK_CLANG_FORMAT}' --dry-run -Werror"
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+endif()

@@ -46,8 +46,8 @@ namespace test {
 
 namespace detail {
 
-constexpr double kGammaEps = 1e-15;   // relative accuracy target
-constexpr double kGammaTiny = 1e-300; // guards the Lentz recurrences
+constexpr double kGammaEps = 1e-15;    // relative accuracy target
+constexpr double kGammaTiny = 1e-300;  // guards the Lentz recurrences
 
 inline int gammaMaxIterations(double a) {
   // Both expansions need O(sqrt(a)) terms near x ~ a; be generous.
@@ -55,9 +55,7 @@ inline int gammaMaxIterations(double a) {
 }
 
 // exp(-x + a ln x - lnGamma(a)), the common prefactor of P and Q.
-inline double gammaPrefactor(double a, double x) {
-  return std::exp(-x + a * std::log(x) - std::lgamma(a));
-}
+inline double gammaPrefactor(double a, double x) { return std::exp(-x + a * std::log(x) - std::lgamma(a)); }
 
 // P(a, x) by its power series; converges quickly for x < a + 1.
 inline double gammaPSeries(double a, double x) {
@@ -119,9 +117,7 @@ inline double regularizedGammaQ(double a, double x) {
 inline double chi2CDF(double x, double dof) { return regularizedGammaP(0.5 * dof, 0.5 * x); }
 
 // Probability of a statistic at least as large as `statistic` under H0.
-inline double chi2PValue(double statistic, double dof) {
-  return regularizedGammaQ(0.5 * dof, 0.5 * statistic);
-}
+inline double chi2PValue(double statistic, double dof) { return regularizedGammaQ(0.5 * dof, 0.5 * statistic); }
 
 // Sidak correction: the per-test significance level such that a suite of
 // `numTests` independent tests has family-wise false-failure rate `alpha`.
@@ -140,8 +136,8 @@ constexpr double kDefaultSuiteAlpha = 0.01;
 namespace detail {
 
 template <typename F>
-double adaptiveSimpsonRec(F& f, double a, double b, double fa, double fm, double fb,
-                          double whole, double eps, int depth) {
+double adaptiveSimpsonRec(F& f, double a, double b, double fa, double fm, double fb, double whole, double eps,
+                          int depth) {
   const double m = 0.5 * (a + b);
   const double lm = 0.5 * (a + m), rm = 0.5 * (m + b);
   const double flm = f(lm), frm = f(rm);
@@ -161,8 +157,7 @@ double adaptiveSimpsonRec(F& f, double a, double b, double fa, double fm, double
 // The interval is first split into `initialPieces` panels so that a narrow
 // feature is not missed by the first five nodes.
 template <typename F>
-double adaptiveSimpson(F&& f, double a, double b, double eps = 1e-10, int maxDepth = 30,
-                       int initialPieces = 4) {
+double adaptiveSimpson(F&& f, double a, double b, double eps = 1e-10, int maxDepth = 30, int initialPieces = 4) {
   if (!(b > a)) return 0.0;
   double total = 0.0;
   const int n = std::max(1, initialPieces);
@@ -183,8 +178,8 @@ double adaptiveSimpson(F&& f, double a, double b, double eps = 1e-10, int maxDep
 // Nested adaptive Simpson over [x0, x1] x [y0, y1] (x outer, y inner), to an
 // absolute tolerance of roughly `eps`.
 template <typename F>
-double adaptiveSimpson2D(F&& f, double x0, double x1, double y0, double y1, double eps = 1e-10,
-                         int maxDepthOuter = 30, int maxDepthInner = 16) {
+double adaptiveSimpson2D(F&& f, double x0, double x1, double y0, double y1, double eps = 1e-10, int maxDepthOuter = 30,
+                         int maxDepthInner = 16) {
   const double w = std::max(x1 - x0, 1e-300);
   // The inner error acts as noise on the outer integrand; keep it well below
   // what the outer refinement test can resolve.
@@ -202,10 +197,10 @@ double adaptiveSimpson2D(F&& f, double x0, double x1, double y0, double y1, doub
 struct Chi2Result {
   double statistic = 0;
   int dof = 0;
-  double pValue = 0;       // 0 on a hard failure (see message)
+  double pValue = 0;         // 0 on a hard failure (see message)
   double expectedTotal = 0;  // sum of expected counts (diagnostic)
   double observedTotal = 0;  // sum of observed counts (diagnostic)
-  std::string message;     // empty on success; reason / worst cell otherwise
+  std::string message;       // empty on success; reason / worst cell otherwise
 
   // Passes at per-test significance level `alpha`.
   bool passes(double alpha) const { return std::isfinite(pValue) && pValue >= alpha; }
@@ -236,8 +231,7 @@ inline Chi2Result chi2Test(const std::vector<double>& observed, const std::vecto
   }
   std::vector<size_t> order(n);
   std::iota(order.begin(), order.end(), size_t(0));
-  std::stable_sort(order.begin(), order.end(),
-                   [&](size_t a, size_t b) { return expected[a] < expected[b]; });
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return expected[a] < expected[b]; });
 
   double pooledObs = 0, pooledExp = 0, stat = 0, worst = -1;
   size_t worstCell = 0;
@@ -257,7 +251,10 @@ inline Chi2Result chi2Test(const std::vector<double>& observed, const std::vecto
       pooledExp += e;
     } else {
       const double term = (o - e) * (o - e) / e;
-      if (term > worst) { worst = term; worstCell = i; }
+      if (term > worst) {
+        worst = term;
+        worstCell = i;
+      }
       stat += term;
       ++dof;
     }
@@ -314,8 +311,8 @@ inline std::vector<double> peakedCosEdges(int n, double power, bool forward) {
 }
 
 struct SphereTestOptions {
-  Vec3 axis{0, 0, 1};          // binning axis (unit)
-  int cosBins = 32;            // used when cosEdges is empty
+  Vec3 axis{0, 0, 1};            // binning axis (unit)
+  int cosBins = 32;              // used when cosEdges is empty
   std::vector<double> cosEdges;  // optional explicit edges in cos theta
   int phiBins = 32;
   int64_t samples = 1000000;

@@ -18,9 +18,9 @@ using namespace murk::test;
 namespace {
 
 std::string camera(const char* pos, const char* at, int w, int h, double fov, const char* extra = "") {
-  return std::string("\"camera\": {\"position\": ") + pos + ", \"look_at\": " + at + ", \"fov\": " +
-         std::to_string(fov) + ", \"resolution\": [" + std::to_string(w) + ", " + std::to_string(h) + "]" +
-         extra + "}";
+  return std::string("\"camera\": {\"position\": ") + pos + ", \"look_at\": " + at +
+         ", \"fov\": " + std::to_string(fov) + ", \"resolution\": [" + std::to_string(w) + ", " + std::to_string(h) +
+         "]" + extra + "}";
 }
 
 template <typename GridT>
@@ -51,7 +51,9 @@ std::string loadError(const std::string& json, const std::string& dir) {
 // colour.XYZ_to_RGB(sRGB, chromatic_adaptation_transform=None), negatives
 // set to 0, luminance scaled to 1. Printed by tools/gen_blackbody_reference.py.
 TEST(Blackbody, MatchesColourScienceTo1e3) {
-  struct Ref { double T, r, g, b; };
+  struct Ref {
+    double T, r, g, b;
+  };
   const Ref refs[] = {
       {800, 4.703669, 0.000000, 0.000000},   {1000, 4.569766, 0.039804, 0.000000},
       {1500, 3.249003, 0.432413, 0.000000},  {2000, 2.519885, 0.647082, 0.020487},
@@ -100,7 +102,9 @@ TEST(Blackbody, MaxComponentBoundIsAnUpperBound) {
         seen = std::max(seen, bb.eval(T, phys).maxComponent());
       }
       EXPECT_GE(bound, seen * (1 - 1e-12)) << rg[0] << " .. " << rg[1] << " physical " << phys;
-      if (!phys) { EXPECT_LE(bound, seen * 1.05 + 1e-9) << "loose bound " << rg[0] << " .. " << rg[1]; }
+      if (!phys) {
+        EXPECT_LE(bound, seen * 1.05 + 1e-9) << "loose bound " << rg[0] << " .. " << rg[1];
+      }
     }
 }
 
@@ -110,8 +114,10 @@ TEST(Blackbody, MaxComponentBoundIsAnUpperBound) {
 namespace {
 const char* kCam = R"("camera": {"position": [0, 0, 5], "look_at": [0, 0, 0]})";
 std::string parseError(const std::string& medium, const std::string& cameraExtra = "") {
-  const std::string cam = cameraExtra.empty() ? std::string(kCam)
-                                              : std::string(R"("camera": {"position": [0, 0, 5], "look_at": [0, 0, 0], )") + cameraExtra + "}";
+  const std::string cam =
+      cameraExtra.empty()
+          ? std::string(kCam)
+          : std::string(R"("camera": {"position": [0, 0, 5], "look_at": [0, 0, 0], )") + cameraExtra + "}";
   const std::string json = "{" + cam + (medium.empty() ? "" : ", \"media\": [" + medium + "]") + "}";
   try {
     parseSceneText(json, "scene.json", "/s");
@@ -124,7 +130,7 @@ std::string parseError(const std::string& medium, const std::string& cameraExtra
 
 TEST(EmissionParse, KeysAndDefaults) {
   const std::string json = std::string("{") + kCam +
-      R"(, "media": [{"type": "vdb", "file": "f.vdb", "emission": {"grid": "flame", "scale": 3,
+                           R"(, "media": [{"type": "vdb", "file": "f.vdb", "emission": {"grid": "flame", "scale": 3,
           "blackbody": {"grid": "temperature", "scale": 1000, "offset": 200, "physical": true}},
           "velocity": {"grid": "vel", "scale": 0.5}},
         {"type": "vdb", "file": "g.vdb", "emission": {"grid": "heat"}}, {"type": "vdb", "file": "h.vdb"}]})";
@@ -147,31 +153,41 @@ TEST(EmissionParse, KeysAndDefaults) {
   EXPECT_FALSE(d.media[2].velocity.enabled);
   EXPECT_EQ(d.camera.shutterOpen, 0);
   EXPECT_EQ(d.camera.shutterClose, 0);
-  const SceneDesc d2 = parseSceneText(std::string(R"({"camera": {"position": [0, 0, 5], "look_at": [0, 0, 0], "shutter": [-0.25, 0.5]}})"), "scene.json", "/s");
+  const SceneDesc d2 = parseSceneText(
+      std::string(R"({"camera": {"position": [0, 0, 5], "look_at": [0, 0, 0], "shutter": [-0.25, 0.5]}})"),
+      "scene.json", "/s");
   EXPECT_EQ(d2.camera.shutterOpen, -0.25);
   EXPECT_EQ(d2.camera.shutterClose, 0.5);
 }
 
 TEST(EmissionParse, BadInputNamesFileAndPath) {
   auto has = [](const std::string& msg, const std::string& phrase) {
-    return msg.find(phrase) != std::string::npos ? ::testing::AssertionSuccess()
-                                                 : ::testing::AssertionFailure() << "\"" << phrase << "\" not in: " << msg;
+    return msg.find(phrase) != std::string::npos
+               ? ::testing::AssertionSuccess()
+               : ::testing::AssertionFailure() << "\"" << phrase << "\" not in: " << msg;
   };
-  EXPECT_TRUE(has(parseError("", R"("shutter": [0.5, 0.25])"), "scene.json: camera.shutter: expected open <= close, got open 0.5 > close 0.25"));
+  EXPECT_TRUE(has(parseError("", R"("shutter": [0.5, 0.25])"),
+                  "scene.json: camera.shutter: expected open <= close, got open 0.5 > close 0.25"));
   EXPECT_TRUE(has(parseError("", R"("shutter": [0.5])"), "scene.json: camera.shutter: expected [open, close]"));
   EXPECT_TRUE(has(parseError("", R"("shutter": [0, "a"])"), "scene.json: camera.shutter[1]: expected a number"));
-  EXPECT_TRUE(has(parseError(R"({"type": "vdb", "file": "f.vdb", "emission": {"grid": "g", "color": 1, "blackbody": {"grid": "t"}}})"),
-                  "scene.json: media[0].emission: \"color\" and \"blackbody\" are exclusive"));
+  EXPECT_TRUE(
+      has(parseError(
+              R"({"type": "vdb", "file": "f.vdb", "emission": {"grid": "g", "color": 1, "blackbody": {"grid": "t"}}})"),
+          "scene.json: media[0].emission: \"color\" and \"blackbody\" are exclusive"));
   EXPECT_TRUE(has(parseError(R"({"type": "vdb", "file": "f.vdb", "emission": {"color": 1}})"),
                   "scene.json: media[0].emission: missing required key \"grid\""));
   EXPECT_TRUE(has(parseError(R"({"type": "vdb", "file": "f.vdb", "emission": {"grid": "g", "scale": -1}})"),
                   "scene.json: media[0].emission.scale: expected a number >= 0, got -1"));
   EXPECT_TRUE(has(parseError(R"({"type": "vdb", "file": "f.vdb", "emission": {"grid": "g", "color": [1, -1, 0]}})"),
                   "scene.json: media[0].emission.color[1]"));
-  EXPECT_TRUE(has(parseError(R"({"type": "vdb", "file": "f.vdb", "emission": {"grid": "g", "blackbody": {"grid": "t", "physcal": true}}})"),
-                  "scene.json: media[0].emission.blackbody: unknown key \"physcal\" (did you mean \"physical\"?"));
-  EXPECT_TRUE(has(parseError(R"({"type": "vdb", "file": "f.vdb", "emission": {"grid": "g", "blackbody": {"grid": "t", "physical": 1}}})"),
-                  "scene.json: media[0].emission.blackbody.physical: expected true or false"));
+  EXPECT_TRUE(has(
+      parseError(
+          R"({"type": "vdb", "file": "f.vdb", "emission": {"grid": "g", "blackbody": {"grid": "t", "physcal": true}}})"),
+      "scene.json: media[0].emission.blackbody: unknown key \"physcal\" (did you mean \"physical\"?"));
+  EXPECT_TRUE(has(
+      parseError(
+          R"({"type": "vdb", "file": "f.vdb", "emission": {"grid": "g", "blackbody": {"grid": "t", "physical": 1}}})"),
+      "scene.json: media[0].emission.blackbody.physical: expected true or false"));
   EXPECT_TRUE(has(parseError(R"({"type": "vdb", "file": "f.vdb", "velocity": {"grid": 3}})"),
                   "scene.json: media[0].velocity.grid: expected a string"));
   EXPECT_TRUE(has(parseError(R"({"type": "vdb", "file": "f.vdb", "velocity": {"grid": "v", "scale": "x"}})"),
@@ -201,26 +217,32 @@ TEST(EmissionLoad, GridErrorsNameFileGridAndVoxel) {
     return std::string("{") + kCam + R"(, "media": [{"type": "vdb", "file": "f.vdb")" + extra + "}]}";
   };
   auto has = [](const std::string& msg, const std::string& phrase) {
-    return msg.find(phrase) != std::string::npos ? ::testing::AssertionSuccess()
-                                                 : ::testing::AssertionFailure() << "\"" << phrase << "\" not in: " << msg;
+    return msg.find(phrase) != std::string::npos
+               ? ::testing::AssertionSuccess()
+               : ::testing::AssertionFailure() << "\"" << phrase << "\" not in: " << msg;
   };
   const std::string file = dir + "/f.vdb";
   EXPECT_TRUE(has(loadError(med(R"(, "emission": {"grid": "flame"})"), dir),
                   "test.json: media[0].emission.grid: VDB file \"" + file +
                       "\" has no grid named \"flame\"; it has: coarse, density, heat, temperature, vel"));
-  EXPECT_TRUE(has(loadError(med(R"(, "emission": {"grid": "heat", "blackbody": {"grid": "temperature"}})"), dir),
-                  "test.json: media[0].emission.blackbody.grid: \"" + file +
-                      "\" grid \"temperature\": voxel (1, 2, 3) has temperature -5; temperature values must be finite and >= 0"));
+  EXPECT_TRUE(has(
+      loadError(med(R"(, "emission": {"grid": "heat", "blackbody": {"grid": "temperature"}})"), dir),
+      "test.json: media[0].emission.blackbody.grid: \"" + file +
+          "\" grid \"temperature\": voxel (1, 2, 3) has temperature -5; temperature values must be finite and >= 0"));
   EXPECT_TRUE(has(loadError(med(R"(, "grid": "vel")"), dir),
-                  "test.json: media[0]: \"" + file + "\" grid \"vel\": grid is a vector grid (vec3s); density must be a scalar grid"));
+                  "test.json: media[0]: \"" + file +
+                      "\" grid \"vel\": grid is a vector grid (vec3s); density must be a scalar grid"));
   EXPECT_TRUE(has(loadError(med(R"(, "emission": {"grid": "vel"})"), dir), "emission must be a scalar grid"));
-  EXPECT_TRUE(has(loadError(med(R"(, "velocity": {"grid": "heat"})"), dir),
-                  "test.json: media[0].velocity.grid: \"" + file + "\" grid \"heat\": grid type is float, expected a vec3 grid"));
-  EXPECT_TRUE(has(loadError(med(R"(, "velocity": {"grid": "nope"})"), dir), "has no grid named \"nope\"; it has: coarse, density, heat, temperature, vel"));
+  EXPECT_TRUE(has(
+      loadError(med(R"(, "velocity": {"grid": "heat"})"), dir),
+      "test.json: media[0].velocity.grid: \"" + file + "\" grid \"heat\": grid type is float, expected a vec3 grid"));
+  EXPECT_TRUE(has(loadError(med(R"(, "velocity": {"grid": "nope"})"), dir),
+                  "has no grid named \"nope\"; it has: coarse, density, heat, temperature, vel"));
   EXPECT_TRUE(has(loadError(med(R"(, "emission": {"grid": "coarse"})"), dir),
                   "test.json: media[0].emission.grid: \"" + file + "\" grid \"coarse\" has a different transform"));
   // The valid combination loads, and `murk info` data shows the vec3 magnitudes.
-  EXPECT_EQ(loadError(med(R"(, "emission": {"grid": "heat", "color": [1, 0.5, 0]}, "velocity": {"grid": "vel"})"), dir), "");
+  EXPECT_EQ(loadError(med(R"(, "emission": {"grid": "heat", "color": [1, 0.5, 0]}, "velocity": {"grid": "vel"})"), dir),
+            "");
   const auto info = inspectVdbFile(file);
   ASSERT_EQ(info.size(), 5u);
   int seen = 0;
@@ -260,7 +282,8 @@ Slab writeSlab(int nz, double emissionValue, double temperature = 0) {
     // Two voxels wider than the emission, so T is constant wherever G > 0.
     auto t = named<openvdb::FloatGrid>(makeBoxGrid(1, 1, 1, 0.0, 0.05, openvdb::Vec3d(-1, -1, 0)), "temperature");
     t->clear();
-    t->tree().denseFill(openvdb::CoordBBox(openvdb::Coord(-2), openvdb::Coord(41, 41, nz + 1)), float(temperature), true);
+    t->tree().denseFill(openvdb::CoordBBox(openvdb::Coord(-2), openvdb::Coord(41, 41, nz + 1)), float(temperature),
+                        true);
     grids.push_back(t);
   }
   writeGrids(s.dir + "/slab.vdb", grids);
@@ -269,8 +292,8 @@ Slab writeSlab(int nz, double emissionValue, double temperature = 0) {
 
 std::string slabScene(const std::string& medium, const std::string& integrator, int spp) {
   return std::string("{") + camera("[0, 0, 3]", "[0, 0, 0]", 8, 8, 5) +
-         R"(, "media": [{"type": "vdb", "file": "slab.vdb", )" + medium + "}]" +
-         R"(, "render": {"integrator": ")" + integrator + R"(", "spp": )" + std::to_string(spp) +
+         R"(, "media": [{"type": "vdb", "file": "slab.vdb", )" + medium + "}]" + R"(, "render": {"integrator": ")" +
+         integrator + R"(", "spp": )" + std::to_string(spp) +
          // A fine step, so the closed form is tested to 1% (coarse steps: below).
          R"(, "march": {"mode": "fixed", "step": 0.005}}})";
 }
@@ -285,8 +308,9 @@ TEST(EmissionRender, EmittingAbsorbingSlabClosedForm) {
   const RGB sigmaA(1, 2, 3), color(1, 0.5, 0.25);
   const double scale = 2;
   for (const char* integrator : {"path", "photon"}) {
-    const std::string json = slabScene(R"("sigma_a": [1, 2, 3], "sigma_s": 0, "emission": {"grid": "heat", "scale": 2, "color": [1, 0.5, 0.25]})",
-                                       integrator, 256);
+    const std::string json = slabScene(
+        R"("sigma_a": [1, 2, 3], "sigma_s": 0, "emission": {"grid": "heat", "scale": 2, "color": [1, 0.5, 0.25]})",
+        integrator, 256);
     const SceneDesc desc = parseSceneText(json, "test.json", slab.dir);
     auto scene = buildScene(desc);
     auto integ = makeIntegrator(*scene);
@@ -343,7 +367,8 @@ TEST(EmissionRender, PhotonMarcherCoarseStepsMatchClosedForm) {
       const std::string json = std::string("{") + camera("[0, 0, 3]", "[0, 0, 0]", 8, 8, 5) +
                                R"(, "media": [{"type": "vdb", "file": "slab.vdb", "sigma_a": [1, 2, 3], "sigma_s": 0, )"
                                R"("emission": {"grid": "heat", "scale": 2, "color": [1, 0.5, 0.25]}}])"
-                               R"(, "render": {"integrator": "photon", "spp": 256)" + march + "}}";
+                               R"(, "render": {"integrator": "photon", "spp": 256)" +
+                               march + "}}";
       const RenderResult r = renderJson(json, dir);
       const ImageStats s = imageStats(r.image);
       for (int c = 0; c < 3; ++c) {
@@ -360,7 +385,9 @@ TEST(EmissionRender, PureEmitterColourAndBlackbody) {
   const Slab slab = writeSlab(8, 0.5, 1400.0);
   for (const char* integrator : {"path", "photon"}) {
     {
-      const RenderResult r = renderJson(slabScene(R"("sigma_a": 0, "sigma_s": 0, "emission": {"grid": "heat", "color": [1, 2, 3]})", integrator, 64), slab.dir);
+      const RenderResult r = renderJson(
+          slabScene(R"("sigma_a": 0, "sigma_s": 0, "emission": {"grid": "heat", "color": [1, 2, 3]})", integrator, 64),
+          slab.dir);
       const ImageStats s = imageStats(r.image);
       for (int c = 0; c < 3; ++c) {
         const double expect = 0.5 * (c + 1) * slab.depth;
@@ -370,8 +397,10 @@ TEST(EmissionRender, PureEmitterColourAndBlackbody) {
     {
       // T' = 1400 * 2 + 200 = 3000 K.
       const RenderResult r = renderJson(
-          slabScene(R"("sigma_a": 0, "sigma_s": 0, "emission": {"grid": "heat", "scale": 4, "blackbody": {"grid": "temperature", "scale": 2, "offset": 200, "physical": true}})",
-                    integrator, 64), slab.dir);
+          slabScene(
+              R"("sigma_a": 0, "sigma_s": 0, "emission": {"grid": "heat", "scale": 4, "blackbody": {"grid": "temperature", "scale": 2, "offset": 200, "physical": true}})",
+              integrator, 64),
+          slab.dir);
       const ImageStats s = imageStats(r.image);
       const RGB b = blackbodyExact(3000, true);
       for (int c = 0; c < 3; ++c) {
@@ -436,9 +465,11 @@ TEST(EmissionRender, HeterogeneousGridMatchesQuadrature) {
   const std::string dir = tempDir();
   writeHeterogeneous(dir + "/het.vdb");
   for (const char* integrator : {"path", "photon"}) {
-    const std::string json = std::string("{") + camera("[0.5, 0.5, 3]", "[0.5, 0.5, 0]", 4, 4, 20) +
+    const std::string json =
+        std::string("{") + camera("[0.5, 0.5, 3]", "[0.5, 0.5, 0]", 4, 4, 20) +
         R"(, "media": [{"type": "vdb", "file": "het.vdb", "sigma_a": [0.3, 0.6, 1], "sigma_s": [0.6, 0.4, 0.2], "emission": {"grid": "flame", "scale": 1.5, "color": [1, 0.6, 0.3]}}],
-           "render": {"integrator": ")" + std::string(integrator) + R"(", "max_depth": 0,
+           "render": {"integrator": ")" +
+        std::string(integrator) + R"(", "max_depth": 0,
              "march": {"mode": "fixed", "step": 0.004}}})";
     const SceneDesc desc = parseSceneText(json, "test.json", dir);
     auto scene = buildScene(desc);
@@ -502,7 +533,8 @@ std::string boxScene(const std::string& shutter, const std::string& mediumExtra,
 TEST(MotionBlur, TranslatingMediumEqualsAverageOfShiftedStaticRenders) {
   const std::string dir = tempDir();
   writeMovingBox(dir, openvdb::Vec3s(0.6f, 0.1f, 0));
-  const RenderResult blur = renderJson(boxScene(R"(, "shutter": [-0.5, 1])", R"(, "velocity": {"grid": "vel", "scale": 0.5})", 4096), dir);
+  const RenderResult blur =
+      renderJson(boxScene(R"(, "shutter": [-0.5, 1])", R"(, "velocity": {"grid": "vel", "scale": 0.5})", 4096), dir);
   const int K = 24;
   std::vector<double> avg(blur.image.rgb.size(), 0.0);
   for (int k = 0; k < K; ++k) {
@@ -531,13 +563,15 @@ TEST(MotionBlur, TranslatingMediumEqualsAverageOfShiftedStaticRenders) {
   EXPECT_NEAR(meanB / meanS, 1.0, 0.01);
   // Noise: ~0.7% of the peak per column here (measured from two seeds).
   for (int x = 0; x < W; ++x) EXPECT_NEAR(colB[x], colS[x], 0.03 * peak) << "column " << x;
-  if (getenv("MURK_DEBUG")) for (int x = 0; x < W; ++x) printf("%d %.4f %.4f\n", x, colB[x], colS[x]);
+  if (getenv("MURK_DEBUG"))
+    for (int x = 0; x < W; ++x) printf("%d %.4f %.4f\n", x, colB[x], colS[x]);
   double maxDiff = 0;
   for (size_t i = 0; i < avg.size(); ++i) maxDiff = std::max(maxDiff, std::abs(avg[i] - blur.image.rgb[i]));
   // The blur is visible: the static render at t = 0 differs.
   const RenderResult still = renderJson(boxScene("", "", 128), dir);
   double diff0 = 0;
-  for (size_t i = 0; i < avg.size(); ++i) diff0 = std::max(diff0, std::abs(double(still.image.rgb[i]) - blur.image.rgb[i]));
+  for (size_t i = 0; i < avg.size(); ++i)
+    diff0 = std::max(diff0, std::abs(double(still.image.rgb[i]) - blur.image.rgb[i]));
   EXPECT_GT(diff0, 10 * maxDiff / 3) << "the blur must be much larger than the noise";
 }
 
@@ -551,10 +585,12 @@ TEST(MotionBlur, ZeroShutterIsBitIdenticalToNoVelocity) {
     };
     // A light too, so the photon integrator traces photons through the medium.
     auto lit = [](std::string json) {
-      json.replace(json.find("\"media\""), 8, R"("lights": [{"type": "point", "position": [0.3, 2, 0.3], "intensity": 3}], "media":)");
+      json.replace(json.find("\"media\""), 8,
+                   R"("lights": [{"type": "point", "position": [0.3, 2, 0.3], "intensity": 3}], "media":)");
       return json;
     };
-    const RenderResult a = renderJson(withIntegrator(lit(boxScene(R"(, "shutter": [0, 0])", R"(, "velocity": {"grid": "vel"})", 16))), dir);
+    const RenderResult a = renderJson(
+        withIntegrator(lit(boxScene(R"(, "shutter": [0, 0])", R"(, "velocity": {"grid": "vel"})", 16))), dir);
     const RenderResult b = renderJson(withIntegrator(lit(boxScene("", "", 16))), dir);
     ASSERT_EQ(a.image.rgb.size(), b.image.rgb.size());
     EXPECT_EQ(0, std::memcmp(a.image.rgb.data(), b.image.rgb.data(), a.image.rgb.size() * sizeof(float))) << integrator;
@@ -574,7 +610,7 @@ TEST(EmissionRender, EmittingSlabLightsADiffuseFloor) {
   auto g = makeBoxGrid(40, 4, 40, 1.0, 0.05, openvdb::Vec3d(-0.975, 1.0, -0.975));
   writeGrids(dir + "/slab.vdb", {g});
   const std::string json = std::string("{") + camera("[0, 0.5, 2.5]", "[0, 0, 0]", 4, 4, 0.5) +
-      R"(, "materials": {"floor": {"type": "diffuse", "albedo": 0.8}},
+                           R"(, "materials": {"floor": {"type": "diffuse", "albedo": 0.8}},
          "shapes": [{"type": "quad", "corner": [-5, 0, 5], "u": [10, 0, 0], "v": [0, 0, -10], "material": "floor"}],
          "media": [{"type": "vdb", "file": "slab.vdb", "sigma_a": 0, "sigma_s": 0, "emission": {"grid": "density", "scale": 3, "color": [1, 0.5, 0.25]}}],
          "render": {"integrator": "path", "spp": 2048, "max_depth": 1}})";
@@ -603,7 +639,8 @@ TEST(EmissionNee, VoxelSamplerChiSquareAndPdf) {
   const float vals[6] = {1, 2, 0.5f, 4, 3, 0.25f};
   for (int i = 0; i < 6; ++i) e->tree().setValue(openvdb::Coord(i % 3, i / 3, 0), vals[i]);
   writeGrids(dir + "/e.vdb", {d, e});
-  const std::string json = std::string("{") + kCam +
+  const std::string json =
+      std::string("{") + kCam +
       R"(, "media": [{"type": "vdb", "file": "e.vdb", "emission": {"grid": "flame", "color": [0.5, 2, 1]}}]})";
   auto scene = buildScene(parseSceneText(json, "test.json", dir));
   auto ctx = scene->media.makeContext();
@@ -614,7 +651,8 @@ TEST(EmissionNee, VoxelSamplerChiSquareAndPdf) {
   for (int k = 0; k < n; ++k) {
     Vec3 x;
     double pdf = 0;
-    ASSERT_TRUE(scene->media.sampleEmission(rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), &x, &pdf));
+    ASSERT_TRUE(scene->media.sampleEmission(rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(),
+                                            &x, &pdf));
     ASSERT_NEAR(pdf, scene->media.emissionPdf(x, *ctx), 1e-9 * pdf);
     // Index of the dual cell (origin (0.1, 0, 0), voxel 0.2).
     const int ix = int(std::floor((x.x - 0.1) / 0.2 + 0.5)), iy = int(std::floor(x.y / 0.2 + 0.5));
@@ -634,7 +672,8 @@ TEST(EmissionNee, VoxelSamplerChiSquareAndPdf) {
   const Vec3 lo(-0.2, -0.2, -0.2), hi(0.8, 0.6, 0.2);
   const double V = (hi.x - lo.x) * (hi.y - lo.y) * (hi.z - lo.z);
   for (int k = 0; k < m; ++k) {
-    const Vec3 x(lo.x + (hi.x - lo.x) * rng.uniform(), lo.y + (hi.y - lo.y) * rng.uniform(), lo.z + (hi.z - lo.z) * rng.uniform());
+    const Vec3 x(lo.x + (hi.x - lo.x) * rng.uniform(), lo.y + (hi.y - lo.y) * rng.uniform(),
+                 lo.z + (hi.z - lo.z) * rng.uniform());
     sum += scene->media.emissionPdf(x, *ctx) * V;
   }
   EXPECT_NEAR(sum / m, 1.0, 0.02);

@@ -49,9 +49,11 @@ std::string furnace(const std::string& integrator, int spp, int seed, bool fill,
                           "resolution": [8, 8]},
       "materials": {"white": {"type": "diffuse", "albedo": 1}},
       "shapes": [{"type": "box", "min": [-1, -1, -1], "max": [1, 1, 1], "material": "white"}],
-      "media": [)") + media + R"(],
-      "render": {"integrator": ")" + integrator + R"(", "spp": )" + std::to_string(spp) + R"(, "seed": )" +
-         std::to_string(seed) + R"(, "max_depth": 2000)" + extraRender + "}}";
+      "media": [)") +
+         media + R"(],
+      "render": {"integrator": ")" +
+         integrator + R"(", "spp": )" + std::to_string(spp) + R"(, "seed": )" + std::to_string(seed) +
+         R"(, "max_depth": 2000)" + extraRender + "}}";
 }
 
 const double kL0[3] = {2.0 / 3, 1.0 / 3, 0.5 / 3};  // scale * color / sigma_a
@@ -86,7 +88,8 @@ TEST(EmissionBalance, KirchhoffFurnacePhoton) {
     const int K = 6;
     double sum[3] = {0, 0, 0}, sum2[3] = {0, 0, 0};
     for (int k = 0; k < K; ++k) {
-      const RenderResult r = renderJson(furnace("photon", 4, k + 1, fill, R"(, "photons": {"indirect": 40000, "volume": 40000})"), dir);
+      const RenderResult r =
+          renderJson(furnace("photon", 4, k + 1, fill, R"(, "photons": {"indirect": 40000, "volume": 40000})"), dir);
       const ImageStats s = imageStats(r.image);
       for (int c = 0; c < 3; ++c) sum[c] += s.mean[c], sum2[c] += s.mean[c] * s.mean[c];
     }
@@ -95,7 +98,8 @@ TEST(EmissionBalance, KirchhoffFurnacePhoton) {
       const double se = sd / std::sqrt(double(K));
       EXPECT_NEAR(mean, kL0[c], 7 * se) << "fill " << fill << " channel " << c;
       EXPECT_LT(se, 0.015 * kL0[c]) << "the test must resolve 10% errors";
-      if (c == 0) std::printf("photon furnace (fill %d): mean %.5f expect %.5f, se over seeds %.5f\n", fill, mean, kL0[0], se);
+      if (c == 0)
+        std::printf("photon furnace (fill %d): mean %.5f expect %.5f, se over seeds %.5f\n", fill, mean, kL0[0], se);
     }
   }
 }

@@ -36,11 +36,10 @@ struct EqCase {
 // Rays along +z from the origin; the point c off the line, on it, past the
 // segment's end and behind its start.
 const EqCase kCases[] = {
-    {Vec3(0.3, 0.1, 1.2), 0.0, 3.0},
-    {Vec3(0.003, 0.0, 0.8), 0.7, 0.9},   // next to the line: a sharp peak
-    {Vec3(0.05, 0.0, 5.0), 0.5, 2.5},    // beyond b
-    {Vec3(1.5, -0.5, -1.0), 0.0, 0.7},   // behind a
-    {Vec3(0.01, 0.02, 1.0), 0.9, 1.1},   // tight peak inside a short segment
+    {Vec3(0.3, 0.1, 1.2), 0.0, 3.0},   {Vec3(0.003, 0.0, 0.8), 0.7, 0.9},  // next to the line: a sharp peak
+    {Vec3(0.05, 0.0, 5.0), 0.5, 2.5},                                      // beyond b
+    {Vec3(1.5, -0.5, -1.0), 0.0, 0.7},                                     // behind a
+    {Vec3(0.01, 0.02, 1.0), 0.9, 1.1},                                     // tight peak inside a short segment
 };
 
 }  // namespace
@@ -53,8 +52,8 @@ TEST(EquiangularSampler, MatchesPdfChiSquare) {
     ASSERT_TRUE(eq.init(r, k.c, k.a, k.b));
     const Chi2Result res = chi2Test1D([&](RNG& rng) { return eq.sample(rng.uniform()); },
                                       [&](double t) { return eq.pdf(t); }, k.a, k.b, 64, 200000);
-    EXPECT_TRUE(res.passes(alpha)) << "c " << k.c.x << " " << k.c.y << " " << k.c.z << ": p " << res.pValue
-                                   << " " << res.message;
+    EXPECT_TRUE(res.passes(alpha)) << "c " << k.c.x << " " << k.c.y << " " << k.c.z << ": p " << res.pValue << " "
+                                   << res.message;
   }
 }
 
@@ -91,8 +90,8 @@ TEST(EquiangularSampler, NegativeControls) {
   const Chi2Result shifted = chi2Test1D([&](RNG& rng) { return wrong.sample(rng.uniform()); },
                                         [&](double t) { return eq.pdf(t); }, 0, 3, 64, 200000);
   EXPECT_LT(shifted.pValue, 1e-6) << "a centre moved by 0.15 must be detected";
-  const Chi2Result uniform = chi2Test1D([&](RNG& rng) { return eq.sample(rng.uniform()); },
-                                        [&](double) { return 1.0 / 3; }, 0, 3, 64, 200000);
+  const Chi2Result uniform =
+      chi2Test1D([&](RNG& rng) { return eq.sample(rng.uniform()); }, [&](double) { return 1.0 / 3; }, 0, 3, 64, 200000);
   EXPECT_LT(uniform.pValue, 1e-6);
 }
 
@@ -267,9 +266,10 @@ TEST(EmissionDistanceRender, HeavyTailReduced) {
     const char* mode = k == 0 ? "free_flight" : "mis";
     const RenderResult r = renderJson(slabScene(128, 1, 11, mode), dir);
     t[k] = tailOf(r.image);
-    std::printf("%s: mean %.5f, variance per sample %.3g, second moment above 16x mean %.3f, above 8x %.3f, "
-                "of the top 1%% %.3f, largest %.1fx\n",
-                mode, t[k].mean, t[k].varPerSample, t[k].shareAbove16, t[k].shareAbove8, t[k].shareTop1, t[k].maxRatio);
+    std::printf(
+        "%s: mean %.5f, variance per sample %.3g, second moment above 16x mean %.3f, above 8x %.3f, "
+        "of the top 1%% %.3f, largest %.1fx\n",
+        mode, t[k].mean, t[k].varPerSample, t[k].shareAbove16, t[k].shareAbove8, t[k].shareTop1, t[k].maxRatio);
   }
   // Measured: variance 0.0458 -> 0.0107 (4.3x), share above 8x the mean
   // 0.30 -> 0.06, largest 21.8x -> 14.5x.

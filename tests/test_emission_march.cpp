@@ -111,8 +111,8 @@ TEST(EmissionMarch, DefaultStepsThroughVaryingLayersMatchLineIntegral) {
     state = state * 1664525u + 1013904223u;
     const float v = float(0.1 + 0.9 * double((state >> 8) & 0xFFFFu) / 65535.0);
     sum += kBlock * double(v);
-    g->tree().denseFill(openvdb::CoordBBox(openvdb::Coord(0, b * kBlock, 0), openvdb::Coord(39, b * kBlock + kBlock - 1, 39)),
-                        v, true);
+    g->tree().denseFill(
+        openvdb::CoordBBox(openvdb::Coord(0, b * kBlock, 0), openvdb::Coord(39, b * kBlock + kBlock - 1, 39)), v, true);
   }
   auto xf = openvdb::math::Transform::createLinearTransform(0.025);
   xf->postTranslate(openvdb::Vec3d(-0.4875, 1.0, -0.4875));

@@ -49,7 +49,8 @@ std::unique_ptr<Scene> emitterScene(const std::string& dir) {
   e->setName("density");
   for (int x = 0; x < 6; ++x)
     for (int y = 0; y < 5; ++y)
-      for (int z = 0; z < 4; ++z) e->tree().setValue(openvdb::Coord(x + 3, y - 2, z - 2), float(1 + (x * 7 + y * 3 + z) % 5));
+      for (int z = 0; z < 4; ++z)
+        e->tree().setValue(openvdb::Coord(x + 3, y - 2, z - 2), float(1 + (x * 7 + y * 3 + z) % 5));
   writeGrids(dir + "/e.vdb", {e});
   const std::string json = R"({"camera": {"position": [0, 0, 5], "look_at": [0, 0, 0]},
     "media": [{"type": "vdb", "file": "e.vdb", "sigma_a": 2, "sigma_s": 1, "emission": {"grid": "density", "color": [1, 0.5, 0.2]}}]})";
@@ -79,7 +80,8 @@ TEST(EmissionLinePdf, MatchesSampledDirectionsChiSquare) {
   for (int k = 0; k < n; ++k) {
     Vec3 x;
     double pdf;
-    ASSERT_TRUE(scene->media.sampleEmission(rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), &x, &pdf));
+    ASSERT_TRUE(scene->media.sampleEmission(rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(),
+                                            &x, &pdf));
     const int b = bin(normalize(x - p));
     counts[b < 0 ? nu * nphi : b] += 1;
   }
@@ -105,7 +107,10 @@ TEST(EmissionLinePdf, MatchesSampledDirectionsChiSquare) {
   double chi2 = 0;
   int dof = 0;
   for (size_t i = 0; i < counts.size(); ++i) {
-    if (expect[i] < 5) { EXPECT_LT(counts[i], 20) << "bin " << i; continue; }
+    if (expect[i] < 5) {
+      EXPECT_LT(counts[i], 20) << "bin " << i;
+      continue;
+    }
     chi2 += sqr(counts[i] - expect[i]) / expect[i];
     ++dof;
   }
@@ -119,7 +124,8 @@ TEST(EmissionLinePdf, EmissionAlongMatchesQuadrature) {
   auto scene = emitterScene(dir);
   auto ctx = scene->media.makeContext();
   RNG rng(3);
-  const Ray rays[] = {{Vec3(0, 0, 0), normalize(Vec3(1, 0.05, 0.02))}, {Vec3(0.2, -0.3, 0.1), normalize(Vec3(1, 0.2, -0.1))},
+  const Ray rays[] = {{Vec3(0, 0, 0), normalize(Vec3(1, 0.05, 0.02))},
+                      {Vec3(0.2, -0.3, 0.1), normalize(Vec3(1, 0.2, -0.1))},
                       {Vec3(1.5, 0.4, 0.3), normalize(Vec3(-1, -0.3, -0.2))}};
   for (const Ray& r : rays) {
     RGB ref(0.0), tau(0.0);

@@ -56,13 +56,15 @@ TEST(EmissionPhotons, SamplerFluxIsUnbiasedForEmittedPower) {
   auto t = named<openvdb::FloatGrid>(makeBoxGrid(1, 1, 1, 0.0, 0.05, openvdb::Vec3d(0, 0, 0)), "temperature");
   t->clear();
   t->tree().denseFill(openvdb::CoordBBox(openvdb::Coord(-1), openvdb::Coord(6, 4, 5)), 1.0f, true);
-  for (auto it = t->beginValueOn(); it; ++it) it.setValue(float(1500 + 200 * it.getCoord().x() + 100 * it.getCoord().y()));
+  for (auto it = t->beginValueOn(); it; ++it)
+    it.setValue(float(1500 + 200 * it.getCoord().x() + 100 * it.getCoord().y()));
   writeGrids(dir + "/e.vdb", {g, t});
   for (const char* emission : {R"({"grid": "heat", "scale": 2, "color": [1, 0.5, 0.25]})",
                                R"({"grid": "heat", "scale": 2, "blackbody": {"grid": "temperature"}})"}) {
-    const std::string json = std::string(R"({"camera": {"position": [0, 0, 3], "look_at": [0, 0, 0], "resolution": [2, 2]},)") +
-                             R"("media": [{"type": "vdb", "file": "e.vdb", "grid": "heat", "sigma_a": 0, "sigma_s": 0, "emission": )" +
-                             emission + "}]}";
+    const std::string json =
+        std::string(R"({"camera": {"position": [0, 0, 3], "look_at": [0, 0, 0], "resolution": [2, 2]},)") +
+        R"("media": [{"type": "vdb", "file": "e.vdb", "grid": "heat", "sigma_a": 0, "sigma_s": 0, "emission": )" +
+        emission + "}]}";
     const SceneDesc desc = parseSceneText(json, "test.json", dir);
     auto scene = buildScene(desc);
     const RGB expect = emittedPower(*scene, Vec3(-0.1, -0.1, -0.1), Vec3(0.35, 0.25, 0.3));
@@ -97,11 +99,12 @@ std::string floorScene(const std::string& integrator, bool smoke, int spp) {
       R"([{"type": "vdb", "file": "slab.vdb", "sigma_a": 0, "sigma_s": 0, "emission": {"grid": "density", "scale": 3, "color": [1, 0.5, 0.25]}})";
   if (smoke) media += R"(, {"type": "vdb", "file": "smoke.vdb", "sigma_a": 0.5, "sigma_s": 4})";
   media += "]";
-  return std::string(R"({"camera": {"position": [0, 0.5, 2.5], "look_at": [0, 0, 0], "fov": )") + (smoke ? "40" : "30") +
-         R"(, "resolution": [16, 12]}, )" + kFloor + R"(, "media": )" + media +
+  return std::string(R"({"camera": {"position": [0, 0.5, 2.5], "look_at": [0, 0, 0], "fov": )") +
+         (smoke ? "40" : "30") + R"(, "resolution": [16, 12]}, )" + kFloor + R"(, "media": )" + media +
          R"(, "render": {"integrator": ")" + integrator + R"(", "spp": )" + std::to_string(spp) +
          // The marcher's midpoint rule on the slab's ramps (0.2 by default here) is 10% off on gather rays.
-         (getenv("EXTRA") ? getenv("EXTRA") : "") + R"(, "max_depth": 4, "march": {"mode": "fixed", "step": )" + std::string(getenv("STEP") ? getenv("STEP") : "0.01") + "}}}";
+         (getenv("EXTRA") ? getenv("EXTRA") : "") + R"(, "max_depth": 4, "march": {"mode": "fixed", "step": )" +
+         std::string(getenv("STEP") ? getenv("STEP") : "0.01") + "}}}";
 }
 
 std::string writeFloorGrids() {
@@ -141,7 +144,6 @@ TEST(EmissionPhotons, SlabAndSmokePhotonMatchesPath) {
   const std::string dir = writeFloorGrids();
   const ImageStats p = renderStats(floorScene("path", true, 256), dir);
   const ImageStats q = renderStats(floorScene("photon", true, 4), dir);
-  for (int c = 0; c < 3; ++c)
-    EXPECT_NEAR(q.mean[c] / p.mean[c], 1.0, 0.04) << "channel " << c;  // fixed, as above
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(q.mean[c] / p.mean[c], 1.0, 0.04) << "channel " << c;  // fixed, as above
   std::printf("slab + smoke: path mean %.5f (stderr %.5f), photon mean %.5f\n", p.mean[0], p.stderr_[0], q.mean[0]);
 }

@@ -3,18 +3,18 @@
 // The CLI side (exit codes, untouched outputs) is tests/python/test_hardening.py.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <functional>
-#include <cmath>
 #include <string>
 
 #include "core/error.h"
 #include "core/limits.h"
 #include "geometry/geometry.h"
+#include "render/resources.h"
 #include "scene/json_reader.h"
 #include "scene/obj.h"
-#include "render/resources.h"
 #include "scene/scene_desc.h"
 
 namespace murk {
@@ -34,7 +34,8 @@ TEST(StrictJson, KeepsKeyOrderAndRefusesDuplicates) {
   EXPECT_EQ(j.dump(), R"({"b":1,"a":[true,null,{"z":2,"y":3}]})");
   EXPECT_EQ(messageOf([] { readStrictJson(R"({"a": [0, {"k": 1, "k": 2}]})", "s.json"); }),
             "s.json: a[1]: duplicate key \"k\"");
-  EXPECT_EQ(messageOf([] { readStrictJson(R"({"k": 1, "k": 2})", "s.json"); }), "s.json: duplicate top-level key \"k\"");
+  EXPECT_EQ(messageOf([] { readStrictJson(R"({"k": 1, "k": 2})", "s.json"); }),
+            "s.json: duplicate top-level key \"k\"");
 }
 
 TEST(StrictJson, NulBytesAndSyntaxErrorsGiveLineAndColumn) {
@@ -92,8 +93,9 @@ TEST(SceneLimits, EachLimitNamesItsPath) {
             "s.json: render.spp: expected at most 1048576 (samples per pixel), got 2147483647");
   EXPECT_EQ(parseError(R"("media": [{"type": "homogeneous", "sigma_s": [1, 1e17, 1]}])"),
             "s.json: media[0].sigma_s: expected components <= 1e+12 per unit length, got 1e+17");
-  EXPECT_EQ(parseError(R"("shapes": [{"type": "mesh", "file": "a.obj", "transform": {"scale": 1e308}}])"),
-            "s.json: shapes[0].transform: expected transform entries of magnitude <= 1e+12, got 1e+308 (row 0, column 0)");
+  EXPECT_EQ(
+      parseError(R"("shapes": [{"type": "mesh", "file": "a.obj", "transform": {"scale": 1e308}}])"),
+      "s.json: shapes[0].transform: expected transform entries of magnitude <= 1e+12, got 1e+308 (row 0, column 0)");
   EXPECT_NE(parseError(R"("render": {"spp": 1})", {"camera.position=[0,0,1e19]"}).find("camera.position[2]"),
             std::string::npos);
 }
@@ -148,7 +150,8 @@ std::string objError(const std::string& text) {
 TEST(ObjReaderTokens, IndicesAreWholeIntegersAndCoordinatesFitFloat) {
   const std::string tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
   EXPECT_EQ(objError(tri + "f 1 2 3\n"), "(no error)");
-  EXPECT_EQ(objError(tri + "vn 0 0 1\nf 1//1 2//1 3//1\nf -1 -2 -3\nf 1/1/1 2/2/1 3/3/1\nf 1/1 2/2 3/3\n"), "(no error)");
+  EXPECT_EQ(objError(tri + "vn 0 0 1\nf 1//1 2//1 3//1\nf -1 -2 -3\nf 1/1/1 2/2/1 3/3/1\nf 1/1 2/2 3/3\n"),
+            "(no error)");
   EXPECT_EQ(objError(tri + "f 1.5 2 3\n"), "obj:4: malformed face element \"1.5\"");
   EXPECT_EQ(objError(tri + "f 1 2a 3\n"), "obj:4: malformed face element \"2a\"");
   EXPECT_EQ(objError(tri + "f 1 2 3//x\n"), "obj:4: malformed face element \"3//x\"");
@@ -167,10 +170,14 @@ namespace {
 
 TEST(Resources, ByteSizes) {
   double b = 0;
-  EXPECT_TRUE(parseByteSize("8G", &b)); EXPECT_EQ(b, 8.0 * (1 << 30));
-  EXPECT_TRUE(parseByteSize("512 MiB", &b)); EXPECT_EQ(b, 512.0 * (1 << 20));
-  EXPECT_TRUE(parseByteSize("1.5gb", &b)); EXPECT_EQ(b, 1.5 * (1 << 30));
-  EXPECT_TRUE(parseByteSize("1000", &b)); EXPECT_EQ(b, 1000.0);
+  EXPECT_TRUE(parseByteSize("8G", &b));
+  EXPECT_EQ(b, 8.0 * (1 << 30));
+  EXPECT_TRUE(parseByteSize("512 MiB", &b));
+  EXPECT_EQ(b, 512.0 * (1 << 20));
+  EXPECT_TRUE(parseByteSize("1.5gb", &b));
+  EXPECT_EQ(b, 1.5 * (1 << 30));
+  EXPECT_TRUE(parseByteSize("1000", &b));
+  EXPECT_EQ(b, 1000.0);
   for (const char* s : {"", "G", "12X", "-1G", "0", "nan", "inf", "1e400"}) EXPECT_FALSE(parseByteSize(s, &b)) << s;
   EXPECT_EQ(formatBytes(1536), "1.5 KiB");
   EXPECT_GT(physicalMemoryBytes(), 0.0);

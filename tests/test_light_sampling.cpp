@@ -13,8 +13,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <string>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "chi2.h"
@@ -598,8 +598,7 @@ TEST(GlassBSDFSampling, ReflectionFrequencyIsFresnel) {
     BSDFSample s;
     ASSERT_TRUE(g->sample(wo, Vec3(0, 0, 1), Vec3(0, 0, 1), 0.5 * F, 0.5, 0.5, TransportMode::Radiance, &s));
     EXPECT_NEAR(s.pdf, F, 1e-12);
-    ASSERT_TRUE(
-        g->sample(wo, Vec3(0, 0, 1), Vec3(0, 0, 1), F + 0.5 * (1 - F), 0.5, 0.5, TransportMode::Radiance, &s));
+    ASSERT_TRUE(g->sample(wo, Vec3(0, 0, 1), Vec3(0, 0, 1), F + 0.5 * (1 - F), 0.5, 0.5, TransportMode::Radiance, &s));
     EXPECT_NEAR(s.pdf, 1 - F, 1e-12);
     // Snell: sin theta_t = sin theta_i / eta.
     const double eta = cosI > 0 ? ior : 1 / ior;

@@ -127,8 +127,10 @@ SeedMean seedMean(const std::string& lights, const std::string& dir, int seeds, 
     std::string json = scene(lights, "path");
     if (blackQuad) {  // the quad light's surface, emitting nothing
       const std::string shapes = "\"shapes\": [";
-      json.replace(json.find(shapes), shapes.size(),
-                   shapes + R"({"type": "quad", "corner": [-0.5, 2.5, -0.5], "u": [1, 0, 0], "v": [0, 0, 1], "material": "black"},)");
+      json.replace(
+          json.find(shapes), shapes.size(),
+          shapes +
+              R"({"type": "quad", "corner": [-0.5, 2.5, -0.5], "u": [1, 0, 0], "v": [0, 0, 1], "material": "black"},)");
       const std::string mats = "\"materials\": {";
       json.replace(json.find(mats), mats.size(), mats + R"("black": {"type": "diffuse", "albedo": 0}, )");
     }

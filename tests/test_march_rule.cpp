@@ -119,7 +119,6 @@ TEST(MarchStepRule, RadianceRuleOnAccumulatedRadiance) {
   EXPECT_GT(taken.back(), 1.0);
   for (size_t i = 1; i < taken.size(); ++i) {
     const double prev = taken[i - 1];
-    EXPECT_TRUE(taken[i] == prev || taken[i] == 2 * prev || taken[i] == 0.5 * prev || taken[i] == 0.25 * prev)
-        << i;
+    EXPECT_TRUE(taken[i] == prev || taken[i] == 2 * prev || taken[i] == 0.5 * prev || taken[i] == 0.25 * prev) << i;
   }
 }

@@ -30,11 +30,13 @@ void writeMovingBox(const std::string& dir, const openvdb::Vec3s& V) {
 
 std::string scene(const std::string& shutter, const std::string& mediumExtra, int seed, const std::string& direct) {
   return std::string(R"({"camera": {"position": [0.35, 0.35, 4], "look_at": [0.35, 0.35, 0], "fov": 14,
-      "resolution": [24, 8])") + shutter + R"(},
+      "resolution": [24, 8])") +
+         shutter + R"(},
     "lights": [{"type": "directional", "direction": [-0.3, -1, -0.2], "irradiance": 3}],
-    "media": [{"type": "vdb", "file": "box.vdb", "sigma_a": 0.2, "sigma_s": 2.5)" + mediumExtra + R"(}],
-    "render": {"integrator": "photon", "seed": )" + std::to_string(seed) + R"(, "spp": 32, "volume_direct": ")" + direct +
-         R"(", "photons": {"volume": 60000}}})";
+    "media": [{"type": "vdb", "file": "box.vdb", "sigma_a": 0.2, "sigma_s": 2.5)" +
+         mediumExtra + R"(}],
+    "render": {"integrator": "photon", "seed": )" +
+         std::to_string(seed) + R"(, "spp": 32, "volume_direct": ")" + direct + R"(", "photons": {"volume": 60000}}})";
 }
 
 // Column sums (rows and channels) of an image.
@@ -57,7 +59,8 @@ TEST(MotionBlurPhoton, TranslatingMediumMatchesAverageOfShiftedStaticRenders) {
     // (seeds 100, 101) gives the noise of a column.
     std::vector<double> colB(24, 0.0), colB2, colS(24, 0.0);
     for (int rep = 0; rep < 2; ++rep) {
-      const RenderResult b = renderJson(scene(R"(, "shutter": [-0.5, 1])", R"(, "velocity": {"grid": "vel", "scale": 0.5})", 100 + rep, direct), dir);
+      const RenderResult b = renderJson(
+          scene(R"(, "shutter": [-0.5, 1])", R"(, "velocity": {"grid": "vel", "scale": 0.5})", 100 + rep, direct), dir);
       (rep == 0 ? colB : colB2) = columns(b.image);
     }
     for (int k = 0; k < K; ++k) {
@@ -79,8 +82,10 @@ TEST(MotionBlurPhoton, TranslatingMediumMatchesAverageOfShiftedStaticRenders) {
     }
     const double sigma = std::sqrt(n2 * (0.5 + 1.0 / K));  // of a column of the difference
     const double meanRatio = 0.5 * (sumB + sumB2) / sumS, meanNoise = std::abs(sumB - sumB2) / (2 * sumS);
-    std::printf("photon blur (%s): mean ratio %.4f (blur seeds differ by %.4f), rms column difference %.4f of peak,"
-                " its noise %.4f\n", direct, meanRatio, 2 * meanNoise, std::sqrt(d2) / peak, sigma / peak);
+    std::printf(
+        "photon blur (%s): mean ratio %.4f (blur seeds differ by %.4f), rms column difference %.4f of peak,"
+        " its noise %.4f\n",
+        direct, meanRatio, 2 * meanNoise, std::sqrt(d2) / peak, sigma / peak);
     // The shutter-averaged maps' bias (docs/status.md): within 3% of the
     // peak per column and 2% on the mean, beyond the noise.
     EXPECT_NEAR(meanRatio, 1.0, 0.02 + 3 * meanNoise + 3 * sigma / peak / std::sqrt(24.0)) << direct;

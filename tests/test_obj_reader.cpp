@@ -30,7 +30,9 @@ std::filesystem::path writeFile(const std::string& name, const std::string& text
 }
 
 template <class T>
-size_t capacityBytes(const std::vector<T>& v) { return v.capacity() * sizeof(T); }
+size_t capacityBytes(const std::vector<T>& v) {
+  return v.capacity() * sizeof(T);
+}
 
 size_t meshBytes(const TriangleMesh& m) {
   return capacityBytes(m.positions) + capacityBytes(m.normals) + capacityBytes(m.triangles) +
@@ -50,8 +52,9 @@ std::string messageOf(const std::string& text) {
 const std::string kTri = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
 
 TEST(ObjReader, TrianglesAndQuadsAsTheFanLargerPolygonsByEars) {
-  std::istringstream in("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv -1 1 0\n"
-                        "f -5 -4 -3\nf 1 2 3 4\nf 1 2 3 4 5\n");
+  std::istringstream in(
+      "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv -1 1 0\n"
+      "f -5 -4 -3\nf 1 2 3 4\nf 1 2 3 4 5\n");
   const TriangleMesh m = readObj(in, "m.obj", "s.json: shapes[0]");
   using T = std::array<int, 3>;
   const std::vector<T> want = {{0, 1, 2},                         // triangle
@@ -120,7 +123,7 @@ TEST(ObjReader, NormalsFromTheFirstFaceThatHasThem) {
 }
 
 TEST(ObjReader, LineEndingsCommentsAndMessages) {
-  EXPECT_EQ(messageOf(kTri + "f 1 2 3"), "(no error)");                 // no final newline
+  EXPECT_EQ(messageOf(kTri + "f 1 2 3"), "(no error)");  // no final newline
   EXPECT_EQ(messageOf("v 0 0 0\r\nv 1 0 0\r\nv 0 1 0\r\n# c\r\n\r\nf 1 2 3\r\n"), "(no error)");
   EXPECT_EQ(messageOf("\tv 0 0 0 1\nv 1 0 0\nv  0 1 0\nvt 0 0\nusemtl x\nf 1/1 2/1 3/1\n"), "(no error)");
   EXPECT_EQ(messageOf(kTri + "\nf 1 2\n"), "m.obj:5: face with fewer than 3 vertices");

@@ -52,8 +52,10 @@ SphereTestOptions optionsFor(const PhaseFunction& ph, uint64_t seed) {
   o.samples = 500000;
   o.seed = seed;
   const double g = ph.type == PhaseFunction::Type::Isotropic ? 0.0 : ph.g;
-  if (std::abs(g) >= 0.45) o.cosEdges = test::peakedCosEdges(32, std::abs(g) > 0.8 ? 3.0 : 2.0, g > 0);
-  else o.cosEdges = test::uniformCosEdges(32);
+  if (std::abs(g) >= 0.45)
+    o.cosEdges = test::peakedCosEdges(32, std::abs(g) > 0.8 ? 3.0 : 2.0, g > 0);
+  else
+    o.cosEdges = test::uniformCosEdges(32);
   return o;
 }
 
@@ -93,8 +95,8 @@ class PhaseTest : public ::testing::TestWithParam<PhaseCase> {};
 
 TEST_P(PhaseTest, ChiSquareSampleMatchesEval) {
   const PhaseFunction ph = GetParam().phase;
-  const Chi2Result r = test::chi2TestSphere(phaseSampler(ph, kDir), phasePdf(ph, kDir),
-                                            optionsFor(ph, seedFor(GetParam().name)));
+  const Chi2Result r =
+      test::chi2TestSphere(phaseSampler(ph, kDir), phasePdf(ph, kDir), optionsFor(ph, seedFor(GetParam().name)));
   EXPECT_TRUE(r.passes(kAlpha)) << GetParam().name << ": " << r.message << " (alpha " << kAlpha << ")";
   EXPECT_NEAR(r.expectedTotal / r.observedTotal, 1.0, 1e-6) << r.message;
 }
@@ -113,9 +115,7 @@ TEST_P(PhaseTest, SamplePdfEqualsEval) {
   }
 }
 
-TEST_P(PhaseTest, IntegratesToOne) {
-  EXPECT_NEAR(cosMoment(GetParam().phase, 0), 1.0, 1e-4);
-}
+TEST_P(PhaseTest, IntegratesToOne) { EXPECT_NEAR(cosMoment(GetParam().phase, 0), 1.0, 1e-4); }
 
 TEST_P(PhaseTest, MeanCosineMatchesQuadrature) {
   const PhaseFunction ph = GetParam().phase;
@@ -139,8 +139,7 @@ TEST_P(PhaseTest, MeanCosineMatchesQuadrature) {
   const double mean = sum / n;
   const double var = std::max(0.0, sum2 / n - mean * mean);
   const double se = std::sqrt(var / (n - 1));
-  EXPECT_NEAR(mean, ph.type == PhaseFunction::Type::HenyeyGreenstein ? ph.g : expectedMean, 3 * se)
-      << GetParam().name;
+  EXPECT_NEAR(mean, ph.type == PhaseFunction::Type::HenyeyGreenstein ? ph.g : expectedMean, 3 * se) << GetParam().name;
 }
 
 TEST_P(PhaseTest, ForwardFractionFollowsSign) {
@@ -223,8 +222,8 @@ TEST(PhaseInverseCdf, CdfOfSampleCosIsIdentity) {
     const PhaseFunction& ph = pc.phase;
     for (double u : {0.01, 0.1, 0.25, 0.5, 0.75, 0.9, 0.99}) {
       const double c = ph.sampleCos(u);
-      const double cdf = test::adaptiveSimpson([&](double x) { return 2.0 * kPi * ph.eval(x); }, -1.0, c,
-                                               1e-12, 40, 16);
+      const double cdf =
+          test::adaptiveSimpson([&](double x) { return 2.0 * kPi * ph.eval(x); }, -1.0, c, 1e-12, 40, 16);
       // The isotropic maps (isotropic, g = 0) may run in either direction.
       const bool isotropic = ph.type == PhaseFunction::Type::Isotropic || ph.g == 0;
       const double err = isotropic ? std::min(std::abs(cdf - u), std::abs(cdf - (1 - u))) : std::abs(cdf - u);

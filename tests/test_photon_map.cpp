@@ -130,8 +130,7 @@ Neighbors bruteForce(const std::vector<Photon>& photons, const Vec3& x, double r
 
 // Queries inside the data (at and within `jitter` of photons), in its
 // bounding box, near it, far outside it, and on cell corners.
-std::vector<Vec3> queries(const std::vector<Photon>& photons, double cellSize, double jitter, size_t n,
-                          uint64_t seed) {
+std::vector<Vec3> queries(const std::vector<Photon>& photons, double cellSize, double jitter, size_t n, uint64_t seed) {
   RNG rng(seed);
   BBox box;
   for (const auto& ph : photons) box.expand(ph.position());
@@ -190,16 +189,14 @@ void checkAgainstBruteForce(std::vector<Photon> input, const std::vector<Config>
 
 // Cell sizes from 1/16 to 64 times the radius.
 std::vector<Config> configsFor(double r) {
-  return {{1, r, r},           {8, r, r / 16},      {50, r, r},      {50, r, r / 4},
-          {50, r, 4 * r},      {50, r, 64 * r},     {20, 3 * r, r / 2}, {5, kInfinity, r},
-          {200, 8 * r, r / 8}, {50, kInfinity, 32 * r}};
+  return {{1, r, r},       {8, r, r / 16},     {50, r, r},        {50, r, r / 4},      {50, r, 4 * r},
+          {50, r, 64 * r}, {20, 3 * r, r / 2}, {5, kInfinity, r}, {200, 8 * r, r / 8}, {50, kInfinity, 32 * r}};
 }
 
 }  // namespace
 
 TEST(PhotonMap, UniformBoxMatchesBruteForce) {
-  checkAgainstBruteForce(uniformBox(4000, Vec3(-1, -0.5, 0), Vec3(1, 0.5, 0.2), 1), configsFor(0.08), 300,
-                         "uniform");
+  checkAgainstBruteForce(uniformBox(4000, Vec3(-1, -0.5, 0), Vec3(1, 0.5, 0.2), 1), configsFor(0.08), 300, "uniform");
 }
 
 TEST(PhotonMap, GaussianBlobsMatchBruteForce) {
@@ -221,8 +218,8 @@ TEST(PhotonMap, WideExtentMatchesBruteForce) {
   auto more = blobs(3000, 6, 6);
   for (auto& p : more) p.p[0] = p.p[0] * 20 + 30;
   photons.insert(photons.end(), more.begin(), more.end());
-  checkAgainstBruteForce(photons, {{10, 2.0, 0.01}, {50, 5.0, 0.02}, {50, kInfinity, 0.05}, {3, 1.0, 4.0}},
-                         200, "wide");
+  checkAgainstBruteForce(photons, {{10, 2.0, 0.01}, {50, 5.0, 0.02}, {50, kInfinity, 0.05}, {3, 1.0, 4.0}}, 200,
+                         "wide");
 }
 
 // So many leaf blocks per axis that the packed 64-bit sort key does not fit:
@@ -307,8 +304,8 @@ TEST(PhotonMap, KLargerThanPhotonCountReturnsAllWithinRadius) {
   map.knn(Vec3(1e7, -3e6, 5e6), 1000, kInfinity, &got);
   EXPECT_EQ(got.size(), 300u);
   map.knn(Vec3(1e30, 0, 0), 10, kInfinity, &got);
-  EXPECT_TRUE(sameNeighbours(got, bruteForce(map.photons(), Vec3(1e30, 0, 0), kInfinity, 10), map.photons(),
-                             Vec3(1e30, 0, 0)));
+  EXPECT_TRUE(
+      sameNeighbours(got, bruteForce(map.photons(), Vec3(1e30, 0, 0), kInfinity, 10), map.photons(), Vec3(1e30, 0, 0)));
 }
 
 TEST(PhotonMap, NonFinitePhotonsAreSkipped) {

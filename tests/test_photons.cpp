@@ -4,9 +4,9 @@
 #include <gtest/gtest.h>
 
 #include "integrators/photon.h"
+#include "lights/lights.h"
 #include "photons/irradiance_cache.h"
 #include "photons/radiance_cache.h"
-#include "lights/lights.h"
 #include "test_util.h"
 
 using namespace murk;
@@ -69,7 +69,11 @@ TEST(PhotonResample, KeepsPowerInExpectation) {
   double before = 0;
   for (auto& p : ph) {
     const float v = float(rng.uniform() * rng.uniform() * 2);
-    for (int c = 0; c < 3; ++c) { p.p[c] = 0; p.power[c] = v * (1 + 0.1f * c); p.dir[c] = 0; }
+    for (int c = 0; c < 3; ++c) {
+      p.p[c] = 0;
+      p.power[c] = v * (1 + 0.1f * c);
+      p.dir[c] = 0;
+    }
     before += p.flux().luminance();
   }
   std::vector<Photon> copy = ph;
@@ -88,12 +92,13 @@ TEST(PhotonVolumeEstimate, ConvergesToClosedFormInInfiniteMedium) {
   const std::string dir = tempDir();
   const double I = 10, sigmaS = 0.4, sigmaT = 0.5;  // sigma_a = 0.1
   auto json = [&](int64_t n) {
-    return std::string("{\"camera\": {\"position\": [0, 0, 5], \"look_at\": [0, 0, 0], \"resolution\": [4, 4]},"
-                       "\"lights\": [{\"type\": \"point\", \"position\": [0, 0, 0], \"intensity\": 10}],"
-                       "\"media\": [{\"type\": \"homogeneous\", \"sigma_a\": 0.1, \"sigma_s\": 0.4}],"
-                       "\"render\": {\"integrator\": \"photon\", \"max_depth\": 1, \"volume_direct\": \"photons\","
-                       "\"photons\": {\"volume\": ") + std::to_string(n) +
-           "}, \"gather\": {\"k\": 200, \"max_radius\": 0.5}}}";
+    return std::string(
+               "{\"camera\": {\"position\": [0, 0, 5], \"look_at\": [0, 0, 0], \"resolution\": [4, 4]},"
+               "\"lights\": [{\"type\": \"point\", \"position\": [0, 0, 0], \"intensity\": 10}],"
+               "\"media\": [{\"type\": \"homogeneous\", \"sigma_a\": 0.1, \"sigma_s\": 0.4}],"
+               "\"render\": {\"integrator\": \"photon\", \"max_depth\": 1, \"volume_direct\": \"photons\","
+               "\"photons\": {\"volume\": ") +
+           std::to_string(n) + "}, \"gather\": {\"k\": 200, \"max_radius\": 0.5}}}";
   };
   const double Phi = 4 * kPi * I;
   const double radii[] = {0.5, 1.0, 2.0};
@@ -127,38 +132,46 @@ TEST(PhotonVolumeEstimate, ConvergesToClosedFormInInfiniteMedium) {
 TEST(PhotonIntegrator, ApproachesPathReferenceAndOptionsRun) {
   const std::string dir = tempDir();
   writeGrids(dir + "/ball.vdb", {[] {
-    initVdb();
-    auto g = openvdb::FloatGrid::create(0.0f);
-    auto acc = g->getAccessor();
-    for (int x = -10; x <= 10; ++x)
-      for (int y = -10; y <= 10; ++y)
-        for (int z = -10; z <= 10; ++z) {
-          const double r = std::sqrt(double(x * x + y * y + z * z)) / 10;
-          if (r < 1) acc.setValue(openvdb::Coord(x, y, z), float(1 - r * r));
-        }
-    g->setTransform(openvdb::math::Transform::createLinearTransform(0.05));
-    g->setName("density");
-    return g;
-  }()});
+               initVdb();
+               auto g = openvdb::FloatGrid::create(0.0f);
+               auto acc = g->getAccessor();
+               for (int x = -10; x <= 10; ++x)
+                 for (int y = -10; y <= 10; ++y)
+                   for (int z = -10; z <= 10; ++z) {
+                     const double r = std::sqrt(double(x * x + y * y + z * z)) / 10;
+                     if (r < 1) acc.setValue(openvdb::Coord(x, y, z), float(1 - r * r));
+                   }
+               g->setTransform(openvdb::math::Transform::createLinearTransform(0.05));
+               g->setName("density");
+               return g;
+             }()});
   auto json = [&](const std::string& render) {
-    return std::string("{\"camera\": {\"position\": [0, 0.3, 2.2], \"look_at\": [0, 0, 0], \"fov\": 40, \"resolution\": [24, 18]},"
-                       "\"lights\": [{\"type\": \"point\", \"position\": [1, 1.5, 1], \"intensity\": 3}],"
-                       "\"shapes\": [{\"type\": \"quad\", \"corner\": [-3, -0.6, 3], \"u\": [6, 0, 0], \"v\": [0, 0, -6]}],"
-                       "\"media\": [{\"type\": \"vdb\", \"file\": \"ball.vdb\", \"sigma_s\": 8, \"sigma_a\": 1}],"
-                       "\"render\": {") + render + "}}";
+    return std::string(
+               "{\"camera\": {\"position\": [0, 0.3, 2.2], \"look_at\": [0, 0, 0], \"fov\": 40, \"resolution\": [24, "
+               "18]},"
+               "\"lights\": [{\"type\": \"point\", \"position\": [1, 1.5, 1], \"intensity\": 3}],"
+               "\"shapes\": [{\"type\": \"quad\", \"corner\": [-3, -0.6, 3], \"u\": [6, 0, 0], \"v\": [0, 0, -6]}],"
+               "\"media\": [{\"type\": \"vdb\", \"file\": \"ball.vdb\", \"sigma_s\": 8, \"sigma_a\": 1}],"
+               "\"render\": {") +
+           render + "}}";
   };
   // All in-scattering from photons, so the photon maps' error is what is measured.
   const RenderResult ref = renderJson(json("\"integrator\": \"path\", \"spp\": 1024"), dir);
-  const RenderResult lo = renderJson(json("\"integrator\": \"photon\", \"spp\": 16, \"volume_direct\": \"photons\", \"photons\": {\"volume\": 2500, \"indirect\": 2500}"), dir);
-  const RenderResult hi = renderJson(json("\"integrator\": \"photon\", \"spp\": 16, \"volume_direct\": \"photons\", \"photons\": {\"volume\": 80000, \"indirect\": 80000}"), dir);
+  const RenderResult lo = renderJson(json("\"integrator\": \"photon\", \"spp\": 16, \"volume_direct\": \"photons\", "
+                                          "\"photons\": {\"volume\": 2500, \"indirect\": 2500}"),
+                                     dir);
+  const RenderResult hi = renderJson(json("\"integrator\": \"photon\", \"spp\": 16, \"volume_direct\": \"photons\", "
+                                          "\"photons\": {\"volume\": 80000, \"indirect\": 80000}"),
+                                     dir);
   const double eLo = rmse(lo.image, ref.image), eHi = rmse(hi.image, ref.image);
   EXPECT_LT(eHi, eLo * 0.85) << "photon error must fall with 32x photons: " << eLo << " -> " << eHi;
   const ImageStats sr = imageStats(ref.image), sh = imageStats(hi.image);
   EXPECT_NEAR(sh.mean[0] / sr.mean[0], 1.0, 0.1) << "photon image mean vs path reference";
 
-  for (const char* opt : {"\"final_gather\": {\"rays\": 4}", "\"resample\": true", "\"march\": {\"mode\": \"fixed\", \"step\": 0.05}",
-                          "\"volume_direct\": \"photons\"", "\"photons\": {\"volume\": 10, \"indirect\": 10}",
-                          "\"gather\": {\"k\": 1, \"max_radius\": 0.01}"}) {
+  for (const char* opt :
+       {"\"final_gather\": {\"rays\": 4}", "\"resample\": true", "\"march\": {\"mode\": \"fixed\", \"step\": 0.05}",
+        "\"volume_direct\": \"photons\"", "\"photons\": {\"volume\": 10, \"indirect\": 10}",
+        "\"gather\": {\"k\": 1, \"max_radius\": 0.01}"}) {
     std::string render = std::string("\"integrator\": \"photon\", \"spp\": 2, ") + opt;
     if (std::string(opt).find("photons") == std::string::npos)
       render += ", \"photons\": {\"volume\": 4000, \"indirect\": 4000, \"direct\": 2000}";
@@ -194,21 +207,31 @@ TEST(RayMarcher, AdaptiveSavesStepsAndStaysBounded) {
   writeGrids(dir + "/smooth.vdb", {smooth});
   writeGrids(dir + "/noisy.vdb", {noisy});
   auto json = [&](const char* file, const std::string& march) {
-    return std::string("{\"camera\": {\"position\": [-1, 0, 0], \"look_at\": [1, 0, 0], \"fov\": 2, \"resolution\": [4, 4]},"
-                       "\"lights\": [{\"type\": \"directional\", \"direction\": [0, -1, 0], \"irradiance\": 2}],"
-                       "\"media\": [{\"type\": \"vdb\", \"file\": \"") + file + "\", \"sigma_s\": 2, \"sigma_a\": 0.2}],"
+    return std::string(
+               "{\"camera\": {\"position\": [-1, 0, 0], \"look_at\": [1, 0, 0], \"fov\": 2, \"resolution\": [4, 4]},"
+               "\"lights\": [{\"type\": \"directional\", \"direction\": [0, -1, 0], \"irradiance\": 2}],"
+               "\"media\": [{\"type\": \"vdb\", \"file\": \"") +
+           file +
+           "\", \"sigma_s\": 2, \"sigma_a\": 0.2}],"
            "\"render\": {\"integrator\": \"photon\", \"spp\": 16, \"max_depth\": 4, \"photons\": {\"volume\": 20000},"
-           "\"march\": " + march + "}}";
+           "\"march\": " +
+           march + "}}";
   };
   const RenderResult fine = renderJson(json("smooth.vdb", "{\"mode\": \"fixed\", \"step\": 0.005}"), dir);
   const RenderResult fixed = renderJson(json("smooth.vdb", "{\"mode\": \"fixed\", \"step\": 0.0125}"), dir);
-  const RenderResult adapt = renderJson(json("smooth.vdb", "{\"mode\": \"adaptive\", \"step\": 0.05, \"min_step\": 0.0125, \"max_step\": 0.2, \"tolerance\": 0.1}"), dir);
+  const RenderResult adapt = renderJson(
+      json("smooth.vdb",
+           "{\"mode\": \"adaptive\", \"step\": 0.05, \"min_step\": 0.0125, \"max_step\": 0.2, \"tolerance\": 0.1}"),
+      dir);
   EXPECT_LT(adapt.stats.at("march_steps").sum, fixed.stats.at("march_steps").sum * 0.8);
   const double eFixed = rmse(fixed.image, fine.image), eAdapt = rmse(adapt.image, fine.image);
   const double scale = imageStats(fine.image).mean[0];
   EXPECT_LT(eAdapt, std::max(2.0 * eFixed, 0.05 * scale)) << eFixed << " vs " << eAdapt;
 
-  const RenderResult patho = renderJson(json("noisy.vdb", "{\"mode\": \"adaptive\", \"step\": 0.05, \"min_step\": 0.01, \"max_step\": 0.4, \"tolerance\": 0.0001}"), dir);
+  const RenderResult patho = renderJson(
+      json("noisy.vdb",
+           "{\"mode\": \"adaptive\", \"step\": 0.05, \"min_step\": 0.01, \"max_step\": 0.4, \"tolerance\": 0.0001}"),
+      dir);
   // The grid spans 3.2 + 2 voxels of ramp along the ray: at most 330 steps at min_step, plus segment ends.
   const uint64_t bound = uint64_t((64 + 2) * 0.05 / 0.01) + 20;
   EXPECT_LE(patho.stats.at("march_steps").max, bound);
@@ -222,16 +245,23 @@ TEST(PhotonCaustics, TargetedCausticMatchesPathTracer) {
   const std::string dir = tempDir();
   const std::string base =
       "{\"camera\": {\"position\": [0, 3, 3], \"look_at\": [0, 0, 0], \"fov\": 50, \"resolution\": [24, 24]},"
-      "\"lights\": [{\"type\": \"quad\", \"corner\": [1.4, 1.2, -0.2], \"u\": [0, 0, 0.4], \"v\": [0, 0.4, 0], \"radiance\": 60}],"
+      "\"lights\": [{\"type\": \"quad\", \"corner\": [1.4, 1.2, -0.2], \"u\": [0, 0, 0.4], \"v\": [0, 0.4, 0], "
+      "\"radiance\": 60}],"
       "\"materials\": {\"m\": {\"type\": \"mirror\"}, \"floor\": {\"type\": \"diffuse\", \"albedo\": 0.8}},"
-      "\"shapes\": [{\"type\": \"quad\", \"corner\": [-3, 0, 3], \"u\": [6, 0, 0], \"v\": [0, 0, -6], \"material\": \"floor\"},"
-      "             {\"type\": \"quad\", \"corner\": [-0.6, 0.4, -0.5], \"u\": [0, 0, 1], \"v\": [0.5, 0.8, 0], \"material\": \"m\"}],"
+      "\"shapes\": [{\"type\": \"quad\", \"corner\": [-3, 0, 3], \"u\": [6, 0, 0], \"v\": [0, 0, -6], \"material\": "
+      "\"floor\"},"
+      "             {\"type\": \"quad\", \"corner\": [-0.6, 0.4, -0.5], \"u\": [0, 0, 1], \"v\": [0.5, 0.8, 0], "
+      "\"material\": \"m\"}],"
       "\"render\": {";
   const RenderResult ref = renderJson(base + "\"integrator\": \"path\", \"spp\": 4096}}", dir);
-  const RenderResult ph = renderJson(base + "\"integrator\": \"photon\", \"spp\": 32,"
-                                            " \"photons\": {\"caustic\": 100000, \"indirect\": 50000}}}", dir);
-  const RenderResult none = renderJson(base + "\"integrator\": \"photon\", \"spp\": 32,"
-                                              " \"photons\": {\"caustic\": 0, \"indirect\": 50000}}}", dir);
+  const RenderResult ph = renderJson(base +
+                                         "\"integrator\": \"photon\", \"spp\": 32,"
+                                         " \"photons\": {\"caustic\": 100000, \"indirect\": 50000}}}",
+                                     dir);
+  const RenderResult none = renderJson(base +
+                                           "\"integrator\": \"photon\", \"spp\": 32,"
+                                           " \"photons\": {\"caustic\": 0, \"indirect\": 50000}}}",
+                                       dir);
   // Mean over lit floor pixels only: the light itself (radiance 60) is in
   // view, and its anti-aliased edge would dominate any image mean.
   auto floorMean = [&](const Image& img) {
@@ -246,7 +276,10 @@ TEST(PhotonCaustics, TargetedCausticMatchesPathTracer) {
             const int xx = std::min(R.width - 1, std::max(0, x + dx)), yy = std::min(R.height - 1, std::max(0, y + dy));
             nearLight |= R.pixel(xx, yy)[0] > 1;
           }
-        if (!nearLight) { sum += img.pixel(x, y)[0]; ++n; }
+        if (!nearLight) {
+          sum += img.pixel(x, y)[0];
+          ++n;
+        }
       }
     return sum / n;
   };
@@ -302,12 +335,13 @@ TEST(PhotonCaustics, TargetingKeepsCausticPower) {
 // passes feed.
 TEST(PhotonMediaPass, TargetingKeepsPower) {
   const std::string dir = tempDir();
-  const std::string json =
-      std::string(kAllLightTypes) +
-      "\"materials\": {\"d\": {\"type\": \"diffuse\", \"albedo\": 0.7}},"
-      "\"shapes\": [{\"type\": \"quad\", \"corner\": [-3, 0, 3], \"u\": [6, 0, 0], \"v\": [0, 0, -6], \"material\": \"d\"}],"
-      "\"media\": [{\"type\": \"homogeneous\", \"min\": [-0.4, 0.3, -0.4], \"max\": [0.4, 1.0, 0.3], \"sigma_s\": 3, \"sigma_a\": 0.5}],"
-      "\"render\": {\"integrator\": \"photon\"}}";
+  const std::string json = std::string(kAllLightTypes) +
+                           "\"materials\": {\"d\": {\"type\": \"diffuse\", \"albedo\": 0.7}},"
+                           "\"shapes\": [{\"type\": \"quad\", \"corner\": [-3, 0, 3], \"u\": [6, 0, 0], \"v\": [0, 0, "
+                           "-6], \"material\": \"d\"}],"
+                           "\"media\": [{\"type\": \"homogeneous\", \"min\": [-0.4, 0.3, -0.4], \"max\": [0.4, 1.0, "
+                           "0.3], \"sigma_s\": 3, \"sigma_a\": 0.5}],"
+                           "\"render\": {\"integrator\": \"photon\"}}";
   auto scene = buildScene(parseSceneText(json, "test.json", dir));
   PhotonTraceSettings s;
   s.budget[kVolume] = 200000;
@@ -381,7 +415,8 @@ TEST(RadianceCache, LatticePointsEqualTheEstimateAndFineKernelsDecline) {
       expect *= (k - 1.0) / k / V * kInv4Pi;
       RGB got;
       ASSERT_TRUE(cache.eval(x, wo, g == 0 ? PhaseFunction::isotropic() : PhaseFunction::hg(g), &got));
-      for (int c = 0; c < 3; ++c) EXPECT_NEAR(got[c], expect[c], 1e-4 * expect[c]) << "x " << x.x << " " << x.y << " " << x.z;
+      for (int c = 0; c < 3; ++c)
+        EXPECT_NEAR(got[c], expect[c], 1e-4 * expect[c]) << "x " << x.x << " " << x.y << " " << x.z;
     }
   }
   // Midway between lattice points: within the interpolated range.
@@ -405,18 +440,24 @@ TEST(RayMarcher, PlacedShadowRaysMatchOnePerStep) {
   const std::string dir = tempDir();
   auto json = [&](int m) {
     return "{\"camera\": {\"position\": [0, 0.5, 3], \"look_at\": [0, 0.5, 0], \"fov\": 50, \"resolution\": [12, 12]},"
-           "\"lights\": [{\"type\": \"quad\", \"corner\": [-0.3, 1.2, -0.3], \"u\": [0.6, 0, 0], \"v\": [0, 0, 0.6], \"radiance\": 20},"
+           "\"lights\": [{\"type\": \"quad\", \"corner\": [-0.3, 1.2, -0.3], \"u\": [0.6, 0, 0], \"v\": [0, 0, 0.6], "
+           "\"radiance\": 20},"
            "  {\"type\": \"point\", \"position\": [0.5, 0.3, 0.2], \"intensity\": 0.5}],"
            "\"shapes\": [{\"type\": \"quad\", \"corner\": [-2, -0.2, 2], \"u\": [4, 0, 0], \"v\": [0, 0, -4]}],"
-           "\"media\": [{\"type\": \"homogeneous\", \"min\": [-1, -0.2, -1], \"max\": [1, 1.3, 1], \"sigma_s\": 0.6, \"sigma_a\": 0.1}],"
-           "\"render\": {\"integrator\": \"photon\", \"spp\": 256, \"photons\": {\"volume\": 20000, \"indirect\": 20000},"
-           "\"march\": {\"shadow_rays\": " + std::to_string(m) + "}}}";
+           "\"media\": [{\"type\": \"homogeneous\", \"min\": [-1, -0.2, -1], \"max\": [1, 1.3, 1], \"sigma_s\": 0.6, "
+           "\"sigma_a\": 0.1}],"
+           "\"render\": {\"integrator\": \"photon\", \"spp\": 256, \"photons\": {\"volume\": 20000, \"indirect\": "
+           "20000},"
+           "\"march\": {\"shadow_rays\": " +
+           std::to_string(m) + "}}}";
   };
   const RenderResult all = renderJson(json(0), dir), placed = renderJson(json(2), dir);
   const ImageStats a = imageStats(all.image), b = imageStats(placed.image);
   for (int c = 0; c < 3; ++c)
-    EXPECT_NEAR(b.mean[c], a.mean[c], 4 * std::hypot(a.stderr_[c], b.stderr_[c]) + 0.005 * a.mean[c]) << "channel " << c;
-  EXPECT_LT(placed.stats.integer("rays") * 2, all.stats.integer("rays")) << "placed shadow rays must trace far fewer rays";
+    EXPECT_NEAR(b.mean[c], a.mean[c], 4 * std::hypot(a.stderr_[c], b.stderr_[c]) + 0.005 * a.mean[c])
+        << "channel " << c;
+  EXPECT_LT(placed.stats.integer("rays") * 2, all.stats.integer("rays"))
+      << "placed shadow rays must trace far fewer rays";
   for (float v : placed.image.rgb) ASSERT_TRUE(std::isfinite(v));
 }
 
@@ -460,11 +501,15 @@ TEST(RadianceCache, WeightCapsOnlyTheThinTail) {
 TEST(RadianceCache, UsedByDefaultAndMatchesExactGathers) {
   const std::string dir = tempDir();
   auto json = [&](const char* cache) {
-    return std::string("{\"camera\": {\"position\": [0, 0.3, 3], \"look_at\": [0, 0.3, 0], \"fov\": 45, \"resolution\": [16, 16]},"
-                       "\"lights\": [{\"type\": \"directional\", \"direction\": [0.3, -1, -0.2], \"irradiance\": 2}],"
-                       "\"media\": [{\"type\": \"homogeneous\", \"min\": [-0.6, 0, -0.6], \"max\": [0.6, 0.8, 0.6], \"sigma_s\": 4, \"sigma_a\": 0.2}],"
-                       "\"render\": {\"integrator\": \"photon\", \"spp\": 16, \"photons\": {\"volume\": 40000},"
-                       "\"gather\": {\"cache\": ") + cache + "}}}";
+    return std::string(
+               "{\"camera\": {\"position\": [0, 0.3, 3], \"look_at\": [0, 0.3, 0], \"fov\": 45, \"resolution\": [16, "
+               "16]},"
+               "\"lights\": [{\"type\": \"directional\", \"direction\": [0.3, -1, -0.2], \"irradiance\": 2}],"
+               "\"media\": [{\"type\": \"homogeneous\", \"min\": [-0.6, 0, -0.6], \"max\": [0.6, 0.8, 0.6], "
+               "\"sigma_s\": 4, \"sigma_a\": 0.2}],"
+               "\"render\": {\"integrator\": \"photon\", \"spp\": 16, \"photons\": {\"volume\": 40000},"
+               "\"gather\": {\"cache\": ") +
+           cache + "}}}";
   };
   const RenderResult on = renderJson(json("true"), dir), off = renderJson(json("false"), dir);
   EXPECT_GT(on.stats.integer("cache_lookups"), 0u);
@@ -504,7 +549,8 @@ TEST(RadianceCache, BeamModeIsExactForABeam) {
     ASSERT_EQ(int(nb.size()), k);
     const double r2 = nb.dist2.back(), V = 4.0 / 3.0 * kPi * r2 * std::sqrt(r2);
     RGB expect(0.0);
-    for (size_t i = 0; i < nb.size(); ++i) expect += map[nb.index[i]].flux() * ph.eval(dot(map[nb.index[i]].direction(), wo));
+    for (size_t i = 0; i < nb.size(); ++i)
+      expect += map[nb.index[i]].flux() * ph.eval(dot(map[nb.index[i]].direction(), wo));
     expect *= (k - 1.0) / k / V;
     RGB a, b;
     ASSERT_TRUE(beams.eval(x, wo, ph, &a));
@@ -576,16 +622,25 @@ TEST(IrradianceCache, RoomImageMatchesExactGathers) {
   const std::string dir = tempDir();
   auto json = [&](const char* cache) {
     return std::string(
-               "{\"camera\": {\"position\": [0, 1, 3.4], \"look_at\": [0, 1, 0], \"fov\": 40, \"resolution\": [24, 24]},"
-               "\"lights\": [{\"type\": \"quad\", \"corner\": [-0.3, 1.99, -0.3], \"u\": [0.6, 0, 0], \"v\": [0, 0, 0.6], \"radiance\": 12}],"
-               "\"materials\": {\"white\": {\"type\": \"diffuse\", \"albedo\": 0.7}, \"red\": {\"type\": \"diffuse\", \"albedo\": [0.6, 0.1, 0.1]}},"
-               "\"shapes\": [{\"type\": \"quad\", \"corner\": [-1, 0, 1], \"u\": [2, 0, 0], \"v\": [0, 0, -2], \"material\": \"white\"},"
-               "  {\"type\": \"quad\", \"corner\": [-1, 2, -1], \"u\": [2, 0, 0], \"v\": [0, 0, 2], \"material\": \"white\"},"
-               "  {\"type\": \"quad\", \"corner\": [-1, 0, -1], \"u\": [2, 0, 0], \"v\": [0, 2, 0], \"material\": \"white\"},"
-               "  {\"type\": \"quad\", \"corner\": [-1, 0, 1], \"u\": [0, 0, -2], \"v\": [0, 2, 0], \"material\": \"red\"},"
-               "  {\"type\": \"quad\", \"corner\": [1, 0, -1], \"u\": [0, 0, 2], \"v\": [0, 2, 0], \"material\": \"white\"}],"
+               "{\"camera\": {\"position\": [0, 1, 3.4], \"look_at\": [0, 1, 0], \"fov\": 40, \"resolution\": [24, "
+               "24]},"
+               "\"lights\": [{\"type\": \"quad\", \"corner\": [-0.3, 1.99, -0.3], \"u\": [0.6, 0, 0], \"v\": [0, 0, "
+               "0.6], \"radiance\": 12}],"
+               "\"materials\": {\"white\": {\"type\": \"diffuse\", \"albedo\": 0.7}, \"red\": {\"type\": \"diffuse\", "
+               "\"albedo\": [0.6, 0.1, 0.1]}},"
+               "\"shapes\": [{\"type\": \"quad\", \"corner\": [-1, 0, 1], \"u\": [2, 0, 0], \"v\": [0, 0, -2], "
+               "\"material\": \"white\"},"
+               "  {\"type\": \"quad\", \"corner\": [-1, 2, -1], \"u\": [2, 0, 0], \"v\": [0, 0, 2], \"material\": "
+               "\"white\"},"
+               "  {\"type\": \"quad\", \"corner\": [-1, 0, -1], \"u\": [2, 0, 0], \"v\": [0, 2, 0], \"material\": "
+               "\"white\"},"
+               "  {\"type\": \"quad\", \"corner\": [-1, 0, 1], \"u\": [0, 0, -2], \"v\": [0, 2, 0], \"material\": "
+               "\"red\"},"
+               "  {\"type\": \"quad\", \"corner\": [1, 0, -1], \"u\": [0, 0, 2], \"v\": [0, 2, 0], \"material\": "
+               "\"white\"}],"
                "\"render\": {\"integrator\": \"photon\", \"spp\": 16, \"photons\": {\"indirect\": 40000},"
-               "\"gather\": {\"cache\": ") + cache + "}}}";
+               "\"gather\": {\"cache\": ") +
+           cache + "}}}";
   };
   const RenderResult on = renderJson(json("true"), dir), off = renderJson(json("false"), dir);
   EXPECT_GT(on.stats.integer("cache_lookups"), 0u);

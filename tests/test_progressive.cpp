@@ -50,8 +50,11 @@ std::string furnace(const std::string& phase, const std::string& render) {
   return "{\"camera\": {\"position\": [0, 0, 3], \"look_at\": [0, 0, 0], \"fov\": 40, \"resolution\": [12, 9]},"
          " \"lights\": [{\"type\": \"environment\", \"radiance\": 1}],"
          " \"media\": [{\"type\": \"homogeneous\", \"min\": [-0.8, -0.8, -0.8], \"max\": [0.8, 0.8, 0.8],"
-         " \"sigma_s\": 3, \"sigma_a\": 0, \"phase\": " + phase + "}],"
-         " \"render\": {" + render + "}}";
+         " \"sigma_s\": 3, \"sigma_a\": 0, \"phase\": " +
+         phase +
+         "}],"
+         " \"render\": {" +
+         render + "}}";
 }
 
 // RMS of the error against 1 over the pixels that see the box (alpha > 0.5).
@@ -74,10 +77,14 @@ double furnaceError(const Image& img, double* mean) {
 
 TEST(Progressive, KeysAreValidatedWithTheirPaths) {
   const std::string iso = "{\"type\": \"isotropic\"}";
-  EXPECT_NE(errorOf(furnace(iso, "\"progressive\": {\"passes\": 0}")).find("render.progressive.passes"), std::string::npos);
-  EXPECT_NE(errorOf(furnace(iso, "\"progressive\": {\"alpha\": 1}")).find("render.progressive.alpha"), std::string::npos);
-  EXPECT_NE(errorOf(furnace(iso, "\"progressive\": {\"alpha\": 0}")).find("render.progressive.alpha"), std::string::npos);
-  EXPECT_NE(errorOf(furnace(iso, "\"progressive\": {\"pases\": 2}")).find("did you mean \"passes\""), std::string::npos);
+  EXPECT_NE(errorOf(furnace(iso, "\"progressive\": {\"passes\": 0}")).find("render.progressive.passes"),
+            std::string::npos);
+  EXPECT_NE(errorOf(furnace(iso, "\"progressive\": {\"alpha\": 1}")).find("render.progressive.alpha"),
+            std::string::npos);
+  EXPECT_NE(errorOf(furnace(iso, "\"progressive\": {\"alpha\": 0}")).find("render.progressive.alpha"),
+            std::string::npos);
+  EXPECT_NE(errorOf(furnace(iso, "\"progressive\": {\"pases\": 2}")).find("did you mean \"passes\""),
+            std::string::npos);
   EXPECT_NE(errorOf(furnace(iso, "\"time_limit\": 0")).find("render.time_limit"), std::string::npos);
   EXPECT_NE(errorOf(furnace(iso, "\"time_limit\": 5, \"adaptive\": {}")).find("render.adaptive cannot be combined"),
             std::string::npos);
@@ -102,9 +109,10 @@ TEST(Progressive, TimeLimitGivesTheImageOfItsPassCount) {
   const RenderResult t = renderJson(furnace("{\"type\": \"isotropic\"}", render + ", \"time_limit\": 0.6"), ".", 2);
   ASSERT_GE(t.stats.integer("passes"), 1u);
   EXPECT_EQ(t.settings.at("time_limit"), "0.6");
-  const RenderResult p = renderJson(
-      furnace("{\"type\": \"isotropic\"}", render + ", \"progressive\": {\"passes\": " + std::to_string(t.stats.integer("passes")) + "}"),
-      ".", 1);
+  const RenderResult p =
+      renderJson(furnace("{\"type\": \"isotropic\"}",
+                         render + ", \"progressive\": {\"passes\": " + std::to_string(t.stats.integer("passes")) + "}"),
+                 ".", 1);
   EXPECT_EQ(p.stats.integer("passes"), t.stats.integer("passes"));
   EXPECT_EQ(t.image.rgb, p.image.rgb);
 }
@@ -119,18 +127,20 @@ TEST(Progressive, TimeLimitGivesTheImageOfItsPassCount) {
 TEST(Progressive, FurnaceConverges) {
   const double alpha = 2.0 / 3.0;
   auto rate = [&](int n) { return std::sqrt(std::pow(n, -alpha) / (2 - alpha)); };
-  for (const std::string phase : {"{\"type\": \"isotropic\"}", "{\"type\": \"hg\", \"g\": 0.6}",
-                                  "{\"type\": \"hg\", \"g\": -0.9}"}) {
+  for (const std::string phase :
+       {"{\"type\": \"isotropic\"}", "{\"type\": \"hg\", \"g\": 0.6}", "{\"type\": \"hg\", \"g\": -0.9}"}) {
     const bool strong = phase.find("-0.9") != std::string::npos;
     double err[3] = {0, 0, 0}, mean[3] = {0, 0, 0};
     const int passes[3] = {1, 4, 16};
     for (int i = 0; i < 3; ++i) {
       if (strong && i == 1) continue;
-      const RenderResult r = renderJson(
-          furnace(phase, "\"spp\": 1, \"photons\": {\"volume\": 4000}, \"gather\": {\"cache\": false},"
-                         " \"march\": {\"mode\": \"fixed\", \"step\": 0.1},"
-                         " \"progressive\": {\"passes\": " + std::to_string(passes[i]) + "}"),
-          ".", 2);
+      const RenderResult r =
+          renderJson(furnace(phase,
+                             "\"spp\": 1, \"photons\": {\"volume\": 4000}, \"gather\": {\"cache\": false},"
+                             " \"march\": {\"mode\": \"fixed\", \"step\": 0.1},"
+                             " \"progressive\": {\"passes\": " +
+                                 std::to_string(passes[i]) + "}"),
+                     ".", 2);
       err[i] = furnaceError(r.image, &mean[i]);
     }
     const std::string what = phase + " errors " + std::to_string(err[0]) + " " + std::to_string(err[1]) + " " +
@@ -159,8 +169,10 @@ TEST(Progressive, FurnaceConvergesWithCaches) {
     const int passes[3] = {1, 4, 16};
     for (int i = 0; i < 3; ++i) {
       const RenderResult r = renderJson(
-          furnace(phase, "\"spp\": 1, \"photons\": {\"volume\": 4000}, \"march\": {\"mode\": \"fixed\", \"step\": 0.1},"
-                         " \"progressive\": {\"passes\": " + std::to_string(passes[i]) + "}"),
+          furnace(phase,
+                  "\"spp\": 1, \"photons\": {\"volume\": 4000}, \"march\": {\"mode\": \"fixed\", \"step\": 0.1},"
+                  " \"progressive\": {\"passes\": " +
+                      std::to_string(passes[i]) + "}"),
           ".", 2);
       EXPECT_GT(r.stats.integer("cache_lookups"), 0u);
       err[i] = furnaceError(r.image, &mean[i]);
@@ -189,7 +201,8 @@ TEST(Progressive, SmallCloudApproachesThePathReference) {
            " {\"type\": \"environment\", \"radiance\": 0.3}],"
            " \"shapes\": [{\"type\": \"quad\", \"corner\": [-2, -0.6, 2], \"u\": [4, 0, 0], \"v\": [0, 0, -4]}],"
            " \"media\": [{\"type\": \"vdb\", \"file\": \"c.vdb\", \"sigma_s\": 10, \"sigma_a\": 0.5,"
-           " \"phase\": {\"type\": \"hg\", \"g\": 0.6}}], \"render\": {" + render + "}}";
+           " \"phase\": {\"type\": \"hg\", \"g\": 0.6}}], \"render\": {" +
+           render + "}}";
   };
   const RenderResult ref = renderJson(json("\"integrator\": \"path\", \"spp\": 512, \"seed\": 5"), dir);
   const double refMean = imageStats(ref.image).mean[0];
@@ -198,7 +211,8 @@ TEST(Progressive, SmallCloudApproachesThePathReference) {
   for (int i = 0; i < 3; ++i) {
     const RenderResult r = renderJson(
         json("\"spp\": 1, \"photons\": {\"volume\": 4000, \"indirect\": 2000}, \"gather\": {\"cache\": false},"
-             " \"progressive\": {\"passes\": " + std::to_string(passes[i]) + "}"),
+             " \"progressive\": {\"passes\": " +
+             std::to_string(passes[i]) + "}"),
         dir);
     err[i] = rmse(r.image, ref.image);
     mean[i] = imageStats(r.image).mean[0];

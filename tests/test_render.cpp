@@ -29,8 +29,8 @@ std::string writeBall(const std::string& dir, int r, double h) {
 
 std::string camera(const char* pos, const char* at, int w, int h, double fov = 40) {
   return std::string("\"camera\": {\"position\": ") + pos + ", \"look_at\": " + at +
-         ", \"fov\": " + std::to_string(fov) + ", \"resolution\": [" + std::to_string(w) + ", " +
-         std::to_string(h) + "]}";
+         ", \"fov\": " + std::to_string(fov) + ", \"resolution\": [" + std::to_string(w) + ", " + std::to_string(h) +
+         "]}";
 }
 
 }  // namespace
@@ -43,10 +43,11 @@ TEST(Furnace, WhiteFurnaceGreyAndChromatic) {
   writeBall(dir, 12, 0.05);
   for (const char* sigmaS : {"6", "[2, 8, 20]"}) {
     const std::string json = std::string("{") + camera("[0, 0, 3]", "[0, 0, 0]", 16, 16, 20) +
-        ", \"lights\": [{\"type\": \"environment\", \"radiance\": 1}]"
-        ", \"media\": [{\"type\": \"vdb\", \"file\": \"ball.vdb\", \"sigma_s\": " + sigmaS +
-        ", \"phase\": {\"type\": \"hg\", \"g\": 0.5}}]"
-        ", \"render\": {\"integrator\": \"path\", \"spp\": 192, \"max_depth\": 100000}}";
+                             ", \"lights\": [{\"type\": \"environment\", \"radiance\": 1}]"
+                             ", \"media\": [{\"type\": \"vdb\", \"file\": \"ball.vdb\", \"sigma_s\": " +
+                             sigmaS +
+                             ", \"phase\": {\"type\": \"hg\", \"g\": 0.5}}]"
+                             ", \"render\": {\"integrator\": \"path\", \"spp\": 192, \"max_depth\": 100000}}";
     const RenderResult r = renderJson(json, dir);
     const ImageStats s = imageStats(r.image);
     for (int c = 0; c < 3; ++c) {
@@ -63,7 +64,8 @@ TEST(Furnace, WhiteFurnaceGreyAndChromatic) {
 TEST(Slab, AbsorbingSlabTransmittanceAndAlpha) {
   const std::string dir = tempDir();
   writeGrids(dir + "/slab.vdb", {makeBoxGrid(200, 200, 10, 1.0, 0.05, openvdb::Vec3d(-5, -5, 0))});
-  const std::string json = std::string("{") + camera("[0, 0, 3]", "[0, 0, 0]", 8, 8, 5) +
+  const std::string json =
+      std::string("{") + camera("[0, 0, 3]", "[0, 0, 0]", 8, 8, 5) +
       ", \"lights\": [{\"type\": \"environment\", \"radiance\": 1}]"
       ", \"media\": [{\"type\": \"vdb\", \"file\": \"slab.vdb\", \"sigma_a\": [1, 2, 3], \"sigma_s\": 0}]"
       ", \"render\": {\"integrator\": \"path\", \"spp\": 256}}";
@@ -88,23 +90,29 @@ TEST(Slab, SingleScatteringClosedForm) {
   const double h = 0.5, sigmaA = 0.3, sigmaS = 0.9, sigmaT = sigmaA + sigmaS, E = 2.0;
   const Vec3 d = normalize(Vec3(0, 0.6, 0.8));  // camera ray direction, going up
   const double mu = d.z;
-  struct Case { const char* phase; PhaseFunction pf; };
+  struct Case {
+    const char* phase;
+    PhaseFunction pf;
+  };
   const Case cases[] = {{"{\"type\": \"isotropic\"}", PhaseFunction::isotropic()},
                         {"{\"type\": \"hg\", \"g\": 0.6}", PhaseFunction::hg(0.6)},
                         {"{\"type\": \"schlick\", \"k\": -0.7}", PhaseFunction::schlick(-0.7)}};
   for (const Case& cs : cases) {
-    const std::string json = std::string("{") + camera("[0, -6, -8]", "[0, 0, 0]", 4, 4, 0.5) +
+    const std::string json =
+        std::string("{") + camera("[0, -6, -8]", "[0, 0, 0]", 4, 4, 0.5) +
         ", \"lights\": [{\"type\": \"directional\", \"direction\": [0, 0, -1], \"irradiance\": 2}]"
         ", \"media\": [{\"type\": \"homogeneous\", \"min\": [-100, -100, 0], \"max\": [100, 100, 0.5],"
-        " \"sigma_a\": 0.3, \"sigma_s\": 0.9, \"phase\": " + cs.phase + "}]"
+        " \"sigma_a\": 0.3, \"sigma_s\": 0.9, \"phase\": " +
+        cs.phase +
+        "}]"
         ", \"render\": {\"integrator\": \"path\", \"spp\": 4096, \"max_depth\": 1}}";
     const RenderResult r = renderJson(json, dir);
     const ImageStats s = imageStats(r.image);
     // Light travels (0,0,-1) then towards the camera, -d.
     const double p = cs.pf.eval(dot(Vec3(0, 0, -1), -d));
     const double len = h / mu;
-    const double expect = sigmaS * p * E * std::exp(-sigmaT * h) *
-                          (1 - std::exp(-sigmaT * len * (1 - mu))) / (sigmaT * (1 - mu));
+    const double expect =
+        sigmaS * p * E * std::exp(-sigmaT * h) * (1 - std::exp(-sigmaT * len * (1 - mu))) / (sigmaT * (1 - mu));
     EXPECT_NEAR(s.mean[0], expect, 4 * s.stderr_[0] + 0.005 * expect) << cs.phase;
     EXPECT_LT(s.stderr_[0], 0.01 * expect) << "test lacks resolving power for " << cs.phase;
   }
@@ -116,19 +124,22 @@ TEST(Slab, SingleScatteringClosedForm) {
 TEST(Surfaces, DiffusePlaneClosedForms) {
   const std::string dir = tempDir();
   const std::string base = std::string("{") + camera("[0, 1, 0.001]", "[0, 0, 0]", 4, 4, 1) +
-      ", \"materials\": {\"white\": {\"type\": \"diffuse\", \"albedo\": [0.8, 0.5, 0.2]}}"
-      ", \"shapes\": [{\"type\": \"quad\", \"corner\": [-50, 0, 50], \"u\": [100, 0, 0], \"v\": [0, 0, -100], \"material\": \"white\"}]"
-      ", \"render\": {\"integrator\": \"path\", \"spp\": 64}, ";
+                           ", \"materials\": {\"white\": {\"type\": \"diffuse\", \"albedo\": [0.8, 0.5, 0.2]}}"
+                           ", \"shapes\": [{\"type\": \"quad\", \"corner\": [-50, 0, 50], \"u\": [100, 0, 0], \"v\": "
+                           "[0, 0, -100], \"material\": \"white\"}]"
+                           ", \"render\": {\"integrator\": \"path\", \"spp\": 64}, ";
   {
     const Vec3 dir3 = normalize(Vec3(0.3, -1, 0.2));
-    const std::string json = base + "\"lights\": [{\"type\": \"directional\", \"direction\": [0.3, -1, 0.2], \"irradiance\": 3}]}";
+    const std::string json =
+        base + "\"lights\": [{\"type\": \"directional\", \"direction\": [0.3, -1, 0.2], \"irradiance\": 3}]}";
     const ImageStats s = imageStats(renderJson(json, dir).image);
     const double cosT = -dir3.y;
     EXPECT_NEAR(s.mean[0], 0.8 / kPi * 3 * cosT, 1e-4);
     EXPECT_NEAR(s.mean[2], 0.2 / kPi * 3 * cosT, 1e-4);
   }
   {
-    const std::string json = base + "\"lights\": [{\"type\": \"point\", \"position\": [0.5, 2, 0], \"intensity\": 10}]}";
+    const std::string json =
+        base + "\"lights\": [{\"type\": \"point\", \"position\": [0.5, 2, 0], \"intensity\": 10}]}";
     const ImageStats s = imageStats(renderJson(json, dir).image);
     const Vec3 l(0.5, 2, 0);  // the camera sees the origin's neighbourhood (< 1e-2 wide)
     const double r2 = length2(l), cosT = l.y / std::sqrt(r2);
@@ -149,10 +160,12 @@ TEST(Surfaces, DiffusePlaneUnderQuadLightMatchesLambert) {
   const double Le = 4;
   const Vec3 corner(-0.5, 1, -0.5), u(1, 0, 0), v(0, 0, 1);  // cross(u, v) = (0,-1,0): faces down
   const std::string json = std::string("{") + camera("[0, 0.5, 0.0001]", "[0, 0, 0]", 4, 4, 0.5) +
-      ", \"materials\": {\"m\": {\"type\": \"diffuse\", \"albedo\": 0.7}}"
-      ", \"shapes\": [{\"type\": \"quad\", \"corner\": [-50, 0, 50], \"u\": [100, 0, 0], \"v\": [0, 0, -100], \"material\": \"m\"}]"
-      ", \"lights\": [{\"type\": \"quad\", \"corner\": [-0.5, 1, -0.5], \"u\": [1, 0, 0], \"v\": [0, 0, 1], \"radiance\": 4}]"
-      ", \"render\": {\"integrator\": \"path\", \"spp\": 2048, \"max_depth\": 1}}";
+                           ", \"materials\": {\"m\": {\"type\": \"diffuse\", \"albedo\": 0.7}}"
+                           ", \"shapes\": [{\"type\": \"quad\", \"corner\": [-50, 0, 50], \"u\": [100, 0, 0], \"v\": "
+                           "[0, 0, -100], \"material\": \"m\"}]"
+                           ", \"lights\": [{\"type\": \"quad\", \"corner\": [-0.5, 1, -0.5], \"u\": [1, 0, 0], \"v\": "
+                           "[0, 0, 1], \"radiance\": 4}]"
+                           ", \"render\": {\"integrator\": \"path\", \"spp\": 2048, \"max_depth\": 1}}";
   const ImageStats s = imageStats(renderJson(json, dir).image);
   const Vec3 verts[4] = {corner, corner + u, corner + u + v, corner + v};
   double E = 0;
@@ -172,34 +185,43 @@ TEST(Surfaces, DiffusePlaneUnderQuadLightMatchesLambert) {
 TEST(Surfaces, QuadLightMirrorAndGlass) {
   const std::string dir = tempDir();
   auto lightJson = [](const char* corner, const char* u, const char* v) {
-    return std::string("{\"type\": \"quad\", \"corner\": ") + corner + ", \"u\": " + u + ", \"v\": " + v + ", \"radiance\": 5}";
+    return std::string("{\"type\": \"quad\", \"corner\": ") + corner + ", \"u\": " + u + ", \"v\": " + v +
+           ", \"radiance\": 5}";
   };
   {  // front: cross(u, v) = +z towards the camera at z = 3
-    const std::string json = std::string("{") + camera("[0, 0, 3]", "[0, 0, 0]", 4, 4, 5) +
-        ", \"lights\": [" + lightJson("[-1, -1, 0]", "[2, 0, 0]", "[0, 2, 0]") + "], \"render\": {\"integrator\": \"path\", \"spp\": 4}}";
+    const std::string json = std::string("{") + camera("[0, 0, 3]", "[0, 0, 0]", 4, 4, 5) + ", \"lights\": [" +
+                             lightJson("[-1, -1, 0]", "[2, 0, 0]", "[0, 2, 0]") +
+                             "], \"render\": {\"integrator\": \"path\", \"spp\": 4}}";
     const RenderResult r = renderJson(json, dir);
     EXPECT_NEAR(imageStats(r.image).mean[0], 5.0, 1e-6);
     EXPECT_NEAR(imageStats(r.image).alphaMean, 1.0, 1e-6);
   }
   {  // back side is black
-    const std::string json = std::string("{") + camera("[0, 0, 3]", "[0, 0, 0]", 4, 4, 5) +
-        ", \"lights\": [" + lightJson("[-1, -1, 0]", "[0, 2, 0]", "[2, 0, 0]") + "], \"render\": {\"integrator\": \"path\", \"spp\": 4}}";
+    const std::string json = std::string("{") + camera("[0, 0, 3]", "[0, 0, 0]", 4, 4, 5) + ", \"lights\": [" +
+                             lightJson("[-1, -1, 0]", "[0, 2, 0]", "[2, 0, 0]") +
+                             "], \"render\": {\"integrator\": \"path\", \"spp\": 4}}";
     EXPECT_EQ(imageStats(renderJson(json, dir).image).mean[0], 0.0);
   }
   {  // mirror at 45 degrees reflects the light
     const std::string json = std::string("{") + camera("[0, 0, 3]", "[0, 0, 0]", 4, 4, 2) +
-        ", \"materials\": {\"m\": {\"type\": \"mirror\", \"reflectance\": [0.9, 0.5, 0.1]}}"
-        ", \"shapes\": [{\"type\": \"quad\", \"corner\": [-1, -1, 1], \"u\": [2, 0, 0], \"v\": [0, 2, -2], \"material\": \"m\"}]"
-        ", \"lights\": [" + lightJson("[-1, 5, -1]", "[2, 0, 0]", "[0, 0, 2]") + "], \"render\": {\"integrator\": \"path\", \"spp\": 4}}";
+                             ", \"materials\": {\"m\": {\"type\": \"mirror\", \"reflectance\": [0.9, 0.5, 0.1]}}"
+                             ", \"shapes\": [{\"type\": \"quad\", \"corner\": [-1, -1, 1], \"u\": [2, 0, 0], \"v\": "
+                             "[0, 2, -2], \"material\": \"m\"}]"
+                             ", \"lights\": [" +
+                             lightJson("[-1, 5, -1]", "[2, 0, 0]", "[0, 0, 2]") +
+                             "], \"render\": {\"integrator\": \"path\", \"spp\": 4}}";
     const ImageStats s = imageStats(renderJson(json, dir).image);
     EXPECT_NEAR(s.mean[0], 4.5, 1e-6);
     EXPECT_NEAR(s.mean[2], 0.5, 1e-6);
   }
   {  // glass box between camera and light
-    const std::string json = std::string("{") + camera("[0, 0, 3]", "[0, 0, 0]", 4, 4, 1) +
+    const std::string json =
+        std::string("{") + camera("[0, 0, 3]", "[0, 0, 0]", 4, 4, 1) +
         ", \"materials\": {\"g\": {\"type\": \"glass\", \"ior\": 1.5}}"
         ", \"shapes\": [{\"type\": \"box\", \"min\": [-2, -2, -0.5], \"max\": [2, 2, 0.5], \"material\": \"g\"}]"
-        ", \"lights\": [" + lightJson("[-3, -3, -2]", "[6, 0, 0]", "[0, 6, 0]") + "], \"render\": {\"integrator\": \"path\", \"spp\": 4096}}";
+        ", \"lights\": [" +
+        lightJson("[-3, -3, -2]", "[6, 0, 0]", "[0, 6, 0]") +
+        "], \"render\": {\"integrator\": \"path\", \"spp\": 4096}}";
     const ImageStats s = imageStats(renderJson(json, dir).image);
     const double F = 0.04;
     EXPECT_NEAR(s.mean[0], 5 * (1 - F) / (1 + F), 4 * s.stderr_[0] + 2e-3);
@@ -210,7 +232,8 @@ TEST(Surfaces, QuadLightMirrorAndGlass) {
 TEST(Determinism, OneAndTwoThreadsGiveIdenticalImages) {
   const std::string dir = tempDir();
   writeBall(dir, 10, 0.06);
-  const std::string json = std::string("{") + camera("[0.3, 0.5, 2.5]", "[0, 0, 0]", 40, 30) +
+  const std::string json =
+      std::string("{") + camera("[0.3, 0.5, 2.5]", "[0, 0, 0]", 40, 30) +
       ", \"lights\": [{\"type\": \"point\", \"position\": [1, 2, 1], \"intensity\": 5},"
       " {\"type\": \"environment\", \"radiance\": [0.1, 0.2, 0.3]}]"
       ", \"materials\": {\"g\": {\"type\": \"glass\"}}"
@@ -240,17 +263,18 @@ TEST(Surfaces, ObjMeshWithTransformShadesLikeAPlane) {
   }
   for (const char* smooth : {"false", "true"}) {
     const std::string json = std::string("{") + camera("[0, 3, 0.001]", "[0, 1, 0]", 4, 4, 1) +
-        ", \"materials\": {\"m\": {\"type\": \"diffuse\", \"albedo\": 0.6}}"
-        ", \"shapes\": [{\"type\": \"mesh\", \"file\": \"square.obj\", \"smooth\": " + smooth +
-        ", \"material\": \"m\", \"transform\": {\"scale\": 5, \"translate\": [0, 1, 0]}}]"
-        ", \"lights\": [{\"type\": \"directional\", \"direction\": [0, -1, 0], \"irradiance\": 2}]"
-        ", \"render\": {\"integrator\": \"path\", \"spp\": 4}}";
+                             ", \"materials\": {\"m\": {\"type\": \"diffuse\", \"albedo\": 0.6}}"
+                             ", \"shapes\": [{\"type\": \"mesh\", \"file\": \"square.obj\", \"smooth\": " +
+                             smooth +
+                             ", \"material\": \"m\", \"transform\": {\"scale\": 5, \"translate\": [0, 1, 0]}}]"
+                             ", \"lights\": [{\"type\": \"directional\", \"direction\": [0, -1, 0], \"irradiance\": 2}]"
+                             ", \"render\": {\"integrator\": \"path\", \"spp\": 4}}";
     const ImageStats s = imageStats(renderJson(json, dir).image);
     EXPECT_NEAR(s.mean[0], 0.6 / kPi * 2, 1e-5) << "smooth " << smooth;
   }
   // A mesh missing its file names the file and the shape.
   const std::string bad = std::string("{") + camera("[0, 3, 0.001]", "[0, 1, 0]", 4, 4, 1) +
-      ", \"shapes\": [{\"type\": \"mesh\", \"file\": \"nope.obj\", \"transform\": {}}]}";
+                          ", \"shapes\": [{\"type\": \"mesh\", \"file\": \"nope.obj\", \"transform\": {}}]}";
   try {
     renderJson(bad, dir);
     ADD_FAILURE() << "expected an error";
@@ -270,10 +294,12 @@ TEST(Furnace, AlbedoScalesEachScatteringOrder) {
   auto render = [&](double a, int depth) {
     const double sigmaT = 5;
     const std::string json = std::string("{") + camera("[0, 0, 3]", "[0, 0, 0]", 16, 16, 20) +
-        ", \"lights\": [{\"type\": \"environment\", \"radiance\": 1}]"
-        ", \"media\": [{\"type\": \"vdb\", \"file\": \"ball.vdb\", \"sigma_s\": " + std::to_string(a * sigmaT) +
-        ", \"sigma_a\": " + std::to_string((1 - a) * sigmaT) + "}]"
-        ", \"render\": {\"integrator\": \"path\", \"spp\": 256, \"max_depth\": " + std::to_string(depth) + "}}";
+                             ", \"lights\": [{\"type\": \"environment\", \"radiance\": 1}]"
+                             ", \"media\": [{\"type\": \"vdb\", \"file\": \"ball.vdb\", \"sigma_s\": " +
+                             std::to_string(a * sigmaT) + ", \"sigma_a\": " + std::to_string((1 - a) * sigmaT) +
+                             "}]"
+                             ", \"render\": {\"integrator\": \"path\", \"spp\": 256, \"max_depth\": " +
+                             std::to_string(depth) + "}}";
     return imageStats(renderJson(json, dir).image);
   };
   const ImageStats x0 = render(0.0, 1), one = render(1.0, 1), half = render(0.5, 1);
@@ -293,7 +319,8 @@ TEST(Furnace, AlbedoScalesEachScatteringOrder) {
 TEST(Passes, AddUpToBeautyAndRoundTrip) {
   const std::string dir = tempDir();
   writeBall(dir, 8, 0.06);
-  const std::string scene = std::string("{") + camera("[0, 0.4, 2.5]", "[0, 0, 0]", 24, 18) +
+  const std::string scene =
+      std::string("{") + camera("[0, 0.4, 2.5]", "[0, 0, 0]", 24, 18) +
       ", \"lights\": [{\"type\": \"point\", \"position\": [0.3, 1.5, 0.5], \"intensity\": 4},"
       " {\"type\": \"environment\", \"radiance\": 0.2}]"
       ", \"materials\": {\"g\": {\"type\": \"glass\"}}"
@@ -302,7 +329,8 @@ TEST(Passes, AddUpToBeautyAndRoundTrip) {
       ", \"media\": [{\"type\": \"vdb\", \"file\": \"ball.vdb\", \"sigma_s\": 6, \"sigma_a\": 0.5}]"
       ", \"render\": {";
   for (const char* render : {"\"integrator\": \"path\", \"spp\": 16}}",
-                             "\"integrator\": \"photon\", \"spp\": 4, \"photons\": {\"volume\": 20000, \"indirect\": 20000, \"caustic\": 20000, \"volume_caustic\": 5000}}}"}) {
+                             "\"integrator\": \"photon\", \"spp\": 4, \"photons\": {\"volume\": 20000, \"indirect\": "
+                             "20000, \"caustic\": 20000, \"volume_caustic\": 5000}}}"}) {
     const SceneDesc desc = parseSceneText(scene + render, "test.json", dir);
     auto sc = buildScene(desc);
     auto integrator = makeIntegrator(*sc);
@@ -332,7 +360,8 @@ TEST(Passes, AddUpToBeautyAndRoundTrip) {
     ASSERT_EQ(back.layers.size(), r.image.layers.size());
     EXPECT_TRUE(back.rgb == r.image.rgb);
     for (const ImageLayer& l : r.image.layers) {  // EXR stores channels sorted by name
-      auto it = std::find_if(back.layers.begin(), back.layers.end(), [&](const ImageLayer& b) { return b.name == l.name; });
+      auto it =
+          std::find_if(back.layers.begin(), back.layers.end(), [&](const ImageLayer& b) { return b.name == l.name; });
       ASSERT_NE(it, back.layers.end()) << l.name;
       EXPECT_TRUE(it->data == l.data) << l.name;
     }
@@ -347,9 +376,11 @@ TEST(Adaptive, EdgePixelsGetTheSamplesAndTheImageStaysDeterministic) {
   const std::string dir = tempDir();
   auto json = [](int spp, const std::string& extra) {
     return std::string("{") + camera("[0, 0, 3]", "[0, 0, 0]", 24, 24, 30) +
-           ", \"lights\": [{\"type\": \"quad\", \"corner\": [-0.13, -0.11, 0], \"u\": [0.27, 0, 0], \"v\": [0, 0.23, 0],"
+           ", \"lights\": [{\"type\": \"quad\", \"corner\": [-0.13, -0.11, 0], \"u\": [0.27, 0, 0], \"v\": [0, 0.23, "
+           "0],"
            " \"radiance\": 50}, {\"type\": \"environment\", \"radiance\": 0.2}]"
-           ", \"render\": {\"integrator\": \"path\", \"spp\": " + std::to_string(spp) + extra + "}}";
+           ", \"render\": {\"integrator\": \"path\", \"spp\": " +
+           std::to_string(spp) + extra + "}}";
   };
   const std::string adaptive = ", \"adaptive\": {\"max_spp\": 256, \"threshold\": 0.02}";
   const RenderResult plain = renderJson(json(8, ""), dir);

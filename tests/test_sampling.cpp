@@ -49,22 +49,21 @@ SphereTestOptions opts(const Vec3& axis, uint64_t seed) {
 // ---------------------------------------------------------------------------
 
 TEST(SamplingChi2, UniformSphereAboutZ) {
-  const Chi2Result r = test::chi2TestSphere(uniformSphereSampler, [](const Vec3&) { return uniformSpherePdf(); },
-                                            opts(Vec3(0, 0, 1), 1));
+  const Chi2Result r = test::chi2TestSphere(
+      uniformSphereSampler, [](const Vec3&) { return uniformSpherePdf(); }, opts(Vec3(0, 0, 1), 1));
   EXPECT_TRUE(r.passes(kAlpha)) << r.message;
   EXPECT_NEAR(r.expectedTotal / r.observedTotal, 1.0, 1e-9);
 }
 
 TEST(SamplingChi2, UniformSphereAboutTiltedAxis) {
-  const Chi2Result r = test::chi2TestSphere(uniformSphereSampler, [](const Vec3&) { return uniformSpherePdf(); },
-                                            opts(kTilted, 2));
+  const Chi2Result r = test::chi2TestSphere(
+      uniformSphereSampler, [](const Vec3&) { return uniformSpherePdf(); }, opts(kTilted, 2));
   EXPECT_TRUE(r.passes(kAlpha)) << r.message;
 }
 
 TEST(SamplingChi2, CosineHemisphereAboutZ) {
-  const Chi2Result r = test::chi2TestSphere(cosineHemisphereSampler,
-                                            [](const Vec3& w) { return cosineHemispherePdf(w.z); },
-                                            opts(Vec3(0, 0, 1), 3));
+  const Chi2Result r = test::chi2TestSphere(
+      cosineHemisphereSampler, [](const Vec3& w) { return cosineHemispherePdf(w.z); }, opts(Vec3(0, 0, 1), 3));
   EXPECT_TRUE(r.passes(kAlpha)) << r.message;
   EXPECT_NEAR(r.expectedTotal / r.observedTotal, 1.0, 1e-6);
 }
@@ -72,9 +71,8 @@ TEST(SamplingChi2, CosineHemisphereAboutZ) {
 // Binned about a tilted axis the pdf varies with phi and has a kink across
 // cells: exercises the 2-D quadrature of the expected counts.
 TEST(SamplingChi2, CosineHemisphereAboutTiltedAxis) {
-  const Chi2Result r = test::chi2TestSphere(cosineHemisphereSampler,
-                                            [](const Vec3& w) { return cosineHemispherePdf(w.z); },
-                                            opts(kTilted, 4));
+  const Chi2Result r = test::chi2TestSphere(
+      cosineHemisphereSampler, [](const Vec3& w) { return cosineHemispherePdf(w.z); }, opts(kTilted, 4));
   EXPECT_TRUE(r.passes(kAlpha)) << r.message;
   EXPECT_NEAR(r.expectedTotal / r.observedTotal, 1.0, 1e-6);
 }
@@ -85,29 +83,30 @@ TEST(SamplingChi2, DirectionAroundUniformCos) {
     const double u1 = rng.uniform(), u2 = rng.uniform();
     return directionAround(kTilted, 1.0 - 2.0 * u1, u2);
   };
-  const Chi2Result r = test::chi2TestSphere(sampler, [](const Vec3&) { return kInv4Pi; }, opts(Vec3(0, 0, 1), 5));
+  const Chi2Result r = test::chi2TestSphere(
+      sampler, [](const Vec3&) { return kInv4Pi; }, opts(Vec3(0, 0, 1), 5));
   EXPECT_TRUE(r.passes(kAlpha)) << r.message;
 }
 
 TEST(SamplingChi2Negative, UniformSphereIsNotCosine) {
-  const Chi2Result r = test::chi2TestSphere(uniformSphereSampler,
-                                            [](const Vec3& w) { return 0.5 * kInv4Pi + 0.5 * cosineHemispherePdf(w.z); },
-                                            opts(Vec3(0, 0, 1), 6));
+  const Chi2Result r = test::chi2TestSphere(
+      uniformSphereSampler, [](const Vec3& w) { return 0.5 * kInv4Pi + 0.5 * cosineHemispherePdf(w.z); },
+      opts(Vec3(0, 0, 1), 6));
   EXPECT_LT(r.pValue, 1e-6) << r.message;
 }
 
 TEST(SamplingChi2Negative, SamplesWhereThePdfIsZeroFail) {
   // Uniform-sphere samples against the hemisphere pdf: half land in cells
   // whose expected count is 0.
-  const Chi2Result r = test::chi2TestSphere(uniformSphereSampler,
-                                            [](const Vec3& w) { return cosineHemispherePdf(w.z); },
-                                            opts(Vec3(0, 0, 1), 7));
+  const Chi2Result r = test::chi2TestSphere(
+      uniformSphereSampler, [](const Vec3& w) { return cosineHemispherePdf(w.z); }, opts(Vec3(0, 0, 1), 7));
   EXPECT_EQ(r.pValue, 0.0) << r.message;
 }
 
 TEST(SamplingChi2Negative, NonUnitSampleIsAHardFailure) {
   auto sampler = [](RNG& rng) { return 1.01 * sampleUniformSphere(rng.uniform(), 0.5); };
-  const Chi2Result r = test::chi2TestSphere(sampler, [](const Vec3&) { return kInv4Pi; }, opts(Vec3(0, 0, 1), 8));
+  const Chi2Result r = test::chi2TestSphere(
+      sampler, [](const Vec3&) { return kInv4Pi; }, opts(Vec3(0, 0, 1), 8));
   EXPECT_EQ(r.pValue, 0.0);
   EXPECT_NE(r.message.find("length"), std::string::npos) << r.message;
 }
@@ -202,10 +201,12 @@ TEST(PowerHeuristicTest, BasicProperties) {
     ASSERT_LE(w, 1.0);
     ASSERT_NEAR(w + powerHeuristic(g, f), 1.0, 1e-14);  // partition of unity
     ASSERT_NEAR(w, f * f / (f * f + g * g), 1e-14);
-    ASSERT_GE(powerHeuristic(f * 1.5, g), w);           // monotone in own pdf
+    ASSERT_GE(powerHeuristic(f * 1.5, g), w);  // monotone in own pdf
     // Sharper than the balance heuristic: favours whichever pdf is larger.
-    if (f >= g) ASSERT_GE(w, f / (f + g) - 1e-15);
-    else ASSERT_LE(w, f / (f + g) + 1e-15);
+    if (f >= g)
+      ASSERT_GE(w, f / (f + g) - 1e-15);
+    else
+      ASSERT_LE(w, f / (f + g) + 1e-15);
     ASSERT_NEAR(powerHeuristic(4.0 * f, 4.0 * g), w, 1e-14);  // scale invariant
   }
 }
@@ -319,8 +320,9 @@ TEST(Chi2Toolkit, AdaptiveSimpson) {
   const double w = 1e-4;
   EXPECT_NEAR(test::adaptiveSimpson([&](double x) { return w / kPi / (x * x + w * w); }, -1.0, 1.5, 1e-10, 50, 8),
               (std::atan(1.5 / w) + std::atan(1.0 / w)) / kPi, 1e-8);
-  EXPECT_NEAR(test::adaptiveSimpson2D([](double x, double y) { return x * std::cos(y); }, 0.0, 2.0, 0.0, kPi / 2, 1e-12),
-              2.0, 1e-10);
+  EXPECT_NEAR(
+      test::adaptiveSimpson2D([](double x, double y) { return x * std::cos(y); }, 0.0, 2.0, 0.0, kPi / 2, 1e-12), 2.0,
+      1e-10);
 }
 
 // 1-D: exponential free flights truncated by a slab of thickness L. The
@@ -341,7 +343,10 @@ TEST(Chi2Toolkit, OneDimensionalFreeFlight) {
   auto wrong = [&](double t) { return 1.03 * sigma * std::exp(-1.03 * sigma * t); };
   EXPECT_LT(test::chi2Test1D(sampler, wrong, 0.0, L, 64, 300000).pValue, 1e-6);
   auto nanSampler = [](RNG& rng) { return rng.uniform() < 0.999 ? rng.uniform() : std::nan(""); };
-  EXPECT_EQ(test::chi2Test1D(nanSampler, [](double) { return 1.0; }, 0.0, 1.0, 10, 10000).pValue, 0.0);
+  EXPECT_EQ(test::chi2Test1D(
+                nanSampler, [](double) { return 1.0; }, 0.0, 1.0, 10, 10000)
+                .pValue,
+            0.0);
 }
 
 }  // namespace

@@ -27,8 +27,7 @@ SceneDesc parse(const std::string& text, const std::vector<std::string>& overrid
 
 // Parsing must throw murk::Error whose message starts "<source>: <path>:"
 // (just "<source>:" for path "") and contains `phrase`.
-::testing::AssertionResult failsWith(const std::string& text, const std::string& path,
-                                     const std::string& phrase,
+::testing::AssertionResult failsWith(const std::string& text, const std::string& path, const std::string& phrase,
                                      const std::vector<std::string>& overrides = {},
                                      const std::string& source = "scene.json") {
   try {
@@ -37,8 +36,7 @@ SceneDesc parse(const std::string& text, const std::vector<std::string>& overrid
     const std::string msg = e.what();
     const std::string prefix = source + ": " + (path.empty() ? "" : path + ": ");
     if (msg.compare(0, prefix.size(), prefix) != 0)
-      return ::testing::AssertionFailure() << "message does not start with \"" << prefix
-                                           << "\": " << msg;
+      return ::testing::AssertionFailure() << "message does not start with \"" << prefix << "\": " << msg;
     if (msg.find(phrase) == std::string::npos)
       return ::testing::AssertionFailure() << "message lacks \"" << phrase << "\": " << msg;
     return ::testing::AssertionSuccess();
@@ -64,15 +62,12 @@ TEST(SceneParseErrors, CommentsAreNotJson) {
 }
 
 TEST(SceneParseErrors, DuplicateKeys) {
-  EXPECT_ERROR(R"({"camera": {"position": [0,0,1], "fov": 30, "fov": 50, "look_at": [0,0,0]}})",
-               "camera", "duplicate key \"fov\"");
-  EXPECT_ERROR(scene(R"("shapes": [{}, {"type": "sphere", "type": "box"}])"), "shapes[1]",
-               "duplicate key \"type\"");
+  EXPECT_ERROR(R"({"camera": {"position": [0,0,1], "fov": 30, "fov": 50, "look_at": [0,0,0]}})", "camera",
+               "duplicate key \"fov\"");
+  EXPECT_ERROR(scene(R"("shapes": [{}, {"type": "sphere", "type": "box"}])"), "shapes[1]", "duplicate key \"type\"");
 }
 
-TEST(SceneParseErrors, TopLevelMustBeObject) {
-  EXPECT_ERROR("[1, 2]", "", "expected a JSON object at the top level");
-}
+TEST(SceneParseErrors, TopLevelMustBeObject) { EXPECT_ERROR("[1, 2]", "", "expected a JSON object at the top level"); }
 
 TEST(SceneParseErrors, UnknownTopLevelKey) {
   EXPECT_ERROR(scene(R"("shapse": [])"), "", "unknown top-level key \"shapse\" (did you mean \"shapes\"?");
@@ -81,29 +76,26 @@ TEST(SceneParseErrors, UnknownTopLevelKey) {
 TEST(SceneParseErrors, UnknownKeys) {
   EXPECT_ERROR(R"({"camera": {"position": [0,0,5], "look_at": [0,0,0], "aperture": 2}})", "camera",
                "unknown key \"aperture\"");
-  EXPECT_ERROR(scene(R"("lights": [{"type": "point", "position": [0,1,0], "intensity": 1, "power": 3}])"),
-               "lights[0]", "unknown key \"power\"");
-  EXPECT_ERROR(scene(R"("shapes": [{"type": "sphere", "center": [0,0,0], "radius": 1, "radus": 2}])"),
-               "shapes[0]", "unknown key \"radus\" (did you mean \"radius\"?");
-  EXPECT_ERROR(scene(R"("media": [{"type": "homogeneous", "sigma_t": 1}])"), "media[0]",
-               "unknown key \"sigma_t\"");
+  EXPECT_ERROR(scene(R"("lights": [{"type": "point", "position": [0,1,0], "intensity": 1, "power": 3}])"), "lights[0]",
+               "unknown key \"power\"");
+  EXPECT_ERROR(scene(R"("shapes": [{"type": "sphere", "center": [0,0,0], "radius": 1, "radus": 2}])"), "shapes[0]",
+               "unknown key \"radus\" (did you mean \"radius\"?");
+  EXPECT_ERROR(scene(R"("media": [{"type": "homogeneous", "sigma_t": 1}])"), "media[0]", "unknown key \"sigma_t\"");
   EXPECT_ERROR(scene(R"("render": {"sample_count": 4})"), "render", "unknown key \"sample_count\"");
   EXPECT_ERROR(scene(R"("media": [{"type": "homogeneous", "phase": {"type": "hg", "g": 0.5, "k": 1}}])"),
                "media[0].phase", "unknown key \"k\"");
   EXPECT_ERROR(scene(R"("render": {"march": {"mode": "fixed", "stepsize": 1}})"), "render.march",
                "unknown key \"stepsize\"");
-  EXPECT_ERROR(scene(R"("render": {"photons": {"surface": 10}})"), "render.photons",
-               "unknown key \"surface\"");
-  EXPECT_ERROR(scene(R"("materials": {"red": {"type": "diffuse", "albedo": 0.5, "ior": 1.5}})"),
-               "materials.red", "unknown key \"ior\"");
+  EXPECT_ERROR(scene(R"("render": {"photons": {"surface": 10}})"), "render.photons", "unknown key \"surface\"");
+  EXPECT_ERROR(scene(R"("materials": {"red": {"type": "diffuse", "albedo": 0.5, "ior": 1.5}})"), "materials.red",
+               "unknown key \"ior\"");
   EXPECT_ERROR(scene(R"("shapes": [{"type": "sphere", "center": [0,0,0], "radius": 1,)"
                      R"( "transform": {}}])"),
                "shapes[0]", "unknown key \"transform\"");
 }
 
 TEST(SceneParseErrors, UnknownKeyListsAllowedKeys) {
-  EXPECT_ERROR(scene(R"("render": {"gather": {"radius": 1}})"), "render.gather",
-               "allowed: \"k\", \"max_radius\"");
+  EXPECT_ERROR(scene(R"("render": {"gather": {"radius": 1}})"), "render.gather", "allowed: \"k\", \"max_radius\"");
 }
 
 TEST(SceneParseErrors, WrongTypes) {
@@ -117,10 +109,10 @@ TEST(SceneParseErrors, WrongTypes) {
   EXPECT_ERROR(scene(R"("shapes": [{"type": "mesh", "file": "a.obj", "transform": {}, "smooth": 1}])"),
                "shapes[0].smooth", "expected true or false, got 1");
   EXPECT_ERROR(scene(R"("materials": ["red"])"), "materials", "expected an object");
-  EXPECT_ERROR(scene(R"("lights": [{"type": "environment", "radiance": "white"}])"),
-               "lights[0].radiance", "expected a colour: a number or an array of 3 numbers");
-  EXPECT_ERROR(scene(R"("lights": [{"type": "environment", "radiance": [1, 1]}])"),
-               "lights[0].radiance", "array of 3 numbers");
+  EXPECT_ERROR(scene(R"("lights": [{"type": "environment", "radiance": "white"}])"), "lights[0].radiance",
+               "expected a colour: a number or an array of 3 numbers");
+  EXPECT_ERROR(scene(R"("lights": [{"type": "environment", "radiance": [1, 1]}])"), "lights[0].radiance",
+               "array of 3 numbers");
   EXPECT_ERROR(scene(R"("render": {"resample": "yes"})"), "render.resample", "true or false");
   EXPECT_ERROR(scene(R"("shapes": [{"type": "sphere", "center": [0,0,0], "radius": 1, "material": 3}])"),
                "shapes[0].material", "expected a string, got 3");
@@ -133,29 +125,26 @@ TEST(SceneParseErrors, MissingRequiredKeys) {
                "missing required key \"look_at\" (present: \"position\", \"lookat\")");
   EXPECT_ERROR(scene(R"("lights": [{"type": "point", "position": [0,1,0]}])"), "lights[0]",
                "missing required key \"intensity\"");
-  EXPECT_ERROR(scene(R"("lights": [{"type": "quad", "corner": [0,1,0], "u": [1,0,0], "radiance": 1}])"),
-               "lights[0]", "missing required key \"v\"");
+  EXPECT_ERROR(scene(R"("lights": [{"type": "quad", "corner": [0,1,0], "u": [1,0,0], "radiance": 1}])"), "lights[0]",
+               "missing required key \"v\"");
   EXPECT_ERROR(scene(R"("lights": [{"position": [0,1,0], "intensity": 1}])"), "lights[0]",
                "missing required key \"type\" (expected one of \"point\", \"quad\"");
   EXPECT_ERROR(scene(R"("media": [{"type": "homogeneous", "phase": {"type": "hg"}}])"), "media[0].phase",
                "missing required key \"g\"");
-  EXPECT_ERROR(scene(R"("media": [{"type": "homogeneous", "phase": {"type": "schlick"}}])"),
-               "media[0].phase", "missing required key \"k\"");
-  EXPECT_ERROR(scene(R"("media": [{"type": "vdb", "grid": "density"}])"), "media[0]",
-               "missing required key \"file\"");
+  EXPECT_ERROR(scene(R"("media": [{"type": "homogeneous", "phase": {"type": "schlick"}}])"), "media[0].phase",
+               "missing required key \"k\"");
+  EXPECT_ERROR(scene(R"("media": [{"type": "vdb", "grid": "density"}])"), "media[0]", "missing required key \"file\"");
   EXPECT_ERROR(scene(R"("materials": {"red": {"albedo": [0.8, 0.1, 0.1]}})"), "materials.red",
                "missing required key \"type\"");
-  EXPECT_ERROR(scene(R"("shapes": [{"type": "sphere", "radius": 1}])"), "shapes[0]",
-               "missing required key \"center\"");
+  EXPECT_ERROR(scene(R"("shapes": [{"type": "sphere", "radius": 1}])"), "shapes[0]", "missing required key \"center\"");
 }
 
 TEST(SceneParseErrors, MeshRequiresTransformAndKnownExtension) {
   EXPECT_ERROR(scene(R"("shapes": [{"type": "mesh", "file": "bunny.obj"}])"), "shapes[0]",
                "missing required key \"transform\"");
-  EXPECT_ERROR(scene(R"("shapes": [{"type": "mesh", "file": "bunny.stl", "transform": {}}])"),
-               "shapes[0].file", "expected a path ending in .obj or .ply, got \"bunny.stl\"");
-  EXPECT_ERROR(scene(R"("media": [{"type": "vdb", "file": ""}])"), "media[0].file",
-               "expected a file path");
+  EXPECT_ERROR(scene(R"("shapes": [{"type": "mesh", "file": "bunny.stl", "transform": {}}])"), "shapes[0].file",
+               "expected a path ending in .obj or .ply, got \"bunny.stl\"");
+  EXPECT_ERROR(scene(R"("media": [{"type": "vdb", "file": ""}])"), "media[0].file", "expected a file path");
 }
 
 TEST(SceneParseErrors, UnknownTypesListKnownOnes) {
@@ -169,25 +158,21 @@ TEST(SceneParseErrors, UnknownTypesListKnownOnes) {
                "\"diffuse\", \"mirror\", \"glass\"");
   EXPECT_ERROR(scene(R"("render": {"integrator": "bdpt"})"), "render.integrator",
                "expected one of \"photon\", \"path\", got \"bdpt\"");
-  EXPECT_ERROR(scene(R"("render": {"march": {"mode": "exact"}})"), "render.march.mode",
-               "\"adaptive\", \"fixed\"");
-  EXPECT_ERROR(scene(R"("render": {"volume_direct": "shadow"})"), "render.volume_direct",
-               "\"explicit\", \"photons\"");
+  EXPECT_ERROR(scene(R"("render": {"march": {"mode": "exact"}})"), "render.march.mode", "\"adaptive\", \"fixed\"");
+  EXPECT_ERROR(scene(R"("render": {"volume_direct": "shadow"})"), "render.volume_direct", "\"explicit\", \"photons\"");
 }
 
 TEST(SceneParseErrors, CameraRanges) {
   const std::string head = R"({"camera": {"position": [0,0,5], "look_at": [0,0,0], )";
   EXPECT_ERROR(head + R"("fov": 0}})", "camera.fov", "expected a number in (0, 180), got 0");
   EXPECT_ERROR(head + R"("fov": 180}})", "camera.fov", "in (0, 180), got 180");
-  EXPECT_ERROR(head + R"("resolution": [-640, 480]}})", "camera.resolution[0]",
-               "expected an integer >= 1, got -640");
+  EXPECT_ERROR(head + R"("resolution": [-640, 480]}})", "camera.resolution[0]", "expected an integer >= 1, got -640");
   EXPECT_ERROR(head + R"("resolution": [640, 0]}})", "camera.resolution[1]", "integer >= 1");
   EXPECT_ERROR(head + R"("resolution": [640.5, 480]}})", "camera.resolution[0]", "integer");
   EXPECT_ERROR(head + R"("resolution": 640}})", "camera.resolution", "[width, height]");
   EXPECT_ERROR(head + R"("up": [0,0,2]}})", "camera.up", "not parallel to the view direction");
   EXPECT_ERROR(head + R"("up": [0,0,0]}})", "camera.up", "not parallel");
-  EXPECT_ERROR(R"({"camera": {"position": [0,5,0], "look_at": [0,0,0]}})", "camera.up",
-               "(the default)");
+  EXPECT_ERROR(R"({"camera": {"position": [0,5,0], "look_at": [0,0,0]}})", "camera.up", "(the default)");
   EXPECT_ERROR(R"({"camera": {"position": [1,2,3], "look_at": [1,2,3]}})", "camera.look_at",
                "expected a point different from camera.position");
 }
@@ -198,18 +183,15 @@ TEST(SceneParseErrors, RenderRanges) {
   EXPECT_ERROR(scene(R"("render": {"spp": 1e10})"), "render.spp", "integer <= 2147483647");
   EXPECT_ERROR(scene(R"("render": {"max_depth": -1})"), "render.max_depth", "integer >= 0");
   EXPECT_ERROR(scene(R"("render": {"seed": -3})"), "render.seed", "integer >= 0, got -3");
-  EXPECT_ERROR(scene(R"("render": {"photons": {"caustic": -5}})"), "render.photons.caustic",
-               "integer >= 0");
+  EXPECT_ERROR(scene(R"("render": {"photons": {"caustic": -5}})"), "render.photons.caustic", "integer >= 0");
   EXPECT_ERROR(scene(R"("render": {"photons": {"volume": 1e300}})"), "render.photons.volume",
                "integer <= 9223372036854775807");
-  EXPECT_ERROR(scene(R"("render": {"photons": {"volume": 9223372036854775808}})"),
-               "render.photons.volume", "integer <= 9223372036854775807");
+  EXPECT_ERROR(scene(R"("render": {"photons": {"volume": 9223372036854775808}})"), "render.photons.volume",
+               "integer <= 9223372036854775807");
   EXPECT_ERROR(scene(R"("render": {"gather": {"k": 0}})"), "render.gather.k", "integer >= 1");
-  EXPECT_ERROR(scene(R"("render": {"gather": {"max_radius": 0}})"), "render.gather.max_radius",
-               "number > 0");
+  EXPECT_ERROR(scene(R"("render": {"gather": {"max_radius": 0}})"), "render.gather.max_radius", "number > 0");
   EXPECT_ERROR(scene(R"("render": {"gather": {"cache": 1}})"), "render.gather.cache", "true or false");
-  EXPECT_ERROR(scene(R"("render": {"final_gather": {"rays": -1}})"), "render.final_gather.rays",
-               "integer >= 0");
+  EXPECT_ERROR(scene(R"("render": {"final_gather": {"rays": -1}})"), "render.final_gather.rays", "integer >= 0");
   EXPECT_ERROR(scene(R"("render": {"march": {"step": 0}})"), "render.march.step", "> 0");
   EXPECT_ERROR(scene(R"("render": {"march": {"shadow_rays": -1}})"), "render.march.shadow_rays", "integer >= 0");
   EXPECT_ERROR(scene(R"("render": {"march": {"tolerance": -1}})"), "render.march.tolerance", "> 0");
@@ -222,8 +204,8 @@ TEST(SceneParseErrors, RenderRanges) {
 }
 
 TEST(SceneParseErrors, PhaseRanges) {
-  EXPECT_ERROR(scene(R"("media": [{"type": "homogeneous", "phase": {"type": "hg", "g": 1}}])"),
-               "media[0].phase.g", "expected a number in (-1, 1), got 1");
+  EXPECT_ERROR(scene(R"("media": [{"type": "homogeneous", "phase": {"type": "hg", "g": 1}}])"), "media[0].phase.g",
+               "expected a number in (-1, 1), got 1");
   EXPECT_ERROR(scene(R"("media": [{"type": "homogeneous", "phase": {"type": "schlick", "k": -1}}])"),
                "media[0].phase.k", "expected a number in (-1, 1), got -1");
   EXPECT_ERROR(scene(R"("media": [{"type": "homogeneous", "phase": {"type": "schlick", "k": 1.2}}])"),
@@ -231,27 +213,27 @@ TEST(SceneParseErrors, PhaseRanges) {
 }
 
 TEST(SceneParseErrors, MediumRanges) {
-  EXPECT_ERROR(scene(R"("media": [{"type": "vdb", "file": "a.vdb", "density_scale": -0.5}])"),
-               "media[0].density_scale", "expected a number >= 0, got -0.5");
-  EXPECT_ERROR(scene(R"("media": [{"type": "homogeneous", "sigma_s": [1, -0.5, 1]}])"),
-               "media[0].sigma_s[1]", "expected a colour component >= 0, got -0.5");
+  EXPECT_ERROR(scene(R"("media": [{"type": "vdb", "file": "a.vdb", "density_scale": -0.5}])"), "media[0].density_scale",
+               "expected a number >= 0, got -0.5");
+  EXPECT_ERROR(scene(R"("media": [{"type": "homogeneous", "sigma_s": [1, -0.5, 1]}])"), "media[0].sigma_s[1]",
+               "expected a colour component >= 0, got -0.5");
   EXPECT_ERROR(scene(R"("media": [{"type": "homogeneous", "sigma_a": -1}])"), "media[0].sigma_a",
                "components >= 0, got -1");
   EXPECT_ERROR(scene(R"("media": [{"type": "homogeneous", "min": [0,0,0]}])"), "media[0]",
                "expected both \"min\" and \"max\" or neither, got only \"min\"");
-  EXPECT_ERROR(scene(R"("media": [{"type": "homogeneous", "min": [0,0,0], "max": [1,0,1]}])"),
-               "media[0]", "min strictly less than max");
+  EXPECT_ERROR(scene(R"("media": [{"type": "homogeneous", "min": [0,0,0], "max": [1,0,1]}])"), "media[0]",
+               "min strictly less than max");
 }
 
 TEST(SceneParseErrors, MaterialRanges) {
   EXPECT_ERROR(scene(R"("materials": {"hot": {"type": "diffuse", "albedo": [0.5, 1.2, 0.5]}})"),
                "materials.hot.albedo[1]", "in [0, 1], got 1.2");
-  EXPECT_ERROR(scene(R"("materials": {"m": {"type": "mirror", "reflectance": 2}})"),
-               "materials.m.reflectance", "in [0, 1], got 2");
+  EXPECT_ERROR(scene(R"("materials": {"m": {"type": "mirror", "reflectance": 2}})"), "materials.m.reflectance",
+               "in [0, 1], got 2");
   EXPECT_ERROR(scene(R"("materials": {"g": {"type": "glass", "ior": 0}})"), "materials.g.ior",
                "expected a number > 0, got 0");
-  EXPECT_ERROR(scene(R"("materials": {"my glass": {"type": "glass", "ior": -1}})"),
-               "materials[\"my glass\"].ior", "> 0");
+  EXPECT_ERROR(scene(R"("materials": {"my glass": {"type": "glass", "ior": -1}})"), "materials[\"my glass\"].ior",
+               "> 0");
 }
 
 TEST(SceneParseErrors, LightRanges) {
@@ -265,14 +247,13 @@ TEST(SceneParseErrors, LightRanges) {
 }
 
 TEST(SceneParseErrors, ShapeRanges) {
-  EXPECT_ERROR(scene(R"("shapes": [{"type": "sphere", "center": [0,0,0], "radius": 0}])"),
-               "shapes[0].radius", "expected a number > 0, got 0");
+  EXPECT_ERROR(scene(R"("shapes": [{"type": "sphere", "center": [0,0,0], "radius": 0}])"), "shapes[0].radius",
+               "expected a number > 0, got 0");
   EXPECT_ERROR(scene(R"("shapes": [{"type": "box", "min": [0,0,0], "max": [1,0,1]}])"), "shapes[0]",
                "expected min strictly less than max on every axis");
-  EXPECT_ERROR(scene(R"("shapes": [{"type": "box", "min": [0,0,0], "max": [1,1,-1]}])"), "shapes[0]",
-               "(axis z)");
-  EXPECT_ERROR(scene(R"("shapes": [{"type": "quad", "corner": [0,0,0], "u": [1,0,0], "v": [0,0,0]}])"),
-               "shapes[0].v", "not parallel to u");
+  EXPECT_ERROR(scene(R"("shapes": [{"type": "box", "min": [0,0,0], "max": [1,1,-1]}])"), "shapes[0]", "(axis z)");
+  EXPECT_ERROR(scene(R"("shapes": [{"type": "quad", "corner": [0,0,0], "u": [1,0,0], "v": [0,0,0]}])"), "shapes[0].v",
+               "not parallel to u");
 }
 
 TEST(SceneParseErrors, UnknownMaterialReference) {
@@ -292,14 +273,12 @@ TEST(SceneParseErrors, BadTransforms) {
                "expected an array of 16 numbers");
   EXPECT_ERROR(mesh(R"({"matrix": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,1,1]})"), "shapes[0].transform.matrix",
                "expected the last row [0, 0, 0, 1] (an affine map), got [0, 0, 1, 1]");
-  EXPECT_ERROR(mesh(R"({"matrix": [1,0,0,0, 2,0,0,0, 0,0,1,0, 0,0,0,1]})"), "shapes[0].transform.matrix",
-               "invertible");
-  EXPECT_ERROR(mesh(R"({"matrix": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1], "translate": [1,0,0]})"),
-               "shapes[0].transform", "expected \"matrix\" alone, got it together with \"translate\"");
+  EXPECT_ERROR(mesh(R"({"matrix": [1,0,0,0, 2,0,0,0, 0,0,1,0, 0,0,0,1]})"), "shapes[0].transform.matrix", "invertible");
+  EXPECT_ERROR(mesh(R"({"matrix": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1], "translate": [1,0,0]})"), "shapes[0].transform",
+               "expected \"matrix\" alone, got it together with \"translate\"");
   EXPECT_ERROR(mesh(R"({"scale": [1, 0, 1]})"), "shapes[0].transform.scale[1]", "non-zero");
   EXPECT_ERROR(mesh(R"({"scale": 0})"), "shapes[0].transform.scale", "non-zero");
-  EXPECT_ERROR(mesh(R"({"rotate": [0, 0, 0, 90]})"), "shapes[0].transform.rotate",
-               "non-zero rotation axis");
+  EXPECT_ERROR(mesh(R"({"rotate": [0, 0, 0, 90]})"), "shapes[0].transform.rotate", "non-zero rotation axis");
   EXPECT_ERROR(mesh(R"({"rotate": [0, 0, 1]})"), "shapes[0].transform.rotate", "degrees");
   EXPECT_ERROR(mesh(R"({"translation": [0, 0, 1]})"), "shapes[0].transform",
                "unknown key \"translation\" (did you mean \"translate\"?");
@@ -311,8 +290,7 @@ TEST(SceneParseErrors, BadOverrides) {
   EXPECT_TRUE(failsWith(text, "render.spp", "got no \"=\"", {"render.spp"}, "--set"));
   EXPECT_TRUE(failsWith(text, "=4", "empty key", {"=4"}, "--set"));
   EXPECT_TRUE(failsWith(text, "render..spp=4", "non-empty parts", {"render..spp=4"}, "--set"));
-  EXPECT_TRUE(failsWith(text, "lights.1.radiance=2", "expected an index below 1", {"lights.1.radiance=2"},
-                        "--set"));
+  EXPECT_TRUE(failsWith(text, "lights.1.radiance=2", "expected an index below 1", {"lights.1.radiance=2"}, "--set"));
   EXPECT_TRUE(failsWith(text, "lights.first.radiance=2", "expected an array index into lights",
                         {"lights.first.radiance=2"}, "--set"));
   EXPECT_TRUE(failsWith(text, "camera.fov.x=1", "expected camera.fov to be an object or an array",
@@ -324,8 +302,8 @@ TEST(SceneParseErrors, OverriddenValuesAreValidated) {
   EXPECT_TRUE(failsWith(scene(), "render", "unknown key \"sppp\"", {"render.sppp=4"}));
   EXPECT_TRUE(failsWith(scene(), "render.integrator", "got \"bdpt\"", {"render.integrator=bdpt"}));
   // Not JSON, so a string, which then is no vector.
-  EXPECT_TRUE(failsWith(scene(), "camera.position", "expected an array of 3 numbers, got \"[0,0\"",
-                        {"camera.position=[0,0"}));
+  EXPECT_TRUE(
+      failsWith(scene(), "camera.position", "expected an array of 3 numbers, got \"[0,0\"", {"camera.position=[0,0"}));
   EXPECT_TRUE(failsWith(scene(), "render.spp", "got \"1e400\"", {"render.spp=1e400"}));
 }
 
@@ -334,8 +312,7 @@ TEST(SceneParseErrors, LoadMissingFile) {
     loadSceneFile("/nonexistent/murk/scene.json");
     FAIL() << "no error";
   } catch (const Error& e) {
-    EXPECT_EQ(std::string(e.what()).rfind("/nonexistent/murk/scene.json: cannot open scene file: ", 0), 0u)
-        << e.what();
+    EXPECT_EQ(std::string(e.what()).rfind("/nonexistent/murk/scene.json: cannot open scene file: ", 0), 0u) << e.what();
   }
 }
 
@@ -378,8 +355,7 @@ TEST(SceneParse, Defaults) {
   EXPECT_EQ(r.spp, 16);
   EXPECT_EQ(r.maxDepth, 64);
   EXPECT_EQ(r.seed, 0u);
-  EXPECT_FALSE(r.photonsDirect || r.photonsIndirect || r.photonsCaustic || r.photonsVolume ||
-               r.photonsVolumeCaustic);
+  EXPECT_FALSE(r.photonsDirect || r.photonsIndirect || r.photonsCaustic || r.photonsVolume || r.photonsVolumeCaustic);
   EXPECT_EQ(r.gatherK, 64);
   EXPECT_FALSE(r.gatherMaxRadius);
   EXPECT_TRUE(r.gatherCache);
@@ -524,8 +500,7 @@ TEST(SceneParse, GreyColoursExpand) {
 }
 
 ShapeDesc meshWith(const std::string& transform) {
-  return parse(scene(R"("shapes": [{"type": "mesh", "file": "a.obj", "transform": )" + transform + "}]"))
-      .shapes[0];
+  return parse(scene(R"("shapes": [{"type": "mesh", "file": "a.obj", "transform": )" + transform + "}]")).shapes[0];
 }
 
 void expectPoint(const Vec3& p, double x, double y, double z) {
@@ -537,7 +512,7 @@ void expectPoint(const Vec3& p, double x, double y, double z) {
 TEST(SceneParse, RotationIsRightHanded) {
   const Affine rz = meshWith(R"({"rotate": [0, 0, 1, 90]})").transform;
   expectPoint(rz.point({1, 0, 0}), 0, 1, 0);  // +x -> +y about +z
-  EXPECT_EQ(rz.point({1, 0, 0}).x, 0);         // quarter turns are exact
+  EXPECT_EQ(rz.point({1, 0, 0}).x, 0);        // quarter turns are exact
   const Affine rx = meshWith(R"({"rotate": [2, 0, 0, 90]})").transform;
   expectPoint(rx.point({0, 1, 0}), 0, 0, 1);  // +y -> +z about +x (axis normalised)
   const Affine ry = meshWith(R"({"rotate": [0, 1, 0, -90]})").transform;
@@ -547,8 +522,7 @@ TEST(SceneParse, RotationIsRightHanded) {
 }
 
 TEST(SceneParse, TransformOrderIsScaleRotateTranslate) {
-  const Affine t = meshWith(R"({"translate": [1, 0, 0], "rotate": [0, 0, 1, 90], "scale": [2, 3, 4]})")
-                       .transform;
+  const Affine t = meshWith(R"({"translate": [1, 0, 0], "rotate": [0, 0, 1, 90], "scale": [2, 3, 4]})").transform;
   // (1,0,0) -> scale (2,0,0) -> rotate (0,2,0) -> translate (1,2,0)
   expectPoint(t.point({1, 0, 0}), 1, 2, 0);
   // (0,1,1) -> (0,3,4) -> (-3,0,4) -> (-2,0,4)
@@ -561,8 +535,7 @@ TEST(SceneParse, TransformOrderIsScaleRotateTranslate) {
 }
 
 TEST(SceneParse, MatrixTransform) {
-  const Affine m =
-      meshWith(R"({"matrix": [0, -1, 0, 5,  1, 0, 0, 6,  0, 0, 2, 7,  0, 0, 0, 1]})").transform;
+  const Affine m = meshWith(R"({"matrix": [0, -1, 0, 5,  1, 0, 0, 6,  0, 0, 2, 7,  0, 0, 0, 1]})").transform;
   EXPECT_EQ(m.m[0][1], -1);
   EXPECT_EQ(m.m[1][3], 6);
   expectPoint(m.point({1, 0, 0}), 5, 7, 7);
@@ -570,11 +543,10 @@ TEST(SceneParse, MatrixTransform) {
 }
 
 TEST(SceneParse, PathsResolveAgainstBaseDir) {
-  const SceneDesc s = parse(scene(
-      R"("shapes": [{"type": "mesh", "file": "meshes/a.obj", "transform": {}},)"
-      R"( {"type": "mesh", "file": "/abs/b.OBJ", "transform": {}}],)"
-      R"( "media": [{"type": "vdb", "file": "frames/smoke_####.vdb"},)"
-      R"( {"type": "vdb", "file": "../cache/fire_%04d.vdb"}])"));
+  const SceneDesc s = parse(scene(R"("shapes": [{"type": "mesh", "file": "meshes/a.obj", "transform": {}},)"
+                                  R"( {"type": "mesh", "file": "/abs/b.OBJ", "transform": {}}],)"
+                                  R"( "media": [{"type": "vdb", "file": "frames/smoke_####.vdb"},)"
+                                  R"( {"type": "vdb", "file": "../cache/fire_%04d.vdb"}])"));
   EXPECT_EQ(s.shapes[0].file, "/scenes/demo/meshes/a.obj");
   EXPECT_EQ(s.shapes[1].file, "/abs/b.OBJ");
   EXPECT_EQ(s.media[0].file, "/scenes/demo/frames/smoke_####.vdb");  // pattern kept verbatim
@@ -585,10 +557,9 @@ TEST(SceneParse, Overrides) {
   const std::string text = scene(R"("lights": [{"type": "environment", "radiance": 1},)"
                                  R"( {"type": "point", "position": [0,1,0], "intensity": 1}],)"
                                  R"( "media": [{"type": "homogeneous"}], "render": {"spp": 4})");
-  const SceneDesc s = parse(text, {"render.spp=64", "render.integrator=path",
-                                   "render.final_gather.rays=16", "media.0.sigma_s=[1,2,3]",
-                                   "lights.1.intensity=5", "render.march.mode=\"fixed\"",
-                                   "camera.fov=25.5", "render.spp=32"});
+  const SceneDesc s =
+      parse(text, {"render.spp=64", "render.integrator=path", "render.final_gather.rays=16", "media.0.sigma_s=[1,2,3]",
+                   "lights.1.intensity=5", "render.march.mode=\"fixed\"", "camera.fov=25.5", "render.spp=32"});
   EXPECT_EQ(s.render.spp, 32);  // the last --set wins
   EXPECT_EQ(s.render.integrator, "path");
   EXPECT_EQ(s.render.finalGatherRays, 16);
@@ -635,8 +606,7 @@ TEST(SceneParse, LoadSceneFileResolvesAgainstItsFolder) {
     loadSceneFile(file.string());
     ADD_FAILURE() << "no error";
   } catch (const Error& e) {
-    EXPECT_EQ(std::string(e.what()).rfind(file.string() + ": camera: expected an object", 0), 0u)
-        << e.what();
+    EXPECT_EQ(std::string(e.what()).rfind(file.string() + ": camera: expected an object", 0), 0u) << e.what();
   }
   fs::remove_all(dir);
 }

@@ -21,8 +21,10 @@ struct Case {
 
 std::string sceneJson(const std::string& camera, const std::string& lights, const std::string& shapes,
                       const std::string& media, const std::string& render) {
-  return "{\"camera\": " + camera + ", \"lights\": [" + lights + "], \"materials\": {\"glass\": {\"type\": \"glass\"}},"
-         " \"shapes\": [" + shapes + "], \"media\": [" + media + "], \"render\": {" + render + "}}";
+  return "{\"camera\": " + camera + ", \"lights\": [" + lights +
+         "], \"materials\": {\"glass\": {\"type\": \"glass\"}},"
+         " \"shapes\": [" +
+         shapes + "], \"media\": [" + media + "], \"render\": {" + render + "}}";
 }
 
 const std::string kCam = "{\"position\": [0, 0.2, 2.2], \"look_at\": [0, 0, 0], \"fov\": 40, \"resolution\": [16, 12]}";
@@ -36,15 +38,21 @@ std::string cloud(const char* file, const std::string& extra) {
 
 std::vector<Case> cases() {
   return {
-      {"dense albedo 0.99", sceneJson(kCam, kSun + "," + kSky, kFloor, cloud("c.vdb", "\"sigma_s\": 99, \"sigma_a\": 1"), "")},
+      {"dense albedo 0.99",
+       sceneJson(kCam, kSun + "," + kSky, kFloor, cloud("c.vdb", "\"sigma_s\": 99, \"sigma_a\": 1"), "")},
       {"thin wisp", sceneJson(kCam, kSun, kFloor, cloud("c.vdb", "\"sigma_s\": 0.05, \"sigma_a\": 0.001"), "")},
-      {"schlick 0.95", sceneJson(kCam, kSun + "," + kSky, kFloor, cloud("c.vdb", "\"sigma_s\": 10, \"phase\": {\"type\": \"schlick\", \"k\": 0.95}"), "")},
-      {"schlick -0.9", sceneJson(kCam, kSun, kFloor, cloud("c.vdb", "\"sigma_s\": 10, \"phase\": {\"type\": \"schlick\", \"k\": -0.9}"), "")},
-      {"volume caustic", sceneJson(kCam, "{\"type\": \"point\", \"position\": [0, 1.5, 0], \"intensity\": 20}",
-                                   kFloor + ", {\"type\": \"sphere\", \"center\": [0, 0.3, 0], \"radius\": 0.3, \"material\": \"glass\"}",
-                                   "{\"type\": \"homogeneous\", \"min\": [-2, -0.6, -2], \"max\": [2, 2, 2], \"sigma_s\": 0.3}", "")},
-      {"camera inside", sceneJson("{\"position\": [0, 0, 0], \"look_at\": [1, 0, 0], \"resolution\": [16, 12]}", kSun + "," + kSky, kFloor,
-                                  cloud("c.vdb", "\"sigma_s\": 5"), "")},
+      {"schlick 0.95",
+       sceneJson(kCam, kSun + "," + kSky, kFloor,
+                 cloud("c.vdb", "\"sigma_s\": 10, \"phase\": {\"type\": \"schlick\", \"k\": 0.95}"), "")},
+      {"schlick -0.9",
+       sceneJson(kCam, kSun, kFloor, cloud("c.vdb", "\"sigma_s\": 10, \"phase\": {\"type\": \"schlick\", \"k\": -0.9}"),
+                 "")},
+      {"volume caustic",
+       sceneJson(kCam, "{\"type\": \"point\", \"position\": [0, 1.5, 0], \"intensity\": 20}",
+                 kFloor + ", {\"type\": \"sphere\", \"center\": [0, 0.3, 0], \"radius\": 0.3, \"material\": \"glass\"}",
+                 "{\"type\": \"homogeneous\", \"min\": [-2, -0.6, -2], \"max\": [2, 2, 2], \"sigma_s\": 0.3}", "")},
+      {"camera inside", sceneJson("{\"position\": [0, 0, 0], \"look_at\": [1, 0, 0], \"resolution\": [16, 12]}",
+                                  kSun + "," + kSky, kFloor, cloud("c.vdb", "\"sigma_s\": 5"), "")},
       {"light inside", sceneJson(kCam, "{\"type\": \"point\", \"position\": [0, 0, 0], \"intensity\": 2}", kFloor,
                                  cloud("c.vdb", "\"sigma_s\": 5, \"sigma_a\": 0.5"), "")},
       {"optical depth 5000", sceneJson(kCam, kSun, kFloor, cloud("c.vdb", "\"sigma_s\": 4900, \"sigma_a\": 100"), "")},
@@ -66,10 +74,12 @@ TEST_P(Stability, BothIntegratorsFiniteAndBounded) {
   writeBallCloud(dir, "c.vdb");
   writeBallCloud(dir, "empty.vdb", true);
   const Case c = cases()[size_t(GetParam())];
-  for (const char* render : {"\"integrator\": \"path\", \"spp\": 8, \"max_depth\": 64",
-                             "\"integrator\": \"photon\", \"spp\": 2, \"max_depth\": 64, "
-                             "\"photons\": {\"volume\": 5000, \"indirect\": 5000, \"caustic\": 2000, \"volume_caustic\": 2000}",
-                             "\"integrator\": \"photon\", \"spp\": 1, \"photons\": {\"volume\": 8, \"indirect\": 8, \"caustic\": 8, \"volume_caustic\": 8}"}) {
+  for (const char* render :
+       {"\"integrator\": \"path\", \"spp\": 8, \"max_depth\": 64",
+        "\"integrator\": \"photon\", \"spp\": 2, \"max_depth\": 64, "
+        "\"photons\": {\"volume\": 5000, \"indirect\": 5000, \"caustic\": 2000, \"volume_caustic\": 2000}",
+        "\"integrator\": \"photon\", \"spp\": 1, \"photons\": {\"volume\": 8, \"indirect\": 8, \"caustic\": 8, "
+        "\"volume_caustic\": 8}"}) {
     const auto t0 = std::chrono::steady_clock::now();
     const RenderResult r = renderJson(withRender(c.scene, render), dir);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -96,10 +106,12 @@ TEST(StabilityTrend, PathErrorFallsWithBudget) {
   writeBallCloud(dir, "c.vdb");
   for (int which : {0, 2}) {
     const Case c = cases()[size_t(which)];
-    const RenderResult ref = renderJson(withRender(c.scene, "\"integrator\": \"path\", \"spp\": 1024, \"seed\": 77"), dir);
+    const RenderResult ref =
+        renderJson(withRender(c.scene, "\"integrator\": \"path\", \"spp\": 1024, \"seed\": 77"), dir);
     double prev = kInfinity;
     for (int spp : {4, 16, 64}) {
-      const RenderResult r = renderJson(withRender(c.scene, "\"integrator\": \"path\", \"spp\": " + std::to_string(spp)), dir);
+      const RenderResult r =
+          renderJson(withRender(c.scene, "\"integrator\": \"path\", \"spp\": " + std::to_string(spp)), dir);
       double se = 0;
       for (size_t i = 0; i < r.image.rgb.size(); ++i) se += sqr(double(r.image.rgb[i]) - ref.image.rgb[i]);
       const double rmse = std::sqrt(se / r.image.rgb.size());
@@ -145,8 +157,9 @@ std::vector<ConsistencyCase> consistencyCases() {
     ConsistencyCase c{all[size_t(i)].name, i, "", {}};
     if (c.name == "dense albedo 0.99" || c.name == "camera inside" || c.name == "optical depth 5000") continue;
     if (c.name == "volume caustic") {
-      c.set = {"lights.0={\"type\": \"quad\", \"corner\": [-0.3, 1.5, -0.3], \"u\": [0.6, 0, 0], \"v\": [0, 0, 0.6],"
-               " \"radiance\": 110}"};
+      c.set = {
+          "lights.0={\"type\": \"quad\", \"corner\": [-0.3, 1.5, -0.3], \"u\": [0.6, 0, 0], \"v\": [0, 0, 0.6],"
+          " \"radiance\": 110}"};
       c.refSpp = 4096;
       c.fullRate = false;
     }
@@ -159,10 +172,14 @@ std::vector<ConsistencyCase> consistencyCases() {
   // 0.72 and 0.44 allowed): only a fall is checked there.
   v.push_back({"cloud", -1, "cloud.json", {}, false});
   v.push_back({"cornell smoke", -1, "cornell-smoke.json", {}});
-  v.push_back({"fog glass", -1, "fog-glass.json",
+  v.push_back({"fog glass",
+               -1,
+               "fog-glass.json",
                {"lights.0={\"type\": \"quad\", \"corner\": [-0.3, 3.0, -0.3], \"u\": [0.6, 0, 0], \"v\": [0, 0, 0.6],"
                 " \"radiance\": 100}"},
-               false, 4096, false});
+               false,
+               4096,
+               false});
   return v;
 }
 
@@ -184,9 +201,8 @@ TEST_P(PhotonConsistency, PassesConverge) {
   }
   auto renderWith = [&](std::vector<std::string> set) {
     set.insert(set.begin(), base.begin(), base.end());
-    const SceneDesc desc = c.stability >= 0
-                               ? parseSceneText(cases()[size_t(c.stability)].scene, "test.json", dir, set)
-                               : loadSceneFile(std::string(MURK_SOURCE_DIR) + "/scenes/" + c.file, set);
+    const SceneDesc desc = c.stability >= 0 ? parseSceneText(cases()[size_t(c.stability)].scene, "test.json", dir, set)
+                                            : loadSceneFile(std::string(MURK_SOURCE_DIR) + "/scenes/" + c.file, set);
     auto scene = buildScene(desc);
     auto integrator = makeIntegrator(*scene);
     RenderOptions opt;

@@ -74,8 +74,10 @@ TEST(Stats, FlatNamesTextsAndJson) {
   EXPECT_EQ(flat.at("test.seconds"), "0.333333");
   EXPECT_EQ(flat.count("test.dist"), 0u);
   const std::string j = s.json();
-  EXPECT_NE(j.find("\"test.seconds\": {\"kind\": \"sum\", \"unit\": \"s\", \"integer\": false, \"deterministic\": false"),
-            std::string::npos) << j;
+  EXPECT_NE(
+      j.find("\"test.seconds\": {\"kind\": \"sum\", \"unit\": \"s\", \"integer\": false, \"deterministic\": false"),
+      std::string::npos)
+      << j;
   EXPECT_NE(j.find("\"count\": 3, \"mean\": 6, \"min\": 3, \"max\": 10, \"sum\": 18"), std::string::npos) << j;
   EXPECT_NE(j.find("\"value\": null"), std::string::npos) << "JSON has no NaN: " << j;
   // The summary leaves zero statistics out unless asked.

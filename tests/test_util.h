@@ -15,8 +15,8 @@
 #include "integrators/integrator.h"
 #include "media/vdb_medium.h"
 #include "render/renderer.h"
-#include "world/scene.h"
 #include "scene/scene_desc.h"
+#include "world/scene.h"
 
 namespace murk::test {
 
@@ -26,8 +26,7 @@ inline std::string tempDir() {
   std::string name = std::string(info->test_suite_name()) + "_" + info->name();
   for (char& c : name)
     if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("murk_test_" + name + "_" + std::to_string(::getpid()));
+  const auto dir = std::filesystem::temp_directory_path() / ("murk_test_" + name + "_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   return dir.string();
 }
@@ -83,7 +82,11 @@ inline ImageStats imageStats(const Image& img) {
   const size_t n = size_t(img.width) * img.height;
   for (int c = 0; c < 3; ++c) {
     double sum = 0, sum2 = 0;
-    for (size_t i = 0; i < n; ++i) { const double v = img.rgb[i * 3 + c]; sum += v; sum2 += v * v; }
+    for (size_t i = 0; i < n; ++i) {
+      const double v = img.rgb[i * 3 + c];
+      sum += v;
+      sum2 += v * v;
+    }
     s.mean[c] = sum / n;
     const double var = std::max(0.0, sum2 / n - s.mean[c] * s.mean[c]);
     s.stderr_[c] = std::sqrt(var / n);

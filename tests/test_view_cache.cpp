@@ -10,8 +10,8 @@
 
 #include "core/rng.h"
 #include "photons/kernel.h"
-#include "photons/progressive.h"
 #include "photons/photon_map.h"
+#include "photons/progressive.h"
 #include "photons/view_cache.h"
 #include "test_util.h"
 
@@ -20,7 +20,7 @@ using namespace murk::test;
 
 TEST(PhotonKernel, BoundaryFactorAndMeasures) {
   EXPECT_DOUBLE_EQ(PhotonKernel::boundaryFactor(64, 64), 63.0 / 64.0);
-  EXPECT_DOUBLE_EQ(PhotonKernel::boundaryFactor(63, 64), 1.0);  // fewer than k: the whole ball
+  EXPECT_DOUBLE_EQ(PhotonKernel::boundaryFactor(63, 64), 1.0);        // fewer than k: the whole ball
   EXPECT_DOUBLE_EQ(PhotonKernel::boundaryFactor(64, 64, true), 1.0);  // fixed radius
   EXPECT_DOUBLE_EQ(PhotonKernel::boundaryFactor(1, 1), 1.0);
   EXPECT_DOUBLE_EQ(PhotonKernel::knnRadius2(64, 64, 0.25, 2.0), 0.25);
@@ -60,8 +60,9 @@ TEST(ViewCache, CollimatedFieldIsThePhaseFunction) {
   const Vec3 d = normalize(Vec3(1, -0.3, 0.4));
   const int n = 40000, k = 64;
   const PhotonMap map = beamMap(d, n, 3);
-  const std::vector<PhaseFunction> phases = {PhaseFunction::hg(-0.9), PhaseFunction::isotropic(), PhaseFunction::hg(0.6),
-                                             PhaseFunction::hg(0.9), PhaseFunction::schlick(0.9)};
+  const std::vector<PhaseFunction> phases = {PhaseFunction::hg(-0.9), PhaseFunction::isotropic(),
+                                             PhaseFunction::hg(0.6), PhaseFunction::hg(0.9),
+                                             PhaseFunction::schlick(0.9)};
   std::vector<const PhaseFunction*> ptrs;
   for (const PhaseFunction& p : phases) ptrs.push_back(&p);
   ViewRadianceCache::Settings s;
@@ -86,13 +87,14 @@ TEST(ViewCache, CollimatedFieldIsThePhaseFunction) {
       EXPECT_NEAR(v[0], expect, 4 * expect / std::sqrt(double(k))) << "phase " << i << " eye " << eye.z;
     }
     RGB v;
-    EXPECT_FALSE(cache.eval(x, wo, phases[4], &v));  // a fifth phase function is not held
+    EXPECT_FALSE(cache.eval(x, wo, phases[4], &v));                                // a fifth phase function is not held
     EXPECT_FALSE(cache.eval(x, normalize(wo + Vec3(0.01, 0, 0)), phases[3], &v));  // not towards the eye
   }
   // A fixed radius (later passes) gives the same answer with no boundary factor.
   s.eye = Vec3(0.5, 0.5, 20);
   ViewRadianceCache fixed;
-  fixed.build(map, s, [](const Vec3&) { return 0.12; }, nullptr);
+  fixed.build(
+      map, s, [](const Vec3&) { return 0.12; }, nullptr);
   const Vec3 x(0.5, 0.47, 0.55);
   RGB v;
   ASSERT_TRUE(fixed.eval(x, normalize(s.eye - x), phases[3], &v));
@@ -109,8 +111,11 @@ std::string boxScene(const std::string& phase, const std::string& render) {
   return "{\"camera\": {\"position\": [0, 0, 3], \"look_at\": [0, 0, 0], \"fov\": 28, \"resolution\": [16, 12]},"
          " \"lights\": [{\"type\": \"directional\", \"direction\": [-1, -0.3, -0.5], \"irradiance\": 3}],"
          " \"media\": [{\"type\": \"homogeneous\", \"min\": [-0.6, -0.5, -0.5], \"max\": [0.6, 0.5, 0.5],"
-         " \"sigma_s\": 4, \"sigma_a\": 0.4, \"phase\": " + phase + "}],"
-         " \"render\": {" + render + "}}";
+         " \"sigma_s\": 4, \"sigma_a\": 0.4, \"phase\": " +
+         phase +
+         "}],"
+         " \"render\": {" +
+         render + "}}";
 }
 
 // Mean of each of the 4 x 3 blocks of 4 x 4 pixels (channel 0).
@@ -149,14 +154,15 @@ void expectCacheAgrees(const std::string& phase, const std::string& extra, int p
   for (int seed = 1; seed <= kSeeds; ++seed) {
     const std::string render = "\"spp\": 2, \"seed\": " + std::to_string(seed) +
                                ", \"photons\": {\"volume\": 6000}, \"march\": {\"mode\": \"fixed\", \"step\": 0.05},"
-                               " \"progressive\": {\"passes\": " + std::to_string(passes) + "}" + extra;
+                               " \"progressive\": {\"passes\": " +
+                               std::to_string(passes) + "}" + extra;
     auto json = [&](const std::string& r) { return scene ? scene(r) : boxScene(phase, r); };
     const RenderResult c = renderJson(json(render), ".", 2);
     const RenderResult e = renderJson(json(render + ", \"gather\": {\"cache\": false}"), ".", 2);
     if (passes > 1 && !scene) {
       // Rebuilt in the last pass at its radius: the spacing is h_1 (r_i / r_1).
-      const RenderResult one = renderJson(json("\"spp\": 1, \"seed\": " + std::to_string(seed) +
-                                               ", \"photons\": {\"volume\": 6000}" + extra), ".", 2);
+      const RenderResult one = renderJson(
+          json("\"spp\": 1, \"seed\": " + std::to_string(seed) + ", \"photons\": {\"volume\": 6000}" + extra), ".", 2);
       const double h1 = one.stats.real("photons.volume.view_cache_spacing");
       const double hN = c.stats.real("photons.volume.view_cache_spacing");
       EXPECT_NEAR(hN, h1 * std::cbrt(progressiveRadiusRatio(passes - 1, 2.0 / 3.0)), 1e-6 * h1);
@@ -172,9 +178,8 @@ void expectCacheAgrees(const std::string& phase, const std::string& extra, int p
     const double stderrDiff = std::sqrt((sqr(sc.sd[b]) + sqr(se.sd[b])) / kSeeds);
     const double z = (sc.mean[b] - se.mean[b]) / std::max(stderrDiff, 1e-12);
     worst = std::max(worst, std::abs(z));
-    EXPECT_LT(std::abs(z), 3.0) << phase << extra << " passes " << passes << " block " << b << ": cache "
-                                << sc.mean[b] << " exact " << se.mean[b] << " (sd " << sc.sd[b] << ", " << se.sd[b]
-                                << ")";
+    EXPECT_LT(std::abs(z), 3.0) << phase << extra << " passes " << passes << " block " << b << ": cache " << sc.mean[b]
+                                << " exact " << se.mean[b] << " (sd " << sc.sd[b] << ", " << se.sd[b] << ")";
   }
   std::printf("%s%s passes %d: worst |z| %.2f\n", phase.c_str(), extra.c_str(), passes, worst);
 }
@@ -207,7 +212,8 @@ TEST(ViewCache, SurfaceIrradianceCacheAgreesOverPasses) {
            " \"lights\": [{\"type\": \"point\", \"position\": [0.5, 1.2, 0.5], \"intensity\": 3}],"
            " \"shapes\": [{\"type\": \"quad\", \"corner\": [-1.5, 0, 1.5], \"u\": [3, 0, 0], \"v\": [0, 0, -3]},"
            " {\"type\": \"quad\", \"corner\": [-1.5, 0, -1], \"u\": [3, 0, 0], \"v\": [0, 2, 0]}],"
-           " \"render\": {" + render + ", \"photons\": {\"indirect\": 4000}}}";
+           " \"render\": {" +
+           render + ", \"photons\": {\"indirect\": 4000}}}";
   };
   auto render = [&](int seed, bool cache) {
     return renderJson(scene("\"spp\": 2, \"seed\": " + std::to_string(seed) + ", \"progressive\": {\"passes\": 4}" +
@@ -241,14 +247,17 @@ TEST(ViewCache, SurfaceIrradianceCacheAgreesOverPasses) {
 TEST(ViewCache, VolumeCausticAgreesOverPasses) {
   auto scene = [](std::string render) {
     const std::string key = "\"volume\": 6000";
-    render.replace(render.find(key), key.size(), key + ", \"volume_caustic\": 6000, \"indirect\": 2000, \"caustic\": 2000");
-    return "{\"camera\": {\"position\": [0, 0.5, 2.6], \"look_at\": [0, 0.1, 0], \"fov\": 45, \"resolution\": [16, 12]},"
+    render.replace(render.find(key), key.size(),
+                   key + ", \"volume_caustic\": 6000, \"indirect\": 2000, \"caustic\": 2000");
+    return "{\"camera\": {\"position\": [0, 0.5, 2.6], \"look_at\": [0, 0.1, 0], \"fov\": 45, \"resolution\": [16, "
+           "12]},"
            " \"lights\": [{\"type\": \"point\", \"position\": [0, 1.5, 0], \"intensity\": 20}],"
            " \"materials\": {\"glass\": {\"type\": \"glass\"}},"
            " \"shapes\": [{\"type\": \"quad\", \"corner\": [-2, -0.6, 2], \"u\": [4, 0, 0], \"v\": [0, 0, -4]},"
            " {\"type\": \"sphere\", \"center\": [0, 0.5, 0], \"radius\": 0.3, \"material\": \"glass\"}],"
            " \"media\": [{\"type\": \"homogeneous\", \"min\": [-1, -0.6, -1], \"max\": [1, 1.2, 1], \"sigma_s\": 0.5,"
-           " \"phase\": {\"type\": \"hg\", \"g\": 0.6}}], \"render\": {" + render + "}}";
+           " \"phase\": {\"type\": \"hg\", \"g\": 0.6}}], \"render\": {" +
+           render + "}}";
   };
   expectCacheAgrees("volume caustic", "", 4, scene);
 }

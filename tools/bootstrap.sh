@@ -20,7 +20,7 @@ APT_PACKAGES=(
   libopenvdb-dev libboost-iostreams-dev libembree-dev libopenimageio-dev
   libopenexr-dev libtbb-dev libgtest-dev nlohmann-json3-dev libopenvdb-tools libnanoflann-dev
   python3 python3-venv python3-dev pybind11-dev
-  chromium
+  chromium clang-format
 )
 
 install_packages() {

@@ -2,8 +2,8 @@
 # Lint checks (no changes are made):
 #   bash tools/lint.sh                 ruff on every Python file (config: pyproject.toml)
 #   bash tools/lint.sh FILE.cpp ...    also clang-format (config: .clang-format) on the C++ files given
-#   bash tools/lint.sh --cpp-all       also clang-format on every C++ file in git (the tree is not yet
-#                                      formatted to .clang-format, so this fails today)
+#   bash tools/lint.sh --cpp-all       also clang-format on every C++ file in git (CTest's
+#                                      Lint.ClangFormat checks the same)
 #   bash tools/lint.sh --cpp-new       also clang-format on the C++ files added since the merge base with main
 # ruff comes from the project's .venv (python/requirements-dev.txt), clang-format from
 # Debian's clang-format package (any of clang-format, clang-format-14..19).

@@ -30,8 +30,8 @@
 #include "render/metadata.h"
 #include "render/reference.h"
 #include "render/renderer.h"
-#include "world/scene.h"
 #include "scene/scene_desc.h"
+#include "world/scene.h"
 
 namespace py = pybind11;
 using namespace murk;
@@ -51,17 +51,17 @@ PyObject* gMurkError = nullptr;   // murk.Error(RuntimeError)
 PyObject* gSceneError = nullptr;  // murk.SceneError(murk.Error, ValueError)
 
 void exportErrors(py::module_& m) {
-  gMurkError = PyErr_NewExceptionWithDoc(
-      "murk.Error",
-      "Any error reported by murk's C++ library (bad input file, failed render, I/O). "
-      "The message is the library's, naming the file, JSON path, grid or voxel.",
-      PyExc_RuntimeError, nullptr);
+  gMurkError =
+      PyErr_NewExceptionWithDoc("murk.Error",
+                                "Any error reported by murk's C++ library (bad input file, failed render, I/O). "
+                                "The message is the library's, naming the file, JSON path, grid or voxel.",
+                                PyExc_RuntimeError, nullptr);
   py::tuple bases = py::make_tuple(py::handle(gMurkError), py::handle(PyExc_ValueError));
-  gSceneError = PyErr_NewExceptionWithDoc(
-      "murk.SceneError",
-      "An invalid scene: bad JSON, an unknown key, a wrong value. The message names the "
-      "source and the JSON path (e.g. 'render.spp'). Subclass of murk.Error and ValueError.",
-      bases.ptr(), nullptr);
+  gSceneError =
+      PyErr_NewExceptionWithDoc("murk.SceneError",
+                                "An invalid scene: bad JSON, an unknown key, a wrong value. The message names the "
+                                "source and the JSON path (e.g. 'render.spp'). Subclass of murk.Error and ValueError.",
+                                bases.ptr(), nullptr);
   m.attr("Error") = py::handle(gMurkError);
   m.attr("SceneError") = py::handle(gSceneError);
   py::register_exception_translator([](std::exception_ptr p) {
@@ -94,17 +94,12 @@ std::string toJson(const py::handle& value) {
     throw py::type_error("murk: value of type " + std::string(py::str(o.get_type().attr("__name__"))) +
                          " is not JSON-serialisable");
   });
-  return py::cast<std::string>(json.attr("dumps")(value, py::arg("default") = fallback,
-                                                  py::arg("allow_nan") = false));
+  return py::cast<std::string>(json.attr("dumps")(value, py::arg("default") = fallback, py::arg("allow_nan") = false));
 }
 
-py::object fromJson(const std::string& text) {
-  return py::module_::import("json").attr("loads")(text);
-}
+py::object fromJson(const std::string& text) { return py::module_::import("json").attr("loads")(text); }
 
-std::string fsPath(const py::handle& p) {
-  return py::cast<std::string>(py::module_::import("os").attr("fspath")(p));
-}
+std::string fsPath(const py::handle& p) { return py::cast<std::string>(py::module_::import("os").attr("fspath")(p)); }
 
 // ---------------------------------------------------------------------------
 // Scene
@@ -163,8 +158,7 @@ overrides: like the CLI's --set; either a list of "dotted.key=VALUE" strings
 whose values are any JSON-serialisable Python objects. Relative paths in the
 scene resolve against the file's folder. Raises murk.SceneError.
 )doc")
-      .def_static("from_dict", &PyScene::fromDict, py::arg("d"), py::arg("base_dir") = ".",
-                  py::arg("name") = "<dict>",
+      .def_static("from_dict", &PyScene::fromDict, py::arg("d"), py::arg("base_dir") = ".", py::arg("name") = "<dict>",
                   R"doc(
 Build a scene from a dict with the scene file's structure (serialised with
 json, then validated exactly like a file). Relative paths resolve against
@@ -177,14 +171,18 @@ any JSON-serialisable object (numpy scalars and arrays are accepted). The
 scene is re-validated; on error murk.SceneError (a ValueError) names the JSON
 path and the scene is left unchanged.
 )doc")
-      .def("to_dict", [](const PyScene& s) { return fromJson(s.desc.effectiveJson); },
-           "The effective scene (after overrides and set()) as a dict; Scene.from_dict(s.to_dict(), s.base_dir) "
-           "gives the same scene.")
-      .def("to_json", [](const PyScene& s) { return s.desc.effectiveJson; },
-           "The effective scene as compact JSON text (what the EXR header stores as murk:scene).")
-      .def("copy", [](const PyScene& s) { return PyScene(s); }, "An independent copy.")
+      .def(
+          "to_dict", [](const PyScene& s) { return fromJson(s.desc.effectiveJson); },
+          "The effective scene (after overrides and set()) as a dict; Scene.from_dict(s.to_dict(), s.base_dir) "
+          "gives the same scene.")
+      .def(
+          "to_json", [](const PyScene& s) { return s.desc.effectiveJson; },
+          "The effective scene as compact JSON text (what the EXR header stores as murk:scene).")
+      .def(
+          "copy", [](const PyScene& s) { return PyScene(s); }, "An independent copy.")
       .def("__copy__", [](const PyScene& s) { return PyScene(s); })
-      .def("__deepcopy__", [](const PyScene& s, py::object) { return PyScene(s); }, py::arg("memo"))
+      .def(
+          "__deepcopy__", [](const PyScene& s, py::object) { return PyScene(s); }, py::arg("memo"))
       .def_property(
           "resolution", [](const PyScene& s) { return py::make_tuple(s.desc.camera.width, s.desc.camera.height); },
           [](PyScene& s, const py::object& wh) { s.set("camera.resolution", wh); },
@@ -199,10 +197,12 @@ path and the scene is left unchanged.
       .def_property(
           "seed", [](const PyScene& s) { return s.desc.render.seed; },
           [](PyScene& s, const py::object& v) { s.set("render.seed", v); }, "Random seed (render.seed).")
-      .def_property_readonly("source", [](const PyScene& s) { return s.desc.sourceName; },
-                             "The file name (or '<dict>') used in error messages.")
-      .def_property_readonly("base_dir", [](const PyScene& s) { return s.desc.baseDir; },
-                             "Folder that relative file paths resolve against.")
+      .def_property_readonly(
+          "source", [](const PyScene& s) { return s.desc.sourceName; },
+          "The file name (or '<dict>') used in error messages.")
+      .def_property_readonly(
+          "base_dir", [](const PyScene& s) { return s.desc.baseDir; },
+          "Folder that relative file paths resolve against.")
       .def("__repr__", [](const PyScene& s) {
         return strCat("<murk.Scene ", s.desc.sourceName, " ", s.desc.camera.width, "x", s.desc.camera.height, " ",
                       s.desc.render.integrator, " ", s.desc.render.spp, " spp, seed ", s.desc.render.seed, ">");
@@ -238,8 +238,10 @@ struct PyRenderResult {
 py::dict statsDict(const Statistics& stats) {
   py::dict d;
   for (const Statistics::Entry& e : stats.flat()) {
-    if (e.integer) d[py::str(e.key)] = py::int_(static_cast<unsigned long long>(std::stoull(e.text)));
-    else d[py::str(e.key)] = py::float_(std::stod(e.text));
+    if (e.integer)
+      d[py::str(e.key)] = py::int_(static_cast<unsigned long long>(std::stoull(e.text)));
+    else
+      d[py::str(e.key)] = py::float_(std::stod(e.text));
   }
   return d;
 }
@@ -325,8 +327,7 @@ py::dict settingsDict(const std::string& settingsJson) {
       py::object parsed = json.attr("loads")(v);
       if (py::isinstance<py::bool_>(parsed) || py::isinstance<py::int_>(parsed) || py::isinstance<py::float_>(parsed))
         settingsDict[kv.first] = parsed;
-    } catch (const py::error_already_set&) {
-    }
+    } catch (const py::error_already_set&) {}
   }
   return settingsDict;
 }
@@ -391,12 +392,15 @@ metadata: dict of str, the EXR header the murk CLI writes for this render.
 )doc")
       .def_readonly("beauty", &PyRenderResult::beauty, "float32 (H, W, 3) linear RGB, row 0 at the top.")
       .def_readonly("alpha", &PyRenderResult::alpha, "float32 (H, W).")
-      .def_readonly("passes", &PyRenderResult::passes, "dict name -> array: 'beauty', 'alpha' (+ passes and 'depth' with passes=True).")
-      .def_readonly("stats", &PyRenderResult::stats, "Render statistics (dict name -> number; the EXR header's murk:stats:*).")
+      .def_readonly("passes", &PyRenderResult::passes,
+                    "dict name -> array: 'beauty', 'alpha' (+ passes and 'depth' with passes=True).")
+      .def_readonly("stats", &PyRenderResult::stats,
+                    "Render statistics (dict name -> number; the EXR header's murk:stats:*).")
       .def_readonly("stats_json", &PyRenderResult::statsJson,
                     "The statistics with kind, unit and description: the text murk render --stats-json writes.")
       .def_readonly("settings", &PyRenderResult::settings, "Effective settings (dict).")
-      .def_readonly("metadata", &PyRenderResult::metadata, "The murk:* EXR header attributes the CLI writes (dict of str).")
+      .def_readonly("metadata", &PyRenderResult::metadata,
+                    "The murk:* EXR header attributes the CLI writes (dict of str).")
       .def(
           "write_exr",
           [](const PyRenderResult& r, const py::object& path) { writeExr(path, r.beauty, r.alpha, r.metadata); },

@@ -26,9 +26,9 @@ bool parseByteSize(const std::string& s, double* bytes) {
   std::string unit;
   for (const char* q = end; *q; ++q)
     if (!std::isspace(static_cast<unsigned char>(*q))) unit += char(std::toupper(static_cast<unsigned char>(*q)));
-  static const std::pair<const char*, int> units[] = {
-      {"", 0}, {"B", 0}, {"K", 1}, {"KB", 1}, {"KIB", 1}, {"M", 2}, {"MB", 2}, {"MIB", 2},
-      {"G", 3}, {"GB", 3}, {"GIB", 3}, {"T", 4}, {"TB", 4}, {"TIB", 4}};
+  static const std::pair<const char*, int> units[] = {{"", 0},    {"B", 0},  {"K", 1},   {"KB", 1}, {"KIB", 1},
+                                                      {"M", 2},   {"MB", 2}, {"MIB", 2}, {"G", 3},  {"GB", 3},
+                                                      {"GIB", 3}, {"T", 4},  {"TB", 4},  {"TIB", 4}};
   for (const auto& [name, power] : units)
     if (unit == name) {
       *bytes = v * std::pow(1024.0, power);

@@ -42,8 +42,7 @@ void onSignal(int sig) {
 }
 
 void watchdog() {
-  while (sem_wait(&gWake) != 0) {
-  }
+  while (sem_wait(&gWake) != 0) {}
   // The render polls the flag per pixel; give it up to a second to unwind
   // and exit by itself, then end the process.
   std::this_thread::sleep_for(std::chrono::milliseconds(900));

@@ -37,7 +37,7 @@ constexpr double kMaxOpticalDepth = 1e7;
 constexpr double kMaxMarchSteps = 1e6;
 
 // Counts.
-constexpr int64_t kMaxResolution = 65536;          // each of width, height
+constexpr int64_t kMaxResolution = 65536;         // each of width, height
 constexpr int64_t kMaxPixels = int64_t(1) << 30;  // width x height
 constexpr int64_t kMaxSpp = int64_t(1) << 20;     // spp and adaptive.max_spp
 constexpr int64_t kMaxDepth = 100000;

@@ -61,12 +61,30 @@ inline uint32_t owenScramble(uint32_t v, uint32_t seed) {
 inline uint32_t permutationElement(uint32_t i, uint32_t n, uint32_t p) {
   if (n <= 1) return 0;
   uint32_t w = n - 1;
-  w |= w >> 1; w |= w >> 2; w |= w >> 4; w |= w >> 8; w |= w >> 16;
+  w |= w >> 1;
+  w |= w >> 2;
+  w |= w >> 4;
+  w |= w >> 8;
+  w |= w >> 16;
   do {
-    i ^= p; i *= 0xe170893du; i ^= p >> 16; i ^= (i & w) >> 4; i ^= p >> 8; i *= 0x0929eb3fu;
-    i ^= p >> 23; i ^= (i & w) >> 1; i *= 1 | p >> 27; i *= 0x6935fa69u; i ^= (i & w) >> 11;
-    i *= 0x74dcb303u; i ^= (i & w) >> 2; i *= 0x9e501cc3u; i ^= (i & w) >> 2; i *= 0xc860a3dfu;
-    i &= w; i ^= i >> 5;
+    i ^= p;
+    i *= 0xe170893du;
+    i ^= p >> 16;
+    i ^= (i & w) >> 4;
+    i ^= p >> 8;
+    i *= 0x0929eb3fu;
+    i ^= p >> 23;
+    i ^= (i & w) >> 1;
+    i *= 1 | p >> 27;
+    i *= 0x6935fa69u;
+    i ^= (i & w) >> 11;
+    i *= 0x74dcb303u;
+    i ^= (i & w) >> 2;
+    i *= 0x9e501cc3u;
+    i ^= (i & w) >> 2;
+    i *= 0xc860a3dfu;
+    i &= w;
+    i ^= i >> 5;
   } while (i >= n);
   return (i + p) % n;
 }
@@ -84,7 +102,8 @@ struct PixelSample {
   uint32_t index = 0, count = 1, start = 0;
   void get2D(uint32_t dim, double* u0, double* u1) const {
     const uint64_t h = mix64(pixelHash ^ mix64((uint64_t(dim) << 32 | start) ^ 0x736f626f2d736574ULL));
-    const uint32_t i = dim == 0 ? index : start + permutationElement(index - start, count, uint32_t(mix64(h + 0x9e3779b97f4a7c15ULL)));
+    const uint32_t i =
+        dim == 0 ? index : start + permutationElement(index - start, count, uint32_t(mix64(h + 0x9e3779b97f4a7c15ULL)));
     // sobol0(i) reversed is i itself.
     *u0 = toUnit(reverseBits32(owenScrambleReversed(i, uint32_t(h))));
     *u1 = toUnit(reverseBits32(owenScrambleReversed(sobol1Reversed(i), uint32_t(h >> 32) ^ 0x9e3779b9u)));

@@ -22,9 +22,24 @@ struct Vec3 {
   double operator[](int i) const { return i == 0 ? x : (i == 1 ? y : z); }
   double& operator[](int i) { return i == 0 ? x : (i == 1 ? y : z); }
   Vec3 operator-() const { return {-x, -y, -z}; }
-  Vec3& operator+=(const Vec3& b) { x += b.x; y += b.y; z += b.z; return *this; }
-  Vec3& operator-=(const Vec3& b) { x -= b.x; y -= b.y; z -= b.z; return *this; }
-  Vec3& operator*=(double s) { x *= s; y *= s; z *= s; return *this; }
+  Vec3& operator+=(const Vec3& b) {
+    x += b.x;
+    y += b.y;
+    z += b.z;
+    return *this;
+  }
+  Vec3& operator-=(const Vec3& b) {
+    x -= b.x;
+    y -= b.y;
+    z -= b.z;
+    return *this;
+  }
+  Vec3& operator*=(double s) {
+    x *= s;
+    y *= s;
+    z *= s;
+    return *this;
+  }
 };
 
 inline Vec3 operator+(const Vec3& a, const Vec3& b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
@@ -52,9 +67,24 @@ struct RGB {
   constexpr explicit RGB(double v) : r(v), g(v), b(v) {}
   double operator[](int i) const { return i == 0 ? r : (i == 1 ? g : b); }
   double& operator[](int i) { return i == 0 ? r : (i == 1 ? g : b); }
-  RGB& operator+=(const RGB& o) { r += o.r; g += o.g; b += o.b; return *this; }
-  RGB& operator*=(const RGB& o) { r *= o.r; g *= o.g; b *= o.b; return *this; }
-  RGB& operator*=(double s) { r *= s; g *= s; b *= s; return *this; }
+  RGB& operator+=(const RGB& o) {
+    r += o.r;
+    g += o.g;
+    b += o.b;
+    return *this;
+  }
+  RGB& operator*=(const RGB& o) {
+    r *= o.r;
+    g *= o.g;
+    b *= o.b;
+    return *this;
+  }
+  RGB& operator*=(double s) {
+    r *= s;
+    g *= s;
+    b *= s;
+    return *this;
+  }
   double maxComponent() const { return std::max(r, std::max(g, b)); }
   double minComponent() const { return std::min(r, std::min(g, b)); }
   double average() const { return (r + g + b) / 3.0; }
@@ -98,8 +128,14 @@ struct BBox {
   Vec3 lo{kInfinity, kInfinity, kInfinity};
   Vec3 hi{-kInfinity, -kInfinity, -kInfinity};
   bool empty() const { return lo.x > hi.x || lo.y > hi.y || lo.z > hi.z; }
-  void expand(const Vec3& p) { lo = vmin(lo, p); hi = vmax(hi, p); }
-  void expand(const BBox& b) { lo = vmin(lo, b.lo); hi = vmax(hi, b.hi); }
+  void expand(const Vec3& p) {
+    lo = vmin(lo, p);
+    hi = vmax(hi, p);
+  }
+  void expand(const BBox& b) {
+    lo = vmin(lo, b.lo);
+    hi = vmax(hi, b.hi);
+  }
   Vec3 center() const { return (lo + hi) * 0.5; }
   Vec3 diagonal() const { return hi - lo; }
   // Slab test; returns false when the ray misses [tmin, tmax].
@@ -127,20 +163,17 @@ struct Affine {
             m[2][0] * p.x + m[2][1] * p.y + m[2][2] * p.z + m[2][3]};
   }
   Vec3 vector(const Vec3& v) const {
-    return {m[0][0] * v.x + m[0][1] * v.y + m[0][2] * v.z,
-            m[1][0] * v.x + m[1][1] * v.y + m[1][2] * v.z,
+    return {m[0][0] * v.x + m[0][1] * v.y + m[0][2] * v.z, m[1][0] * v.x + m[1][1] * v.y + m[1][2] * v.z,
             m[2][0] * v.x + m[2][1] * v.y + m[2][2] * v.z};
   }
   // Applies the inverse transpose of the linear part (for normals).
   Vec3 normal(const Vec3& n) const { return inverse().transposedVector(n); }
   Vec3 transposedVector(const Vec3& v) const {
-    return {m[0][0] * v.x + m[1][0] * v.y + m[2][0] * v.z,
-            m[0][1] * v.x + m[1][1] * v.y + m[2][1] * v.z,
+    return {m[0][0] * v.x + m[1][0] * v.y + m[2][0] * v.z, m[0][1] * v.x + m[1][1] * v.y + m[2][1] * v.z,
             m[0][2] * v.x + m[1][2] * v.y + m[2][2] * v.z};
   }
   double determinant() const {
-    return m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) -
-           m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+    return m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
            m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
   }
   Affine inverse() const {
@@ -156,8 +189,7 @@ struct Affine {
     r.m[2][0] = (m[1][0] * m[2][1] - m[1][1] * m[2][0]) * id;
     r.m[2][1] = (m[0][1] * m[2][0] - m[0][0] * m[2][1]) * id;
     r.m[2][2] = (m[0][0] * m[1][1] - m[0][1] * m[1][0]) * id;
-    for (int i = 0; i < 3; ++i)
-      r.m[i][3] = -(r.m[i][0] * m[0][3] + r.m[i][1] * m[1][3] + r.m[i][2] * m[2][3]);
+    for (int i = 0; i < 3; ++i) r.m[i][3] = -(r.m[i][0] * m[0][3] + r.m[i][1] * m[1][3] + r.m[i][2] * m[2][3]);
     return r;
   }
   // this * b: apply b first.

@@ -12,8 +12,7 @@ namespace murk {
 class Progress {
  public:
   Progress(uint64_t total, bool enabled, std::string label)
-      : total_(total), enabled_(enabled), label_(std::move(label)),
-        start_(std::chrono::steady_clock::now()) {}
+      : total_(total), enabled_(enabled), label_(std::move(label)), start_(std::chrono::steady_clock::now()) {}
   ~Progress() { finish(); }
   void add(uint64_t n) {
     if (!enabled_) return;
@@ -41,8 +40,8 @@ class Progress {
     std::string bar(size_t(filled), '=');
     bar.resize(size_t(width), ' ');
     const double eta = frac > 0 ? el / frac - el : 0;
-    std::fprintf(stderr, "\r%s [%s] %5.1f%%  %.1fs elapsed, %.1fs left ", label_.c_str(), bar.c_str(),
-                 100 * frac, el, eta);
+    std::fprintf(stderr, "\r%s [%s] %5.1f%%  %.1fs elapsed, %.1fs left ", label_.c_str(), bar.c_str(), 100 * frac, el,
+                 eta);
     std::fflush(stderr);
   }
   uint64_t total_, done_ = 0;

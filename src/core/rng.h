@@ -8,15 +8,21 @@
 namespace murk {
 
 inline uint64_t mix64(uint64_t v) {  // splitmix64 finaliser
-  v ^= v >> 30; v *= 0xbf58476d1ce4e5b9ULL;
-  v ^= v >> 27; v *= 0x94d049bb133111ebULL;
+  v ^= v >> 30;
+  v *= 0xbf58476d1ce4e5b9ULL;
+  v ^= v >> 27;
+  v *= 0x94d049bb133111ebULL;
   v ^= v >> 31;
   return v;
 }
-inline uint64_t hashCombine(uint64_t a, uint64_t b) { return mix64(a ^ (mix64(b) + 0x9e3779b97f4a7c15ULL + (a << 6) + (a >> 2))); }
+inline uint64_t hashCombine(uint64_t a, uint64_t b) {
+  return mix64(a ^ (mix64(b) + 0x9e3779b97f4a7c15ULL + (a << 6) + (a >> 2)));
+}
 inline uint64_t hashValues(uint64_t a, uint64_t b) { return hashCombine(a, b); }
 inline uint64_t hashValues(uint64_t a, uint64_t b, uint64_t c) { return hashCombine(hashCombine(a, b), c); }
-inline uint64_t hashValues(uint64_t a, uint64_t b, uint64_t c, uint64_t d) { return hashCombine(hashValues(a, b, c), d); }
+inline uint64_t hashValues(uint64_t a, uint64_t b, uint64_t c, uint64_t d) {
+  return hashCombine(hashValues(a, b, c), d);
+}
 
 // PCG32 (O'Neill 2014), XSH-RR variant.
 class RNG {

@@ -18,8 +18,13 @@ inline Vec3 sampleCosineHemisphere(double u1, double u2) {
   const double a = 2.0 * u1 - 1.0, b = 2.0 * u2 - 1.0;
   double r = 0, phi = 0;
   if (a != 0 || b != 0) {
-    if (std::abs(a) > std::abs(b)) { r = a; phi = (kPi / 4) * (b / a); }
-    else { r = b; phi = kPi / 2 - (kPi / 4) * (a / b); }
+    if (std::abs(a) > std::abs(b)) {
+      r = a;
+      phi = (kPi / 4) * (b / a);
+    } else {
+      r = b;
+      phi = kPi / 2 - (kPi / 4) * (a / b);
+    }
   }
   const double x = r * std::cos(phi), y = r * std::sin(phi);
   return {x, y, safeSqrt(1.0 - x * x - y * y)};

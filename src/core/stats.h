@@ -56,7 +56,7 @@ class StatAccumulator {
   };
   StatAccumulator();
   void add(const StatCounter& c, uint64_t n = 1) { slot(c).sum += n; }  // Sum
-  void max(const StatCounter& c, uint64_t v) {                           // Max
+  void max(const StatCounter& c, uint64_t v) {                          // Max
     Slot& s = slot(c);
     if (v > s.max) s.max = v;
   }

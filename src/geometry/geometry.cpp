@@ -13,8 +13,8 @@ namespace murk {
 namespace {
 
 struct TriShape {
-  std::vector<Vec3> p;                       // world positions, 3 per triangle
-  std::vector<Vec3> n;                       // per-corner shading normals (smooth only)
+  std::vector<Vec3> p;  // world positions, 3 per triangle
+  std::vector<Vec3> n;  // per-corner shading normals (smooth only)
   int material = -1, light = -1;
 };
 
@@ -34,8 +34,12 @@ void sphereBounds(const RTCBoundsFunctionArguments* args) {
   const Sphere& s = (*sp)[args->primID];
   RTCBounds* b = args->bounds_o;
   const double pad = s.r * 1e-6;
-  b->lower_x = float(s.c.x - s.r - pad); b->lower_y = float(s.c.y - s.r - pad); b->lower_z = float(s.c.z - s.r - pad);
-  b->upper_x = float(s.c.x + s.r + pad); b->upper_y = float(s.c.y + s.r + pad); b->upper_z = float(s.c.z + s.r + pad);
+  b->lower_x = float(s.c.x - s.r - pad);
+  b->lower_y = float(s.c.y - s.r - pad);
+  b->lower_z = float(s.c.z - s.r - pad);
+  b->upper_x = float(s.c.x + s.r + pad);
+  b->upper_y = float(s.c.y + s.r + pad);
+  b->upper_z = float(s.c.z + s.r + pad);
 }
 
 // Double-precision ray/sphere roots, in the stable form of Haines et al.
@@ -49,7 +53,10 @@ bool sphereRoots(const Sphere& s, const Vec3& o, const Vec3& d, double& t0, doub
   const double disc = a * (s.r * s.r - dot(perp, perp));
   if (disc < 0) return false;
   const double q = -(b + std::copysign(std::sqrt(disc), b));
-  if (q == 0) { t0 = t1 = 0; return true; }
+  if (q == 0) {
+    t0 = t1 = 0;
+    return true;
+  }
   t0 = q / a;
   t1 = c / q;
   if (t0 > t1) std::swap(t0, t1);
@@ -68,8 +75,11 @@ void sphereIntersect(const RTCIntersectFunctionNArguments* args) {
   if (!(t > rh->ray.tnear && t < rh->ray.tfar)) return;
   const Vec3 n = (o + d * t - s.c);
   rh->ray.tfar = float(t);
-  rh->hit.Ng_x = float(n.x); rh->hit.Ng_y = float(n.y); rh->hit.Ng_z = float(n.z);
-  rh->hit.u = 0; rh->hit.v = 0;
+  rh->hit.Ng_x = float(n.x);
+  rh->hit.Ng_y = float(n.y);
+  rh->hit.Ng_z = float(n.z);
+  rh->hit.u = 0;
+  rh->hit.v = 0;
   rh->hit.primID = args->primID;
   rh->hit.geomID = args->geomID;
   rh->hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
@@ -91,7 +101,7 @@ void sphereOccluded(const RTCOccludedFunctionNArguments* args) {
 struct Geometry::Impl {
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
-  std::vector<TriShape> tris;         // indexed by Embree geomID (< sphereGeomId)
+  std::vector<TriShape> tris;  // indexed by Embree geomID (< sphereGeomId)
   std::vector<Sphere> spheres;
   unsigned sphereGeomId = RTC_INVALID_GEOMETRY_ID;
   BBox bounds;
@@ -122,12 +132,12 @@ Geometry::Geometry(const SceneDesc& sd) : impl_(std::make_unique<Impl>()) {
       const Vec3 lo = s.min, hi = s.max, e = hi - lo;
       const Vec3 X(e.x, 0, 0), Y(0, e.y, 0), Z(0, 0, e.z);
       // Corners and edge pairs chosen so each cross(u, v) points outwards.
-      addQuad(t, lo, Y, X);             // -z
-      addQuad(t, lo + Z, X, Y);         // +z
-      addQuad(t, lo, Z, Y);             // -x
-      addQuad(t, lo + X, Y, Z);         // +x
-      addQuad(t, lo, X, Z);             // -y
-      addQuad(t, lo + Y, Z, X);         // +y
+      addQuad(t, lo, Y, X);      // -z
+      addQuad(t, lo + Z, X, Y);  // +z
+      addQuad(t, lo, Z, Y);      // -x
+      addQuad(t, lo + X, Y, Z);  // +x
+      addQuad(t, lo, X, Z);      // -y
+      addQuad(t, lo + Y, Z, X);  // +y
     } else {
       const TriangleMesh m = loadObj(s.file, where);
       std::vector<Vec3> wp(m.positions.size());
@@ -184,12 +194,14 @@ Geometry::Geometry(const SceneDesc& sd) : impl_(std::make_unique<Impl>()) {
     TriShape& t = I.tris[gi];
     const size_t nt = t.p.size() / 3;
     RTCGeometry g = rtcNewGeometry(I.device, RTC_GEOMETRY_TYPE_TRIANGLE);
-    auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                                                           3 * sizeof(float), t.p.size()));
-    auto* ib = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                                              3 * sizeof(unsigned), nt));
+    auto* vb = static_cast<float*>(
+        rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), t.p.size()));
+    auto* ib = static_cast<unsigned*>(
+        rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), nt));
     for (size_t i = 0; i < t.p.size(); ++i) {
-      vb[3 * i] = float(t.p[i].x); vb[3 * i + 1] = float(t.p[i].y); vb[3 * i + 2] = float(t.p[i].z);
+      vb[3 * i] = float(t.p[i].x);
+      vb[3 * i + 1] = float(t.p[i].y);
+      vb[3 * i + 2] = float(t.p[i].z);
       ib[i] = unsigned(i);
       I.bounds.expand(t.p[i]);
     }
@@ -253,8 +265,12 @@ bool Geometry::intersect(const Ray& r, double tMax, SurfaceHit* hit) const {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   RTCRayHit rh;
-  rh.ray.org_x = float(r.o.x); rh.ray.org_y = float(r.o.y); rh.ray.org_z = float(r.o.z);
-  rh.ray.dir_x = float(r.d.x); rh.ray.dir_y = float(r.d.y); rh.ray.dir_z = float(r.d.z);
+  rh.ray.org_x = float(r.o.x);
+  rh.ray.org_y = float(r.o.y);
+  rh.ray.org_z = float(r.o.z);
+  rh.ray.dir_x = float(r.d.x);
+  rh.ray.dir_y = float(r.d.y);
+  rh.ray.dir_z = float(r.d.z);
   rh.ray.tnear = 0.0f;
   rh.ray.tfar = std::isinf(tMax) ? std::numeric_limits<float>::infinity() : float(tMax);
   rh.ray.mask = 0xFFFFFFFFu;
@@ -306,8 +322,12 @@ bool Geometry::occluded(const Ray& r, double tMax) const {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   RTCRay ray;
-  ray.org_x = float(r.o.x); ray.org_y = float(r.o.y); ray.org_z = float(r.o.z);
-  ray.dir_x = float(r.d.x); ray.dir_y = float(r.d.y); ray.dir_z = float(r.d.z);
+  ray.org_x = float(r.o.x);
+  ray.org_y = float(r.o.y);
+  ray.org_z = float(r.o.z);
+  ray.dir_x = float(r.d.x);
+  ray.dir_y = float(r.d.y);
+  ray.dir_z = float(r.d.z);
   ray.tnear = 0.0f;
   ray.tfar = std::isinf(tMax) ? std::numeric_limits<float>::infinity() : float(tMax);
   ray.mask = 0xFFFFFFFFu;

@@ -26,10 +26,16 @@ std::string quoted(const std::string& s) {
 // numLinesInBuffer); unknown ones (OpenEXR refuses them) as the largest.
 int64_t linesPerChunk(int compression) {
   switch (compression) {
-    case 0: case 1: case 2: return 1;   // NONE, RLE, ZIPS
-    case 3: case 5: return 16;          // ZIP, PXR24
-    case 4: case 6: case 7: case 8: return 32;  // PIZ, B44, B44A, DWAA
-    default: return 256;                // DWAB
+    case 0:
+    case 1:
+    case 2: return 1;  // NONE, RLE, ZIPS
+    case 3:
+    case 5: return 16;  // ZIP, PXR24
+    case 4:
+    case 6:
+    case 7:
+    case 8: return 32;    // PIZ, B44, B44A, DWAA
+    default: return 256;  // DWAB
   }
 }
 
@@ -50,7 +56,8 @@ class Reader {
       char c;
       read(&c, 1, what);
       if (c == 0) return s;
-      if (s.size() >= 255) fail(path_, ": corrupt EXR header: ", what, " \"", quoted(s), "\" is longer than 255 characters");
+      if (s.size() >= 255)
+        fail(path_, ": corrupt EXR header: ", what, " \"", quoted(s), "\" is longer than 255 characters");
       s += c;
     }
   }
@@ -101,11 +108,17 @@ int64_t countChannels(const std::string& path, const std::string& v) {
 // 1.8 GB attribute size in OpenEXR's path): refused. Files OpenEXR writes
 // always agree.
 size_t fixedSize(const std::string& type) {
-  static const struct { const char* type; size_t size; } kFixed[] = {
-      {"box2i", 16}, {"box2f", 16}, {"chromaticities", 32}, {"compression", 1}, {"double", 8}, {"envmap", 1},
-      {"float", 4}, {"int", 4}, {"keycode", 28}, {"lineOrder", 1}, {"m33f", 36}, {"m33d", 72}, {"m44f", 64},
-      {"m44d", 128}, {"rational", 8}, {"tiledesc", 9}, {"timecode", 8}, {"v2i", 8}, {"v2f", 8}, {"v2d", 16},
-      {"v3i", 12}, {"v3f", 12}, {"v3d", 24}, {"deepImageState", 1}};
+  static const struct {
+    const char* type;
+    size_t size;
+  } kFixed[] = {{"box2i", 16},      {"box2f", 16},   {"chromaticities", 32},
+                {"compression", 1}, {"double", 8},   {"envmap", 1},
+                {"float", 4},       {"int", 4},      {"keycode", 28},
+                {"lineOrder", 1},   {"m33f", 36},    {"m33d", 72},
+                {"m44f", 64},       {"m44d", 128},   {"rational", 8},
+                {"tiledesc", 9},    {"timecode", 8}, {"v2i", 8},
+                {"v2f", 8},         {"v2d", 16},     {"v3i", 12},
+                {"v3f", 12},        {"v3d", 24},     {"deepImageState", 1}};
   for (const auto& f : kFixed)
     if (type == f.type) return f.size;
   return 0;
@@ -177,8 +190,8 @@ std::vector<ExrPartSize> readExrHeaderSizes(const std::string& path) {
       if (fixed && size_t(n) != fixed)
         fail(path, ": corrupt EXR header: attribute \"", quoted(name), "\" of type ", quoted(type), " has ", n,
              " bytes, not ", fixed);
-      const bool wanted = name == "dataWindow" || name == "channels" || name == "compression" ||
-                          name == "chunkCount" || name == "tiles";
+      const bool wanted = name == "dataWindow" || name == "channels" || name == "compression" || name == "chunkCount" ||
+                          name == "tiles";
       if (!wanted && !checkedVariable(type)) {
         r.skip(uint64_t(n), "an attribute value");
         continue;
@@ -228,8 +241,8 @@ void checkExrHeaderSizes(const std::string& path, const std::vector<ExrPartSize>
     const double nc = double(std::max<int64_t>(p.channels, 1));
     const double w = double(p.width), h = double(p.height);
     auto refuse = [&](const char* what, double v, const char* unit = "values") {
-      fail(path, ": ", part, "of ", p.width, " x ", p.height, " pixels with ", p.channels, " channels declares ",
-           what, " of ", v, " ", unit, ", more than the ", maxValues, " murk reads");
+      fail(path, ": ", part, "of ", p.width, " x ", p.height, " pixels with ", p.channels, " channels declares ", what,
+           " of ", v, " ", unit, ", more than the ", maxValues, " murk reads");
     };
     if (w * h * nc > limit) refuse("an image", w * h * nc);
     if (double(p.chunkCount) > limit) refuse("a chunk offset table (chunkCount)", double(p.chunkCount), "entries");

@@ -14,11 +14,11 @@ namespace murk {
 struct ExrPartSize {
   int64_t width = 64, height = 64;  // OpenEXR's default data window (0,0)-(63,63)
   int64_t channels = 0;
-  int64_t linesPerChunk = 1;        // scan lines per compressed chunk (by compression)
+  int64_t linesPerChunk = 1;  // scan lines per compressed chunk (by compression)
   bool tiled = false;
   int64_t tileWidth = 0, tileHeight = 0;
-  int levelMode = 0;                // tiles: 0 one level, 1 mip maps, 2 rip maps
-  int64_t chunkCount = -1;          // multi-part files: the chunkCount attribute
+  int levelMode = 0;        // tiles: 0 one level, 1 mip maps, 2 rip maps
+  int64_t chunkCount = -1;  // multi-part files: the chunkCount attribute
 };
 
 // The headers of an EXR file (one per part), or an empty list when the

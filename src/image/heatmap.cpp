@@ -14,8 +14,11 @@ namespace {
 
 // Viridis at 5 stops, interpolated linearly (perceptually ordered, colour-blind safe).
 void viridis(double t, float rgb[3]) {
-  static const float stops[5][3] = {{0.267f, 0.005f, 0.329f}, {0.229f, 0.322f, 0.546f}, {0.128f, 0.567f, 0.551f},
-                                    {0.369f, 0.789f, 0.383f}, {0.993f, 0.906f, 0.144f}};
+  static const float stops[5][3] = {{0.267f, 0.005f, 0.329f},
+                                    {0.229f, 0.322f, 0.546f},
+                                    {0.128f, 0.567f, 0.551f},
+                                    {0.369f, 0.789f, 0.383f},
+                                    {0.993f, 0.906f, 0.144f}};
   t = std::min(1.0, std::max(0.0, t)) * 4;
   const int i = std::min(3, int(t));
   const float f = float(t - i);
@@ -25,11 +28,20 @@ void viridis(double t, float rgb[3]) {
 // A 3x5 pixel font for the bar's numbers.
 const char* glyph(char c) {
   switch (c) {
-    case '0': return "111101101101111"; case '1': return "010110010010111"; case '2': return "111001111100111";
-    case '3': return "111001111001111"; case '4': return "101101111001001"; case '5': return "111100111001111";
-    case '6': return "111100111101111"; case '7': return "111001001001001"; case '8': return "111101111101111";
-    case '9': return "111101111001111"; case '.': return "000000000000010"; case 'e': return "000111101110111";
-    case '-': return "000000111000000"; case '+': return "000010111010000";
+    case '0': return "111101101101111";
+    case '1': return "010110010010111";
+    case '2': return "111001111100111";
+    case '3': return "111001111001111";
+    case '4': return "101101111001001";
+    case '5': return "111100111001111";
+    case '6': return "111100111101111";
+    case '7': return "111001001001001";
+    case '8': return "111101111101111";
+    case '9': return "111101111001111";
+    case '.': return "000000000000010";
+    case 'e': return "000111101110111";
+    case '-': return "000000111000000";
+    case '+': return "000010111010000";
   }
   return "000000000000000";
 }

@@ -12,14 +12,14 @@ namespace murk {
 // An extra EXR layer: "name.R/G/B" for 3 channels, "name.Z" style for 1.
 struct ImageLayer {
   std::string name;
-  int channels = 3;          // 1 or 3
-  std::vector<float> data;   // width * height * channels
+  int channels = 3;         // 1 or 3
+  std::vector<float> data;  // width * height * channels
 };
 
 struct Image {
   int width = 0, height = 0;
-  std::vector<float> rgb;    // width * height * 3, row 0 at the top
-  std::vector<float> alpha;  // width * height (may be empty)
+  std::vector<float> rgb;          // width * height * 3, row 0 at the top
+  std::vector<float> alpha;        // width * height (may be empty)
   std::vector<ImageLayer> layers;  // written to EXR only
   float* pixel(int x, int y) { return &rgb[(size_t(y) * width + x) * 3]; }
   const float* pixel(int x, int y) const { return &rgb[(size_t(y) * width + x) * 3]; }
@@ -28,8 +28,7 @@ struct Image {
 // Writes by extension: .exr (linear float RGBA, metadata as string
 // attributes) or .png (sRGB, clamped). The file appears atomically: it is
 // written under a temporary name in the same folder, then renamed.
-void writeImage(const std::string& path, const Image& img,
-                const std::map<std::string, std::string>& metadata = {});
+void writeImage(const std::string& path, const Image& img, const std::map<std::string, std::string>& metadata = {});
 
 // Reads RGB (and A if present) as linear floats; metadata filled if asked.
 // Images of more than maxValues values (width x height x channels), or

@@ -6,10 +6,10 @@
 #include <unistd.h>
 
 #include "core/error.h"
+#include "core/interrupt.h"
 #include "core/limits.h"
 #include "image/exr_header.h"
 #include "image/image.h"
-#include "core/interrupt.h"
 
 namespace murk {
 
@@ -33,8 +33,10 @@ void writeImage(const std::string& path, const Image& img, const std::map<std::s
   int nc = base;
   if (exr)
     for (const ImageLayer& l : img.layers) {
-      if (l.channels == 1) names.push_back(l.name + ".Y");
-      else for (const char* c : {".R", ".G", ".B"}) names.push_back(l.name + c);
+      if (l.channels == 1)
+        names.push_back(l.name + ".Y");
+      else
+        for (const char* c : {".R", ".G", ".B"}) names.push_back(l.name + c);
       nc += l.channels;
     }
   OIIO::ImageSpec spec(img.width, img.height, nc, exr ? OIIO::TypeDesc::FLOAT : OIIO::TypeDesc::UINT8);
@@ -128,7 +130,8 @@ Image readImage(const std::string& path, std::map<std::string, std::string>* met
   const bool tiled = spec.tile_width > 0;
   const int unit = tiled ? std::max(1, spec.tile_height) : 1;
   constexpr size_t kBandValues = size_t(1) << 18;
-  const int bandRows = int(std::min<size_t>(size_t(spec.height), std::max<size_t>(1, kBandValues / (w * nc * unit)) * unit));
+  const int bandRows =
+      int(std::min<size_t>(size_t(spec.height), std::max<size_t>(1, kBandValues / (w * nc * unit)) * unit));
   // Scan lines of one format are read natively and converted here:
   // OpenImageIO's converting read_scanlines allocates 64 MB per call,
   // whatever the number of lines asked for.

@@ -41,12 +41,16 @@ double ssim(const Image& a, const Image& b) {
           if (xx < 0 || xx >= W) continue;
           const double w = g[dx + R] * g[dy + R];
           const size_t i = size_t(yy) * W + xx;
-          mx += w * x[i]; my += w * y[i];
-          sxx += w * x[i] * x[i]; syy += w * y[i] * y[i]; sxy += w * x[i] * y[i];
+          mx += w * x[i];
+          my += w * y[i];
+          sxx += w * x[i] * x[i];
+          syy += w * y[i] * y[i];
+          sxy += w * x[i] * y[i];
           wsum += w;
         }
       }
-      mx /= wsum; my /= wsum;
+      mx /= wsum;
+      my /= wsum;
       const double vx = sxx / wsum - mx * mx, vy = syy / wsum - my * my, cxy = sxy / wsum - mx * my;
       sum += ((2 * mx * my + C1) * (2 * cxy + C2)) / ((mx * mx + my * my + C1) * (vx + vy + C2));
       ++n;
@@ -64,8 +68,14 @@ ImageMetrics compareImages(const Image& a, const Image& b, const std::string& na
   double se = 0, rel = 0, ae = 0, sa = 0, sb = 0;
   for (size_t i = 0; i < n; ++i) {
     const double va = a.rgb[i], vb = b.rgb[i];
-    if (!std::isfinite(va)) { ++m.nonFiniteA; continue; }
-    if (!std::isfinite(vb)) { ++m.nonFiniteB; continue; }
+    if (!std::isfinite(va)) {
+      ++m.nonFiniteA;
+      continue;
+    }
+    if (!std::isfinite(vb)) {
+      ++m.nonFiniteB;
+      continue;
+    }
     const double d = va - vb;
     se += d * d;
     rel += d * d / (vb * vb + 0.01);

@@ -11,8 +11,8 @@ const StatCounter kStatRays("rays", StatKind::Sum, "rays", "surface intersection
 const StatCounter kStatCameraPaths("camera_paths", StatKind::Sum, "paths", "camera rays started by the integrator");
 
 const char* passName(int pass) {
-  static const char* names[kPassCount] = {"emission", "volume_direct", "volume_indirect", "surface_direct",
-                                          "surface_indirect", "caustics"};
+  static const char* names[kPassCount] = {"emission",       "volume_direct",    "volume_indirect",
+                                          "surface_direct", "surface_indirect", "caustics"};
   return names[pass];
 }
 

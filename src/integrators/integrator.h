@@ -30,22 +30,25 @@ extern const StatCounter kStatCameraPaths;  // camera rays started
 // The split of radiance into passes (docs/pipeline.md). Every contribution
 // goes to exactly one pass, so the passes add up to the beauty.
 enum Pass {
-  kPassEmission = 0,    // lights and sky seen directly or through specular surfaces
-  kPassVolumeDirect,    // single scattering at the first non-specular event (a medium)
-  kPassVolumeIndirect,  // multiple scattering after a first event in a medium
-  kPassSurfaceDirect,   // direct light on the first diffuse surface
-  kPassSurfaceIndirect, // indirect light on the first diffuse surface
-  kPassCaustics,        // light reaching the first event through specular surfaces
+  kPassEmission = 0,     // lights and sky seen directly or through specular surfaces
+  kPassVolumeDirect,     // single scattering at the first non-specular event (a medium)
+  kPassVolumeIndirect,   // multiple scattering after a first event in a medium
+  kPassSurfaceDirect,    // direct light on the first diffuse surface
+  kPassSurfaceIndirect,  // indirect light on the first diffuse surface
+  kPassCaustics,         // light reaching the first event through specular surfaces
   kPassCount
 };
 const char* passName(int pass);
 
 struct RadianceSample {
-  RGB L;                 // beauty: the sum of the passes
+  RGB L;  // beauty: the sum of the passes
   RGB pass[kPassCount];
-  double alpha = 0;      // 1 on a surface hit, else 1 - transmittance
-  double depth = -1;     // distance to the first interaction (expected in media), < 0: none
-  void add(int p, const RGB& v) { pass[p] += v; L += v; }
+  double alpha = 0;   // 1 on a surface hit, else 1 - transmittance
+  double depth = -1;  // distance to the first interaction (expected in media), < 0: none
+  void add(int p, const RGB& v) {
+    pass[p] += v;
+    L += v;
+  }
 };
 
 // The 2D samples of one camera path's first events (light and direction

@@ -27,9 +27,7 @@ class MarchStepRule {
       : tol_(tolerance), minStep_(minStep), maxStep_(maxStep) {}
 
   // Relative difference of two consecutive values (0 when both are 0).
-  static double difference(double v, double prev) {
-    return std::abs(v - prev) / std::max({v, prev, 1e-12});
-  }
+  static double difference(double v, double prev) { return std::abs(v - prev) / std::max({v, prev, 1e-12}); }
   // May the point with value v, taken with a step of length hs, stand? The
   // first point of a ray has nothing to compare with, and a step at the
   // minimum cannot shrink.

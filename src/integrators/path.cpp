@@ -12,7 +12,8 @@
 
 namespace murk {
 
-static const StatCounter kScatterEvents("scatter_events", StatKind::Sum, "events", "real collisions in media (path tracer)");
+static const StatCounter kScatterEvents("scatter_events", StatKind::Sum, "events",
+                                        "real collisions in media (path tracer)");
 
 PathIntegrator::PathIntegrator(const Scene& scene)
     : scene_(scene),
@@ -34,8 +35,7 @@ std::map<std::string, std::string> PathIntegrator::effectiveSettings() const {
 }
 
 template <typename F>
-RGB PathIntegrator::directEmission(const Vec3& origin, const F& fPdf, double alpha, RNG& rng,
-                                   ThreadState& ts) const {
+RGB PathIntegrator::directEmission(const Vec3& origin, const F& fPdf, double alpha, RNG& rng, ThreadState& ts) const {
   const MediaSystem& media = scene_.media;
   Vec3 x;
   double pdfV = 0;
@@ -87,18 +87,20 @@ RGB PathIntegrator::equiangularEmission(const Ray& r, const EmissionDistance& ed
   const double w = ed.weightEquiangular(t);
   if (!(w > 0)) return RGB(0.0);
   const PhaseFunction& ph = media.phaseAt(p, *ts.media);
-  const RGB G = directEmission(p, [&](const Vec3& wi, double* phPdf) {
-    *phPdf = ph.eval(dot(r.d, wi));
-    return RGB(*phPdf);
-  }, alpha, rng, ts);
+  const RGB G = directEmission(
+      p,
+      [&](const Vec3& wi, double* phPdf) {
+        *phPdf = ph.eval(dot(r.d, wi));
+        return RGB(*phPdf);
+      },
+      alpha, rng, ts);
   if (G.isBlack()) return RGB(0.0);
   const RGB T = media.transmittance(r, t, rng, *ts.media);
   return T * sigmaS * G * (w / pdf);
 }
 
 RGB PathIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, const double* phi,
-                                 PathSamples& samples,
-                                 RNG& rng, ThreadState& ts) const {
+                                 PathSamples& samples, RNG& rng, ThreadState& ts) const {
   LightSample ls;
   const double uSel = rng.uniform();
   double u1, u2;
@@ -113,8 +115,7 @@ RGB PathIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFuncti
 }
 
 RGB PathIntegrator::directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng, int material,
-                                  const double* phi,
-                                  PathSamples& samples, RNG& rng, ThreadState& ts) const {
+                                  const double* phi, PathSamples& samples, RNG& rng, ThreadState& ts) const {
   LightSample ls;
   const double uSel = rng.uniform();
   double u1, u2;
@@ -205,11 +206,11 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
       // (integrators/emission_distance.h); only where that vertex could
       // still take NEE (depth < max_depth).
       EmissionDistance ed;
-      const bool edActive = emissiveNee && emissionDistanceMis_ && depth < maxDepth_ &&
-                            ed.begin(media, ray, tMax, rng, *ts.media);
+      const bool edActive =
+          emissiveNee && emissionDistanceMis_ && depth < maxDepth_ && ed.begin(media, ray, tMax, rng, *ts.media);
       if (edActive) {
-        const int pass = nonSpecular == 0 ? kPassVolumeDirect
-                                          : (firstInVolume ? kPassVolumeIndirect : kPassSurfaceIndirect);
+        const int pass =
+            nonSpecular == 0 ? kPassVolumeDirect : (firstInVolume ? kPassVolumeIndirect : kPassSurfaceIndirect);
         out.add(pass, beta * equiangularEmission(ray, ed, guideAt(depth + 1), rng, ts));
       }
       const FreeFlight ff = media.sampleFreeFlight(ray, tMax, rng, *ts.media, hero,
@@ -234,10 +235,14 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
           const PhaseFunction& ph = *ff.phase;
           const Vec3 d = ray.d;
           const double wFF = edActive ? ed.weightFreeFlight(ff.t) : 1.0;
-          out.add(passOf(true), beta * wFF * directEmission(p, [&](const Vec3& wi, double* pdf) {
-            *pdf = ph.eval(dot(d, wi));
-            return RGB(*pdf);
-          }, guideAt(depth), rng, ts));
+          out.add(passOf(true), beta * wFF *
+                                    directEmission(
+                                        p,
+                                        [&](const Vec3& wi, double* pdf) {
+                                          *pdf = ph.eval(dot(d, wi));
+                                          return RGB(*pdf);
+                                        },
+                                        guideAt(depth), rng, ts));
         }
         double pdf = 0;
         double u1, u2;
@@ -266,11 +271,10 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
 
     if (!hitSurface) {
       if (lights.hasEnvironment()) {
-        const double w =
-            specularBounce ? 1.0
-                           : powerHeuristic(prevPdf, lightSampler_.pmf(prev, lights.environmentIndex(),
-                                                                       prevPhi) *
-                                                         uniformSpherePdf());
+        const double w = specularBounce
+                             ? 1.0
+                             : powerHeuristic(prevPdf, lightSampler_.pmf(prev, lights.environmentIndex(), prevPhi) *
+                                                           uniformSpherePdf());
         out.add(passOf(false), beta * lights.environmentRadiance() * w);
       }
       break;
@@ -293,14 +297,15 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
       if (!m.isSpecular()) {
         if (++nonSpecular == 1) firstInVolume = false;
         prevPhi = visibility_.factors(hit.p, phiBuf);
-        out.add(passOf(true),
-                beta * directSurface(hit.p, wo, hit.ns, hit.ng, hit.material, prevPhi, samples, rng, ts));
+        out.add(passOf(true), beta * directSurface(hit.p, wo, hit.ns, hit.ng, hit.material, prevPhi, samples, rng, ts));
         if (emissiveNee) {
-          out.add(passOf(true), beta * directEmission(offsetRayOrigin(hit.p, hit.ng, wo),
-                                                      [&](const Vec3& wi, double* pdf) {
-            *pdf = m.pdf(wo, wi, hit.ns, hit.ng);
-            return m.eval(wo, wi, hit.ns, hit.ng);
-          }, guideAt(depth), rng, ts));
+          out.add(passOf(true), beta * directEmission(
+                                           offsetRayOrigin(hit.p, hit.ng, wo),
+                                           [&](const Vec3& wi, double* pdf) {
+                                             *pdf = m.pdf(wo, wi, hit.ns, hit.ng);
+                                             return m.eval(wo, wi, hit.ns, hit.ng);
+                                           },
+                                           guideAt(depth), rng, ts));
         }
       } else if (nonSpecular > 0) {
         specularSinceFirst = true;

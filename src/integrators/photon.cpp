@@ -1,7 +1,7 @@
 #include "integrators/photon.h"
 
-#include "integrators/shadow.h"
 #include "integrators/march_rule.h"
+#include "integrators/shadow.h"
 
 #include <chrono>
 
@@ -45,7 +45,8 @@ PhotonSettings resolvePhotonSettings(const Scene& scene) {
   s.budget[kVolumeCaustic] = mediaScatter && specular ? pick(r.photonsVolumeCaustic, 100000) : 0;
   // Final-gather rays need single-scattered light too, which explicit mode
   // otherwise leaves to shadow rays: keep those photons in their own map.
-  s.budget[kVolumeDirect] = mediaScatter && fg && s.volumeDirectExplicit ? std::max<int64_t>(1, s.budget[kVolume] / 2) : 0;
+  s.budget[kVolumeDirect] =
+      mediaScatter && fg && s.volumeDirectExplicit ? std::max<int64_t>(1, s.budget[kVolume] / 2) : 0;
   s.k = r.gatherK;
   const double R = scene.lights->sceneRadius();
   const double h = scene.media.featureSize();
@@ -199,7 +200,8 @@ void PhotonIntegrator::beginPass(int pass, int threads) {
   for (int k : {int(kIndirect), int(kDirect)}) {
     irradiance_[k] = SurfaceIrradianceCache();
     if (s_.cache && !maps_[k].empty())
-      irradiance_[k].build(maps_[k], [this, k](const Vec3& x) { return passRadius(k, x); }, s_.maxRadius);
+      irradiance_[k].build(
+          maps_[k], [this, k](const Vec3& x) { return passRadius(k, x); }, s_.maxRadius);
   }
   cacheSeconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
 }
@@ -226,7 +228,7 @@ void PhotonIntegrator::buildViewCaches() {
     if (maps_[k].empty()) continue;
     if (pass_ == 0)
       viewSpacing_[k] = !caches_[k].empty() ? caches_[k].spacing()
-                                             : VolumeRadianceCache::suggestSpacing(maps_[k], s_.k, s_.maxRadius);
+                                            : VolumeRadianceCache::suggestSpacing(maps_[k], s_.k, s_.maxRadius);
     if (!(viewSpacing_[k] > 0)) continue;
     vs.spacing = viewSpacing_[k] * (pass_ > 0 ? radiusScale3D_ : 1.0);
     ViewRadianceCache::RadiusFn radius;
@@ -272,20 +274,26 @@ void PhotonIntegrator::statistics(Statistics& out) const {
     out.setInteger(p + "emitted", "photons", uint64_t(emitted_[k]), "photons emitted for the " + n + " map");
     out.setReal(p + "cell_size", "scene units", cellSize_[k], "cell size of the " + n + " map's index");
     if (s_.resample)
-      out.setInteger(p + "resampled_away", "photons", resampledAway_[k], "photons of the " + n + " map removed by resampling");
+      out.setInteger(p + "resampled_away", "photons", resampledAway_[k],
+                     "photons of the " + n + " map removed by resampling");
     mem += maps_[k].memoryBytes();
     if (!caches_[k].empty()) {
-      out.setInteger(p + "cache_points", "points", caches_[k].points(), "lattice points of the " + n + " map's radiance cache");
-      out.setReal(p + "cache_spacing", "scene units", caches_[k].spacing(), "lattice spacing of the " + n + " map's radiance cache");
+      out.setInteger(p + "cache_points", "points", caches_[k].points(),
+                     "lattice points of the " + n + " map's radiance cache");
+      out.setReal(p + "cache_spacing", "scene units", caches_[k].spacing(),
+                  "lattice spacing of the " + n + " map's radiance cache");
       mem += caches_[k].memoryBytes();
     }
     if (!views_[k].empty()) {
-      out.setInteger(p + "view_cache_points", "points", views_[k].points(), "lattice points of the " + n + " map's view-direction cache");
-      out.setReal(p + "view_cache_spacing", "scene units", views_[k].spacing(), "lattice spacing of the " + n + " map's view-direction cache");
+      out.setInteger(p + "view_cache_points", "points", views_[k].points(),
+                     "lattice points of the " + n + " map's view-direction cache");
+      out.setReal(p + "view_cache_spacing", "scene units", views_[k].spacing(),
+                  "lattice spacing of the " + n + " map's view-direction cache");
       mem += views_[k].memoryBytes();
     }
     if (!irradiance_[k].empty()) {
-      out.setInteger(p + "cache_points", "points", irradiance_[k].points(), "points of the " + n + " map's irradiance cache");
+      out.setInteger(p + "cache_points", "points", irradiance_[k].points(),
+                     "points of the " + n + " map's irradiance cache");
       mem += irradiance_[k].memoryBytes();
     }
   }
@@ -329,7 +337,10 @@ double PhotonIntegrator::supportFraction(const Vec3& x, double r, MediaContext& 
   double time = 0;
   if (blur)
     for (const auto& st : ctx.states)
-      if (st) { time = st->time; break; }
+      if (st) {
+        time = st->time;
+        break;
+      }
   int i = 0;
   for (const Vec3& u : unitBallPoints()) {
     if (blur) scene_.media.setTime(ctx, open + (close - open) * ((13 * i++ % kSupportPoints + 0.5) / kSupportPoints));
@@ -379,8 +390,8 @@ const Neighbors* PhotonIntegrator::gather(int kind, const Vec3& x, ThreadState& 
   return *r2 > 0 ? &nb : nullptr;
 }
 
-RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, const PhaseFunction& ph,
-                                     const RGB& sigmaS, ThreadState& ts) const {
+RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, const PhaseFunction& ph, const RGB& sigmaS,
+                                     ThreadState& ts) const {
   RGB cached;
   if (!views_[kind].empty() && views_[kind].eval(x, -d, ph, &cached)) {  // camera rays, every pass
     ts.stats.add(kCacheLookups);
@@ -406,8 +417,8 @@ RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, con
   return sigmaS * sum * PhotonKernel::ball(kernelScale(nb.size()), r2, frac);
 }
 
-RGB PhotonIntegrator::surfaceEstimate(int kind, const Vec3& x, const Vec3& ng, const Vec3& wo,
-                                      const RGB& albedo, ThreadState& ts) const {
+RGB PhotonIntegrator::surfaceEstimate(int kind, const Vec3& x, const Vec3& ng, const Vec3& wo, const RGB& albedo,
+                                      ThreadState& ts) const {
   const double side = dot(wo, ng);
   RGB E;
   if (!irradiance_[kind].empty() && irradiance_[kind].eval(x, side < 0 ? -ng : ng, &E)) {
@@ -454,8 +465,8 @@ RGB overLights(const Lights& lights, RNG& rng, const F& one) {
   return sel > 0 ? one(li, 1.0 / sel) : RGB(0.0);
 }
 
-RGB PhotonIntegrator::directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng,
-                                    const Material& m, RNG& rng, ThreadState& ts, PathSamples* samples) const {
+RGB PhotonIntegrator::directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng, const Material& m,
+                                    RNG& rng, ThreadState& ts, PathSamples* samples) const {
   const Lights& lights = *scene_.lights;
   auto one = [&](int li, double scale) -> RGB {
     double u1, u2;
@@ -479,8 +490,8 @@ RGB PhotonIntegrator::directSurface(const Vec3& p, const Vec3& wo, const Vec3& n
   return overLights(lights, rng, one);
 }
 
-RGB PhotonIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, const RGB& sigmaS,
-                                   RNG& rng, ThreadState& ts, PathSamples* samples) const {
+RGB PhotonIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, const RGB& sigmaS, RNG& rng,
+                                   ThreadState& ts, PathSamples* samples) const {
   const Lights& lights = *scene_.lights;
   auto one = [&](int li, double scale) -> RGB {
     double u1, u2;
@@ -516,8 +527,8 @@ static RGB marchRuleStep(const RGB& S, const RGB& sigmaS, double proxy, const RG
   return src * w;
 }
 
-RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool gatherRay, RNG& rng,
-                            ThreadState& ts, RGB* Tout, MarchParts* parts, PathSamples* samples) const {
+RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool gatherRay, RNG& rng, ThreadState& ts,
+                            RGB* Tout, MarchParts* parts, PathSamples* samples) const {
   const MediaSystem& media = scene_.media;
   RGB T(1.0), L(0.0);
   *Tout = T;
@@ -540,8 +551,9 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
   // step shrinks with the progressive passes as the kernel radius does
   // (emissiveScale_), so its second-order bias vanishes with them.
   const double hE = s_.emissiveMaxStep * emissiveScale_;
-  const double h0 = emissive ? (gatherRay ? hE : std::min(s_.step * emissiveScale_, hE))
-                             : gatherRay ? s_.maxStep : s_.step;
+  const double h0 = emissive    ? (gatherRay ? hE : std::min(s_.step * emissiveScale_, hE))
+                    : gatherRay ? s_.maxStep
+                                : s_.step;
   bool first = true;
   double h = h0;
   MarchStepRule rule(s_.tolerance, s_.minStep, s_.maxStep);
@@ -611,7 +623,8 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
       for (;;) {
         mp = marchPoint(r, tm >= 0 ? tm : t + 0.5 * hs, explicitDirect, gatherRay, emissive, ts);
         if (s_.radianceRule)
-          mp.key = (Lrule + T * marchRuleStep(mp.S, mp.sigmaS, mp.proxy, mp.sigmaA + mp.sigmaS, hs, explicitDirect)).luminance();
+          mp.key = (Lrule + T * marchRuleStep(mp.S, mp.sigmaS, mp.proxy, mp.sigmaA + mp.sigmaS, hs, explicitDirect))
+                       .luminance();
         // A jittered piece's point is fixed (tm, weight hw): never halved.
         if (!s_.adaptive || emissive || hw > 0 || rule.accept(mp.key, hs)) break;
         // Halve until the change from the previous point is within tolerance.
@@ -637,8 +650,10 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
       }
       RGB Sd(0.0);
       if (explicitDirect && sigmaS.maxComponent() > 0) {
-        if (s_.shadowRays == 0) Sd = directMedium(x, r.d, *ph, sigmaS, rng, ts);
-        else directSteps.push_back({x, ph, sigmaS, T * w, proxy, 0.0});  // placed after the march
+        if (s_.shadowRays == 0)
+          Sd = directMedium(x, r.d, *ph, sigmaS, rng, ts);
+        else
+          directSteps.push_back({x, ph, sigmaS, T * w, proxy, 0.0});  // placed after the march
       }
       S += Sd;
       L += T * S * w;
@@ -677,7 +692,7 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
 }
 
 PhotonIntegrator::MarchPoint PhotonIntegrator::marchPoint(const Ray& r, double tPoint, bool explicitDirect,
-                                                         bool gatherRay, bool emissive, ThreadState& ts) const {
+                                                          bool gatherRay, bool emissive, ThreadState& ts) const {
   const MediaSystem& media = scene_.media;
   MarchPoint p;
   p.x = r.at(tPoint);
@@ -717,7 +732,9 @@ void PhotonIntegrator::placeShadowRays(std::vector<DirectStep>& steps, const Ray
     t2 += ds.imp * ds.proxy;
   }
   const int M = s_.shadowRays;
-  auto pdf = [&](const DirectStep& ds) { return t2 > 0 ? 0.5 * ds.imp / t1 + 0.5 * ds.imp * ds.proxy / t2 : ds.imp / t1; };
+  auto pdf = [&](const DirectStep& ds) {
+    return t2 > 0 ? 0.5 * ds.imp / t1 + 0.5 * ds.imp * ds.proxy / t2 : ds.imp / t1;
+  };
   size_t i = 0;
   double cum = t1 > 0 ? pdf(steps[0]) : 0;
   const double u0 = rng.uniform();
@@ -733,8 +750,8 @@ void PhotonIntegrator::placeShadowRays(std::vector<DirectStep>& steps, const Ray
   }
 }
 
-RGB PhotonIntegrator::finalGather(const Vec3& p, const Vec3& ns, const Vec3& ng, const Vec3& wo,
-                                  const Material& m, RNG& rng, ThreadState& ts) const {
+RGB PhotonIntegrator::finalGather(const Vec3& p, const Vec3& ns, const Vec3& ng, const Vec3& wo, const Material& m,
+                                  RNG& rng, ThreadState& ts) const {
   RGB sum(0.0);
   const int n = s_.finalGatherRays;
   for (int i = 0; i < n; ++i) {
@@ -794,8 +811,10 @@ RadianceSample PhotonIntegrator::Li(const Ray& cameraRay, PathSamples& samples, 
     if (depth == 0) {
       out.alpha = hitSurface ? 1.0 : 1.0 - T.average();
       const double interact = 1 - T.average();
-      if (hitSurface) out.depth = mp.depthSum + T.average() * hit.t;
-      else if (interact > 1e-6) out.depth = mp.depthSum / interact;
+      if (hitSurface)
+        out.depth = mp.depthSum + T.average() * hit.t;
+      else if (interact > 1e-6)
+        out.depth = mp.depthSum / interact;
     }
     beta *= T;
     if (beta.isBlack()) break;
@@ -813,8 +832,9 @@ RadianceSample PhotonIntegrator::Li(const Ray& cameraRay, PathSamples& samples, 
     if (!m.isSpecular()) {
       out.add(kPassSurfaceDirect, beta * directSurface(hit.p, wo, hit.ns, hit.ng, m, rng, ts, &samples));
       out.add(kPassCaustics, beta * surfaceEstimate(kCaustic, hit.p, hit.ng, wo, m.albedo(), ts));
-      out.add(kPassSurfaceIndirect, beta * (s_.finalGatherRays > 0 ? finalGather(hit.p, hit.ns, hit.ng, wo, m, rng, ts)
-                                                                  : surfaceEstimate(kIndirect, hit.p, hit.ng, wo, m.albedo(), ts)));
+      out.add(kPassSurfaceIndirect,
+              beta * (s_.finalGatherRays > 0 ? finalGather(hit.p, hit.ns, hit.ng, wo, m, rng, ts)
+                                             : surfaceEstimate(kIndirect, hit.p, hit.ng, wo, m.albedo(), ts)));
       break;
     }
     // Specular surfaces are followed (one Fresnel-chosen branch per sample).

@@ -73,8 +73,8 @@ class PhotonIntegrator final : public Integrator {
     double depthSum = 0;            // sum of t * (T before - T after): for the depth pass
   };
   // samples: the camera path's stratified sets, for the shadow rays.
-  RGB march(const Ray& r, double tMax, bool explicitDirect, bool gatherRay, RNG& rng, ThreadState& ts,
-            RGB* T, MarchParts* parts = nullptr, PathSamples* samples = nullptr) const;
+  RGB march(const Ray& r, double tMax, bool explicitDirect, bool gatherRay, RNG& rng, ThreadState& ts, RGB* T,
+            MarchParts* parts = nullptr, PathSamples* samples = nullptr) const;
   // Volume radiance estimate of the in-scattered radiance
   // sigma_s(x) * integral(p L_i) at x towards -d: sigma_s(x) sum_p p(cos)
   // (dPhi_p / sigma_s(x_p)) / (4/3 pi r^3) (Jensen & Christensen 1998, eq. 10;
@@ -87,10 +87,10 @@ class PhotonIntegrator final : public Integrator {
 
  private:
   // One light sample per light; from `samples` where given (camera paths).
-  RGB directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng, const Material& m,
-                    RNG& rng, ThreadState& ts, PathSamples* samples = nullptr) const;
-  RGB directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, const RGB& sigmaS, RNG& rng,
-                   ThreadState& ts, PathSamples* samples = nullptr) const;
+  RGB directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng, const Material& m, RNG& rng,
+                    ThreadState& ts, PathSamples* samples = nullptr) const;
+  RGB directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, const RGB& sigmaS, RNG& rng, ThreadState& ts,
+                   PathSamples* samples = nullptr) const;
   // k nearest photons of map `kind` around x and the kernel radius^2; null
   // when none. The buffer is thread-local, valid until the next call.
   const Neighbors* gather(int kind, const Vec3& x, ThreadState& ts, double* r2) const;
@@ -101,18 +101,18 @@ class PhotonIntegrator final : public Integrator {
   // this pass's maps at this pass's radius.
   void buildViewCaches();
   double supportFraction(const Vec3& x, double r, MediaContext& ctx) const;
-  RGB finalGather(const Vec3& p, const Vec3& ns, const Vec3& ng, const Vec3& wo, const Material& m,
-                  RNG& rng, ThreadState& ts) const;
+  RGB finalGather(const Vec3& p, const Vec3& ns, const Vec3& ng, const Vec3& wo, const Material& m, RNG& rng,
+                  ThreadState& ts) const;
   // The ray marcher's pieces (march): the medium, the photon source and the
   // step control's key at a step's point; the placed shadow rays
   // (render.march.shadow_rays) over the steps kept during the march.
   struct MarchPoint {
     Vec3 x;
     RGB sigmaA, sigmaS;
-    RGB S, Sc;        // photon in-scattering; Sc its volume-caustic part (0 where sigma_s = 0)
-    RGB eps{0.0};     // format 1.1: emission (emissive media only)
-    double key = 0;   // the step control's key
-    double proxy = 0; // the lights' unoccluded proxy (explicit direct light only)
+    RGB S, Sc;         // photon in-scattering; Sc its volume-caustic part (0 where sigma_s = 0)
+    RGB eps{0.0};      // format 1.1: emission (emissive media only)
+    double key = 0;    // the step control's key
+    double proxy = 0;  // the lights' unoccluded proxy (explicit direct light only)
     const PhaseFunction* ph = nullptr;
   };
   MarchPoint marchPoint(const Ray& r, double tPoint, bool explicitDirect, bool gatherRay, bool emissive,
@@ -123,8 +123,8 @@ class PhotonIntegrator final : public Integrator {
     RGB sigmaS, Tw;
     double proxy, imp;
   };
-  void placeShadowRays(std::vector<DirectStep>& steps, const Ray& r, RNG& rng, ThreadState& ts,
-                       PathSamples* samples, RGB* L, MarchParts* parts) const;
+  void placeShadowRays(std::vector<DirectStep>& steps, const Ray& r, RNG& rng, ThreadState& ts, PathSamples* samples,
+                       RGB* L, MarchParts* parts) const;
 
   const Scene& scene_;
   PhotonSettings s_;
@@ -134,8 +134,8 @@ class PhotonIntegrator final : public Integrator {
   std::array<double, kNumMaps> cellSize_{};
   std::array<VolumeRadianceCache, kNumMaps> caches_;
   std::array<SurfaceIrradianceCache, kNumMaps> irradiance_;  // indirect and direct maps
-  std::array<ViewRadianceCache, kNumMaps> views_;  // camera rays: volume and volume caustic maps, every pass
-  std::array<double, kNumMaps> viewSpacing_{};    // the first pass's view-cache spacing h_1
+  std::array<ViewRadianceCache, kNumMaps> views_;            // camera rays: volume and volume caustic maps, every pass
+  std::array<double, kNumMaps> viewSpacing_{};               // the first pass's view-cache spacing h_1
   int64_t totalEmitted_ = 0;
   std::array<int64_t, 3> passEmitted_{};  // main, media, caustic pass
   double traceSeconds_ = 0, buildSeconds_ = 0, cacheSeconds_ = 0;

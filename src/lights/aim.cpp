@@ -9,7 +9,10 @@ double coneMixturePdf(const std::vector<BoundingSphere>& targets, const Vec3& x,
   for (const BoundingSphere& t : targets) {
     const Vec3 c = t.center - x;
     const double d2 = length2(c);
-    if (d2 <= t.radius * t.radius) { pdf += kInv4Pi; continue; }
+    if (d2 <= t.radius * t.radius) {
+      pdf += kInv4Pi;
+      continue;
+    }
     const double cosMax = std::sqrt(1 - t.radius * t.radius / d2);
     if (dot(w, c) >= cosMax * std::sqrt(d2)) pdf += 1.0 / (2 * kPi * (1 - cosMax));
   }

@@ -18,11 +18,11 @@
 namespace murk {
 
 struct LightSample {
-  Vec3 wi;              // unit direction from the shading point to the light
+  Vec3 wi;  // unit direction from the shading point to the light
   double dist = kInfinity;
-  RGB Li;               // incident radiance (or irradiance for delta lights)
-  double pdf = 0;       // solid-angle pdf (times the selection probability
-                        // where a selection made it); for delta lights 1 (or the selection)
+  RGB Li;          // incident radiance (or irradiance for delta lights)
+  double pdf = 0;  // solid-angle pdf (times the selection probability
+                   // where a selection made it); for delta lights 1 (or the selection)
   bool isDelta = false;
   int light = -1;
 };

@@ -93,12 +93,8 @@ bool Lights::emitTowards(const std::vector<BoundingSphere>& targets, RNG& rng, P
   return lights_[size_t(li)]->emitTowards(targets, sphere_, sel, rng, out);
 }
 
-double Lights::quadPdf(int li, const Vec3& p, const Vec3& q) const {
-  return prob_[li] * quadSolidAnglePdf(li, p, q);
-}
+double Lights::quadPdf(int li, const Vec3& p, const Vec3& q) const { return prob_[li] * quadSolidAnglePdf(li, p, q); }
 
-double Lights::environmentPdf() const {
-  return envIndex_ >= 0 ? prob_[envIndex_] * uniformSpherePdf() : 0.0;
-}
+double Lights::environmentPdf() const { return envIndex_ >= 0 ? prob_[envIndex_] * uniformSpherePdf() : 0.0; }
 
 }  // namespace murk

@@ -16,7 +16,7 @@ enum class TransportMode { Radiance, Importance };  // camera paths, photon path
 
 struct BSDFSample {
   Vec3 wi;
-  RGB weight;   // f * |cos| / pdf
+  RGB weight;  // f * |cos| / pdf
   double pdf = 0;
   bool specular = false;
   double etaSq = 1;  // eta^2 of a refraction (1 otherwise): undoes the 1/eta^2 radiance scale for roulette
@@ -25,7 +25,10 @@ struct BSDFSample {
 // Fresnel reflectance of an unpolarised dielectric interface; eta = eta_t / eta_i.
 inline double fresnelDielectric(double cosI, double eta) {
   cosI = clamp(cosI, -1.0, 1.0);
-  if (cosI < 0) { eta = 1 / eta; cosI = -cosI; }
+  if (cosI < 0) {
+    eta = 1 / eta;
+    cosI = -cosI;
+  }
   const double sin2T = (1 - cosI * cosI) / (eta * eta);
   if (sin2T >= 1) return 1.0;
   const double cosT = safeSqrt(1 - sin2T);

@@ -22,7 +22,7 @@ double planckRelative(double lambdaNm, double kelvin) {
   constexpr double c2 = 1.438776877e-2;
   const double lambda = lambdaNm * 1e-9;
   const double x = c2 / (lambda * kelvin);
-  if (x > 700) return 0;  // exp overflows; the radiance is 0 in double
+  if (x > 700) return 0;                           // exp overflows; the radiance is 0 in double
   const double l5 = std::pow(lambdaNm * 1e-3, 5);  // in micrometres^5: keeps the sums O(1)
   return 1.0 / (l5 * std::expm1(x));
 }
@@ -40,8 +40,7 @@ bool spectrumColour(double kelvin, bool rayleighJeans, RGB* out) {
     Z += B * kCmf[i][2];
   }
   RGB c;
-  for (int k = 0; k < 3; ++k)
-    c[k] = std::max(0.0, kXyzToRgb[k][0] * X + kXyzToRgb[k][1] * Y + kXyzToRgb[k][2] * Z);
+  for (int k = 0; k < 3; ++k) c[k] = std::max(0.0, kXyzToRgb[k][0] * X + kXyzToRgb[k][1] * Y + kXyzToRgb[k][2] * Z);
   const double lum = c.luminance();
   if (!(lum > 0) || !std::isfinite(lum)) return false;
   *out = c * (1.0 / lum);

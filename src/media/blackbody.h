@@ -32,8 +32,8 @@ class Blackbody {
  private:
   Blackbody();
   double tableCoord(double kelvin) const;  // continuous index
-  std::vector<RGB> table_;                  // normalised colours (not physical)
-  RGB below_, aboveInf_;                    // colour at the table's low end; limit T -> infinity
+  std::vector<RGB> table_;                 // normalised colours (not physical)
+  RGB below_, aboveInf_;                   // colour at the table's low end; limit T -> infinity
 };
 
 }  // namespace murk

@@ -72,8 +72,9 @@ uint64_t writeFireballVdb(const std::string& path, const FireballParams& p) {
   temperature->setName("temperature");
   flame->setName("flame");
   vel->setName("vel");
-  for (openvdb::GridBase* g : {static_cast<openvdb::GridBase*>(density.get()), static_cast<openvdb::GridBase*>(temperature.get()),
-                               static_cast<openvdb::GridBase*>(flame.get()), static_cast<openvdb::GridBase*>(vel.get())})
+  for (openvdb::GridBase* g :
+       {static_cast<openvdb::GridBase*>(density.get()), static_cast<openvdb::GridBase*>(temperature.get()),
+        static_cast<openvdb::GridBase*>(flame.get()), static_cast<openvdb::GridBase*>(vel.get())})
     g->setTransform(xf->copy());
   density->setGridClass(openvdb::GRID_FOG_VOLUME);
   temperature->setGridClass(openvdb::GRID_FOG_VOLUME);

@@ -10,8 +10,8 @@
 namespace murk {
 
 struct FireballParams {
-  int resolution = 96;            // voxels per axis
-  double voxelSize = 2.0 / 96;    // the fireball is about 2 wide, centred on the origin
+  int resolution = 96;          // voxels per axis
+  double voxelSize = 2.0 / 96;  // the fireball is about 2 wide, centred on the origin
   uint64_t seed = 3;
   int octaves = 4;
 };

@@ -24,7 +24,10 @@ bool MajorantIterator::next(MajorantSegment* out) {
     for (int i = 0; i < n_; ++i) {
       while (valid_[i] && cur_[i].s.t1 <= t_)
         valid_[i] = media_.medium(i).nextSegment(&slots_[i].cursor, ctx_.states[i].get(), &cur_[i].s);
-      if (valid_[i]) { any = true; start = std::min(start, std::max(t_, cur_[i].s.t0)); }
+      if (valid_[i]) {
+        any = true;
+        start = std::min(start, std::max(t_, cur_[i].s.t0));
+      }
     }
     if (!any) return false;
     t_ = start;  // skip the gap where no medium has a piece
@@ -33,7 +36,10 @@ bool MajorantIterator::next(MajorantSegment* out) {
     bool exact = true, emissive = false;
     for (int i = 0; i < n_; ++i) {
       if (!valid_[i]) continue;
-      if (cur_[i].s.t0 > t_) { end = std::min(end, cur_[i].s.t0); continue; }
+      if (cur_[i].s.t0 > t_) {
+        end = std::min(end, cur_[i].s.t0);
+        continue;
+      }
       end = std::min(end, cur_[i].s.t1);
       maj += cur_[i].s.sigmaMaj;
       exact = exact && cur_[i].s.exact;
@@ -80,8 +86,7 @@ void MediaSystem::setTime(MediaContext& ctx, double time) const {
     if (s) s->time = time;  // homogeneous media keep no state
 }
 
-bool MediaSystem::sampleEmission(double uSel, double u0, double u1, double u2, double u3, Vec3* x,
-                                 double* pdfV) const {
+bool MediaSystem::sampleEmission(double uSel, double u0, double u1, double u2, double u3, Vec3* x, double* pdfV) const {
   if (emitters_.empty()) return false;
   size_t k = 0;
   for (double c = emitterProb_[0]; uSel >= c && k + 1 < emitters_.size(); c += emitterProb_[++k]) {}
@@ -145,7 +150,10 @@ const PhaseFunction& MediaSystem::phaseAt(const Vec3& p, MediaContext& ctx) cons
   for (size_t i = 0; i < media_.size(); ++i) {
     RGB a, s;
     media_[i]->coefficients(p, ctx.states[i].get(), &a, &s);
-    if (s.average() > bestS) { bestS = s.average(); best = i; }
+    if (s.average() > bestS) {
+      bestS = s.average();
+      best = i;
+    }
   }
   return media_[best]->phase();
 }
@@ -172,8 +180,8 @@ inline bool stepProgresses(double t, double tPrev, int* stalled, MediaContext& c
 
 }  // namespace
 
-FreeFlight MediaSystem::sampleFreeFlight(const Ray& r, double tMax, RNG& rng, MediaContext& ctx,
-                                         int hero, const RGB* rMedium, double misDirPdf, bool albedoWeighted) const {
+FreeFlight MediaSystem::sampleFreeFlight(const Ray& r, double tMax, RNG& rng, MediaContext& ctx, int hero,
+                                         const RGB* rMedium, double misDirPdf, bool albedoWeighted) const {
   FreeFlight f;
   if (media_.empty()) return f;
   ++ctx.flights;
@@ -258,8 +266,7 @@ RGB MediaSystem::transmittance(const Ray& r, double tMax, RNG& rng, MediaContext
   while (segs.next(&seg)) {
     if (seg.exact) {
       const double len = seg.t1 - seg.t0;
-      for (int c = 0; c < 3; ++c)
-        T[c] *= seg.sigmaT[c] > 0 ? std::exp(-seg.sigmaT[c] * len) : 1.0;
+      for (int c = 0; c < 3; ++c) T[c] *= seg.sigmaT[c] > 0 ? std::exp(-seg.sigmaT[c] * len) : 1.0;
     } else {
       const double sigmaMaj = seg.sigmaMaj;
       double t = seg.t0;
@@ -272,8 +279,7 @@ RGB MediaSystem::transmittance(const Ray& r, double tMax, RNG& rng, MediaContext
         if (!stepProgresses(t, tPrev, &stalled, ctx)) return RGB(0.0);
         RGB sigmaA, sigmaS;
         coefficients(r.at(t), ctx, &sigmaA, &sigmaS);
-        for (int c = 0; c < 3; ++c)
-          T[c] *= std::max(0.0, 1.0 - (sigmaA[c] + sigmaS[c]) / sigmaMaj);
+        for (int c = 0; c < 3; ++c) T[c] *= std::max(0.0, 1.0 - (sigmaA[c] + sigmaS[c]) / sigmaMaj);
         const double m = T.maxComponent();
         if (m <= 0) return RGB(0.0);
         if (m < 0.1) {  // Russian roulette keeps the estimator unbiased

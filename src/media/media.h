@@ -15,16 +15,16 @@ namespace murk {
 // Per-thread scratch: each medium's accessor caches and counters.
 struct MediaContext {
   std::vector<std::unique_ptr<MediumThreadState>> states;
-  uint64_t trackingSteps = 0;  // tentative collisions evaluated
-  uint64_t flights = 0;        // free-flight / transmittance queries
+  uint64_t trackingSteps = 0;   // tentative collisions evaluated
+  uint64_t flights = 0;         // free-flight / transmittance queries
   uint64_t stalledFlights = 0;  // ended by the progress guard (media.cpp)
 };
 
 struct FreeFlight {
   enum class Event { Escaped, Scattered, Absorbed };
   Event event = Event::Escaped;
-  double t = 0;         // distance to the scattering event
-  RGB weight{1.0};      // throughput factor (1 for grey media)
+  double t = 0;     // distance to the scattering event
+  RGB weight{1.0};  // throughput factor (1 for grey media)
   // Albedo weighting (sampleFreeFlight's albedoWeighted): sigma_s / sigma_t
   // per channel at the collision, to multiply the throughput by (f / p of
   // scattering at every real collision); 1 otherwise.
@@ -148,7 +148,7 @@ class MediaSystem {
   // flux 4 pi eps(x) / (pdf(x) P(medium)); false without emission.
   bool sampleEmittedPhoton(double uSel, double u0, double u1, double u2, double u3, MediaContext& ctx, Vec3* x,
                            RGB* flux) const;
-  double emissionPower() const { return emitterPower_; }  // sum of the media's emissionPower()
+  double emissionPower() const { return emitterPower_; }      // sum of the media's emissionPower()
   double majorantAt(const Vec3& p, MediaContext& ctx) const;  // sum over media
   // Sets the time every medium's lookups see (motion blur).
   void setTime(MediaContext& ctx, double time) const;
@@ -164,9 +164,9 @@ class MediaSystem {
  private:
   std::vector<std::unique_ptr<Medium>> media_;
   bool emissive_ = false;
-  std::vector<int> emitters_;         // indices of emissive media
-  std::vector<double> emitterProb_;   // chosen in proportion to emissionPower()
-  BBox emissionBounds_;               // union of the emissive media's emissionBounds()
+  std::vector<int> emitters_;        // indices of emissive media
+  std::vector<double> emitterProb_;  // chosen in proportion to emissionPower()
+  BBox emissionBounds_;              // union of the emissive media's emissionBounds()
   double emitterPower_ = 0;
 };
 

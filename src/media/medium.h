@@ -28,7 +28,7 @@ struct MajorantSegment {
 // Traversal state for one medium along one ray. Plain data, so nested
 // traversals (shadow rays from inside a march) each keep their own.
 struct SegmentCursor {
-  Ray ray;          // in the medium's traversal space (index space for VDB)
+  Ray ray;  // in the medium's traversal space (index space for VDB)
   double t = 0, tEnd = 0;
   bool done = true;
   int cell[3] = {0, 0, 0}, step[3] = {0, 0, 0};
@@ -53,14 +53,11 @@ class Medium {
   // World-space box outside which sigma_t is zero (may be infinite).
   virtual BBox bounds() const = 0;
   virtual std::unique_ptr<MediumThreadState> makeThreadState() const = 0;
-  virtual void coefficients(const Vec3& p, MediumThreadState* ts, RGB* sigmaA,
-                            RGB* sigmaS) const = 0;
+  virtual void coefficients(const Vec3& p, MediumThreadState* ts, RGB* sigmaA, RGB* sigmaS) const = 0;
   // Starts a traversal of the world ray r (unit direction) over [tMin, tMax].
-  virtual void beginSegments(const Ray& r, double tMin, double tMax,
-                             SegmentCursor* c) const = 0;
+  virtual void beginSegments(const Ray& r, double tMin, double tMax, SegmentCursor* c) const = 0;
   // Next majorant piece in order of increasing t; false when exhausted.
-  virtual bool nextSegment(SegmentCursor* c, MediumThreadState* ts,
-                           MajorantSegment* out) const = 0;
+  virtual bool nextSegment(SegmentCursor* c, MediumThreadState* ts, MajorantSegment* out) const = 0;
   // Format 1.1 emission: eps(x), radiance per unit length (not multiplied by
   // sigma_a). Zero for media without an "emission" key.
   virtual bool emissive() const { return false; }

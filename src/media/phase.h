@@ -14,7 +14,7 @@ namespace murk {
 struct PhaseFunction {
   using Type = PhaseDesc::Type;  // one enum: the scene description's
   Type type = Type::Isotropic;
-  double g = 0;  // HG asymmetry g, or Schlick's k; both in (-1, 1), > 0 forward
+  double g = 0;   // HG asymmetry g, or Schlick's k; both in (-1, 1), > 0 forward
   double g1 = 0;  // meanCosine(), kept so that per-step users need no log
 
   static PhaseFunction isotropic() { return {}; }

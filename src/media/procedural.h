@@ -9,7 +9,7 @@
 namespace murk {
 
 struct CloudParams {
-  int resolution = 160;      // voxels along x and z; y is 0.7 of it
+  int resolution = 160;          // voxels along x and z; y is 0.7 of it
   double voxelSize = 2.0 / 160;  // world units: the cloud is about 2 wide
   uint64_t seed = 1;
   int octaves = 5;

@@ -8,16 +8,16 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <array>
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <functional>
-#include <mutex>
-#include <algorithm>
-#include <array>
 #include <iterator>
+#include <mutex>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -90,23 +90,27 @@ struct VdbExtras {
   openvdb::Vec3fGrid::Ptr velocity;
   bool staggered = false;
   double velocityScale = 1;
-  Affine worldToVelocityIndex;   // scene world -> velocity grid index
-  Affine velocityToIndex;        // file velocity -> density index space (linear)
-  double maxAbsTime = 0;         // max(|open|, |close|) of the camera shutter
+  Affine worldToVelocityIndex;  // scene world -> velocity grid index
+  Affine velocityToIndex;       // file velocity -> density index space (linear)
+  double maxAbsTime = 0;        // max(|open|, |close|) of the camera shutter
 };
 
 namespace {
 
 class VdbMedium final : public Medium {
  public:
-  VdbMedium(openvdb::FloatGrid::Ptr density, const Affine& indexToWorld, const RGB& sigmaA,
-            const RGB& sigmaS, const PhaseFunction& phase, std::string name, VdbExtras extras)
-      : Medium(phase), density_(std::move(density)), indexToWorld_(indexToWorld),
-        worldToIndex_(indexToWorld.inverse()), sigmaA_(sigmaA), sigmaS_(sigmaS),
-        name_(std::move(name)), x_(std::move(extras)) {
+  VdbMedium(openvdb::FloatGrid::Ptr density, const Affine& indexToWorld, const RGB& sigmaA, const RGB& sigmaS,
+            const PhaseFunction& phase, std::string name, VdbExtras extras)
+      : Medium(phase),
+        density_(std::move(density)),
+        indexToWorld_(indexToWorld),
+        worldToIndex_(indexToWorld.inverse()),
+        sigmaA_(sigmaA),
+        sigmaS_(sigmaS),
+        name_(std::move(name)),
+        x_(std::move(extras)) {
     sigmaTMax_ = (sigmaA_ + sigmaS_).maxComponent();
-    emissive_ = bool(x_.emission) && x_.emissionScale > 0 &&
-                (x_.blackbody || x_.color.maxComponent() > 0);
+    emissive_ = bool(x_.emission) && x_.emissionScale > 0 && (x_.blackbody || x_.color.maxComponent() > 0);
     moving_ = bool(x_.velocity) && x_.velocityScale != 0;
     if (emissive_) checkEmissiveVoxels();
     buildMajorant();
@@ -143,14 +147,18 @@ class VdbMedium final : public Medium {
     const Vec3 q = worldToIndex_.point(p), d = worldToIndex_.vector(w);
     if (!densePdf_.empty()) {  // the walk's lookups are most of its cost: an array where the box is small
       const int nx = emitHi_[0] - emitLo_[0] + 1, ny = emitHi_[1] - emitLo_[1] + 1;
-      return dualCellLineIntegralS2(q, d, emitLo_, emitHi_, [&](int x, int y, int z) {
-               return double(densePdf_[(size_t(z - emitLo_[2]) * ny + size_t(y - emitLo_[1])) * nx + size_t(x - emitLo_[0])]);
-             }) / voxelVolume_;
+      return dualCellLineIntegralS2(
+                 q, d, emitLo_, emitHi_,
+                 [&](int x, int y, int z) {
+                   return double(
+                       densePdf_[(size_t(z - emitLo_[2]) * ny + size_t(y - emitLo_[1])) * nx + size_t(x - emitLo_[0])]);
+                 }) /
+             voxelVolume_;
     }
     auto& acc = *static_cast<VdbThreadState*>(mts)->emissionPdf;
-    return dualCellLineIntegralS2(q, d, emitLo_, emitHi_, [&](int x, int y, int z) {
-             return double(acc.getValue(openvdb::Coord(x, y, z)));
-           }) / voxelVolume_;
+    return dualCellLineIntegralS2(q, d, emitLo_, emitHi_,
+                                  [&](int x, int y, int z) { return double(acc.getValue(openvdb::Coord(x, y, z))); }) /
+           voxelVolume_;
   }
   // Photon emission: voxel i with probability w_i / W (as for NEE), then a
   // point x = i + t with t drawn from the trilinear tent B(t) = prod
@@ -301,15 +309,14 @@ class VdbMedium final : public Medium {
     auto& acc = static_cast<VdbThreadState*>(ts)->majorant;
     while (!c->done) {
       const float maj = acc.getValue(openvdb::Coord(c->cell[0], c->cell[1], c->cell[2]));
-      const int axis = (c->tNext[0] < c->tNext[1]) ? (c->tNext[0] < c->tNext[2] ? 0 : 2)
-                                                   : (c->tNext[1] < c->tNext[2] ? 1 : 2);
+      const int axis =
+          (c->tNext[0] < c->tNext[1]) ? (c->tNext[0] < c->tNext[2] ? 0 : 2) : (c->tNext[1] < c->tNext[2] ? 1 : 2);
       const double tEntry = c->t;
       const double tExit = std::min(c->tNext[axis], c->tEnd);
       c->t = tExit;
       c->cell[axis] += c->step[axis];
       c->tNext[axis] += c->tDelta[axis];
-      if (tExit >= c->tEnd || c->cell[axis] < cellLo_[axis] || c->cell[axis] > cellHi_[axis])
-        c->done = true;
+      if (tExit >= c->tEnd || c->cell[axis] < cellLo_[axis] || c->cell[axis] > cellHi_[axis]) c->done = true;
       if (maj != 0 && tExit > tEntry) {
         out->t0 = tEntry;
         out->t1 = tExit;
@@ -333,8 +340,8 @@ class VdbMedium final : public Medium {
                            majorant_->activeVoxelCount(), " majorant cells");
     if (emissive_)
       s += strCat(", emission \"", x_.emission->getName(), "\"",
-                  x_.blackbody ? strCat(" blackbody \"", x_.temperature->getName(), "\"") : std::string(),
-                  ", ", emissiveCells_, " emissive cells");
+                  x_.blackbody ? strCat(" blackbody \"", x_.temperature->getName(), "\"") : std::string(), ", ",
+                  emissiveCells_, " emissive cells");
     if (x_.velocity)
       s += strCat(", velocity \"", x_.velocity->getName(), "\"", x_.staggered ? " (staggered)" : "",
                   ", max displacement ", maxDisplacement_, " voxels");
@@ -479,8 +486,10 @@ class VdbMedium final : public Medium {
     const bool hasEmission = emissive_ && x_.emission->tree().evalActiveVoxelBoundingBox(ebox);
     empty_ = !hasDensity && !hasEmission;
     if (empty_) return;
-    if (!hasDensity) ibox = ebox;
-    else if (hasEmission) ibox.expand(ebox);
+    if (!hasDensity)
+      ibox = ebox;
+    else if (hasEmission)
+      ibox.expand(ebox);
 
     // Displacement bound over the shutter, in density voxels per axis:
     // |(A^-1 V)_a| <= sum_b |A^-1_ab| max|V_b|, since interpolated velocity
@@ -510,9 +519,9 @@ class VdbMedium final : public Medium {
       if (emissive_) active += double(x_.emission->activeVoxelCount());
       const double cells = std::min(box, active * std::pow(2.0 * dilate + 1, 3));
       if (cells > limits::kMaxDilatedMajorantCells)
-        fail(name_, ": velocity \"", x_.velocity->getName(), "\": the displacement over the shutter (", maxDisplacement_,
-             " voxels) widens the majorant to about ", cells, " cells of ", kCell, "^3 voxels, more than ",
-             limits::kMaxDilatedMajorantCells, "; lower velocity.scale or the shutter");
+        fail(name_, ": velocity \"", x_.velocity->getName(), "\": the displacement over the shutter (",
+             maxDisplacement_, " voxels) widens the majorant to about ", cells, " cells of ", kCell,
+             "^3 voxels, more than ", limits::kMaxDilatedMajorantCells, "; lower velocity.scale or the shutter");
     }
 
     // Emission bound per cell: max eps component <= max G * scale * max b(T')
@@ -626,14 +635,23 @@ class VdbMedium final : public Medium {
     double W = 0;
     for (double v : w) W += v;
     voxelVolume_ = std::abs(indexToWorld_.determinant());
-    if (!(W > 0)) { emitVoxels_.clear(); return; }
+    if (!(W > 0)) {
+      emitVoxels_.clear();
+      return;
+    }
     emissionPower_ = 4 * kPi * W * voxelVolume_;  // isotropic emission: 4 pi eps per unit volume
     emitCdf_.resize(w.size());
     pdfGrid_ = openvdb::FloatGrid::create(0.0f);
     auto pacc = pdfGrid_->getAccessor();
-    for (int a = 0; a < 3; ++a) { emitLo_[a] = emitVoxels_[0][a]; emitHi_[a] = emitVoxels_[0][a]; }
+    for (int a = 0; a < 3; ++a) {
+      emitLo_[a] = emitVoxels_[0][a];
+      emitHi_[a] = emitVoxels_[0][a];
+    }
     for (const auto& c : emitVoxels_)
-      for (int a = 0; a < 3; ++a) { emitLo_[a] = std::min(emitLo_[a], c[a]); emitHi_[a] = std::max(emitHi_[a], c[a]); }
+      for (int a = 0; a < 3; ++a) {
+        emitLo_[a] = std::min(emitLo_[a], c[a]);
+        emitHi_[a] = std::max(emitHi_[a], c[a]);
+      }
     double cum = 0;
     for (size_t i = 0; i < w.size(); ++i) {
       cum += w[i] / W;
@@ -656,7 +674,7 @@ class VdbMedium final : public Medium {
 
   std::vector<std::array<int, 3>> emitVoxels_;
   std::vector<double> emitCdf_;
-  openvdb::FloatGrid::Ptr pdfGrid_;  // w_i / W at the emitting voxels
+  openvdb::FloatGrid::Ptr pdfGrid_;                       // w_i / W at the emitting voxels
   int emitLo_[3] = {0, 0, 0}, emitHi_[3] = {-1, -1, -1};  // index box of the emitting voxels
   std::vector<float> densePdf_;  // w_i / W over that box, when it has at most kMaxDensePdfVoxels
   static constexpr uint64_t kMaxDensePdfVoxels = uint64_t(1) << 22;
@@ -681,7 +699,10 @@ class VdbMedium final : public Medium {
 std::string cleanMessage(const std::string& m) {
   std::string out;
   for (char ch : m) {
-    if (out.size() >= 200) { out += "..."; break; }
+    if (out.size() >= 200) {
+      out += "...";
+      break;
+    }
     const unsigned char c = static_cast<unsigned char>(ch);
     out += c >= 0x20 && c < 0x7f ? ch : '?';
   }
@@ -698,7 +719,8 @@ void checkVdbHeader(const std::string& path, const std::string& where) {
   in.read(reinterpret_cast<char*>(magic), 8);
   // OPENVDB_MAGIC 0x56444220 ("VDB "), an int64 in little-endian order.
   const unsigned char expected[8] = {0x20, 0x42, 0x44, 0x56, 0, 0, 0, 0};
-  if (in.gcount() < 8) fail(where, ": \"", path, "\" is not a VDB file (", in.gcount(), " bytes, shorter than a header)");
+  if (in.gcount() < 8)
+    fail(where, ": \"", path, "\" is not a VDB file (", in.gcount(), " bytes, shorter than a header)");
   if (!std::equal(magic, magic + 8, expected)) fail(where, ": \"", path, "\" is not a VDB file (no VDB magic number)");
 }
 
@@ -753,7 +775,8 @@ void readInChildFirst(const std::string& path, const std::string& where, const s
     } catch (...) {
       msg = "unknown error", code = 1;
     }
-    if (code) [[maybe_unused]] const ssize_t n = ::write(fds[1], msg.data(), std::min<size_t>(msg.size(), 2000));
+    if (code) [[maybe_unused]]
+      const ssize_t n = ::write(fds[1], msg.data(), std::min<size_t>(msg.size(), 2000));
     ::_exit(code);
   }
   ::close(fds[1]);
@@ -797,34 +820,31 @@ void readInChildFirst(const std::string& path, const std::string& where, const s
     lastTicks = t;
     if (idleSeconds >= 10) {
       ::kill(pid, SIGKILL);
-      while (::waitpid(pid, nullptr, 0) < 0 && errno == EINTR) {
-      }
+      while (::waitpid(pid, nullptr, 0) < 0 && errno == EINTR) {}
       ::close(fds[0]);
       return;
     }
   }
   ::close(fds[0]);
   int status = 0;
-  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {}
   if (WIFSIGNALED(status)) {
     const int sig = WTERMSIG(status);
     fail(where, ": OpenVDB failed reading \"", path, "\" (", sig == SIGXCPU ? "out of CPU time" : strsignal(sig),
          " in the reading process): the file is corrupt or not a VDB file");
   }
   if (WIFEXITED(status) && WEXITSTATUS(status) == 2) return;
-  if (WIFEXITED(status) && WEXITSTATUS(status) != 0) fail(where, ": cannot read VDB file \"", path, "\": ", cleanMessage(msg));
+  if (WIFEXITED(status) && WEXITSTATUS(status) != 0)
+    fail(where, ": cannot read VDB file \"", path, "\": ", cleanMessage(msg));
 }
 
 openvdb::GridBase::Ptr readGridUnchecked(const std::string& path, const std::string& gridName,
                                          const std::string& where);
 
-openvdb::GridBase::Ptr readGrid(const std::string& path, const std::string& gridName,
-                                const std::string& where) {
+openvdb::GridBase::Ptr readGrid(const std::string& path, const std::string& gridName, const std::string& where) {
   initVdb();
   checkVdbHeader(path, where);
-  readInChildFirst(path, strCat(where, " grid \"", gridName, "\""),
-                   [&] { readGridUnchecked(path, gridName, where); });
+  readInChildFirst(path, strCat(where, " grid \"", gridName, "\""), [&] { readGridUnchecked(path, gridName, where); });
   return readGridUnchecked(path, gridName, where);
 }
 
@@ -838,11 +858,10 @@ openvdb::GridBase::Ptr readGridUnchecked(const std::string& path, const std::str
   }
   if (!file.hasGrid(gridName)) {
     std::string names;
-    for (auto it = file.beginName(); it != file.endName(); ++it)
-      names += (names.empty() ? "" : ", ") + it.gridName();
+    for (auto it = file.beginName(); it != file.endName(); ++it) names += (names.empty() ? "" : ", ") + it.gridName();
     file.close();
-    fail(where, ": VDB file \"", path, "\" has no grid named \"", gridName, "\"; it has: ",
-         names.empty() ? "(no grids)" : names);
+    fail(where, ": VDB file \"", path, "\" has no grid named \"", gridName,
+         "\"; it has: ", names.empty() ? "(no grids)" : names);
   }
   openvdb::GridBase::Ptr g;
   try {
@@ -866,15 +885,13 @@ openvdb::FloatGrid::Ptr toCheckedFloat(const GridT& g, const std::string& where,
     const double v = double(*it);
     if (!std::isfinite(v) || v < 0) {
       const openvdb::Coord c = it.getCoord();
-      fail(where, ": ", it.isVoxelValue() ? "voxel " : "tile at ", "(", c.x(), ", ", c.y(), ", ",
-           c.z(), ") has ", what, " ", v, "; ", what == "density" ? "densities" : what + " values",
-           " must be finite and >= 0");
+      fail(where, ": ", it.isVoxelValue() ? "voxel " : "tile at ", "(", c.x(), ", ", c.y(), ", ", c.z(), ") has ", what,
+           " ", v, "; ", what == "density" ? "densities" : what + " values", " must be finite and >= 0");
     }
     *maxValue = std::max(*maxValue, v);
   }
   // Deep copy; for double grids the converting constructor narrows values.
-  openvdb::FloatGrid::Ptr out =
-      openvdb::FloatGrid::create(openvdb::FloatTree::Ptr(new openvdb::FloatTree(g.tree())));
+  openvdb::FloatGrid::Ptr out = openvdb::FloatGrid::create(openvdb::FloatTree::Ptr(new openvdb::FloatTree(g.tree())));
   out->setTransform(g.transform().copy());
   out->setName(g.getName());
   for (auto it = out->tree().beginValueOff(); it; ++it)
@@ -916,8 +933,7 @@ openvdb::Vec3fGrid::Ptr toCheckedVec3f(const VecGridT& g, const std::string& whe
            ") has velocity (", v[0], ", ", v[1], ", ", v[2], "); velocities must be finite");
     }
   }
-  openvdb::Vec3fGrid::Ptr out =
-      openvdb::Vec3fGrid::create(openvdb::Vec3fTree::Ptr(new openvdb::Vec3fTree(g.tree())));
+  openvdb::Vec3fGrid::Ptr out = openvdb::Vec3fGrid::create(openvdb::Vec3fTree::Ptr(new openvdb::Vec3fTree(g.tree())));
   out->setTransform(g.transform().copy());
   out->setName(g.getName());
   out->setGridClass(g.getGridClass());
@@ -974,8 +990,10 @@ std::unique_ptr<Medium> loadVdbMedium(const MediumDesc& desc, const std::string&
     const std::string vPath = desc.jsonPath + ".velocity.grid";
     const std::string vWhere = strCat(context, ": ", vPath, ": \"", desc.file, "\" grid \"", desc.velocity.grid, "\"");
     openvdb::GridBase::Ptr base = readGrid(desc.file, desc.velocity.grid, strCat(context, ": ", vPath));
-    if (auto vf = openvdb::gridPtrCast<openvdb::Vec3SGrid>(base)) x.velocity = toCheckedVec3f(*vf, vWhere);
-    else if (auto vd = openvdb::gridPtrCast<openvdb::Vec3DGrid>(base)) x.velocity = toCheckedVec3f(*vd, vWhere);
+    if (auto vf = openvdb::gridPtrCast<openvdb::Vec3SGrid>(base))
+      x.velocity = toCheckedVec3f(*vf, vWhere);
+    else if (auto vd = openvdb::gridPtrCast<openvdb::Vec3DGrid>(base))
+      x.velocity = toCheckedVec3f(*vd, vWhere);
     else
       fail(vWhere, ": grid type is ", base->valueType(), ", expected a vec3 grid (vec3s or vec3d) of velocities");
     x.staggered = x.velocity->getGridClass() == openvdb::GRID_STAGGERED;
@@ -1066,7 +1084,10 @@ std::vector<VdbGridInfo> inspectVdbFileUnchecked(const std::string& path) {
     info.gridClass = openvdb::GridBase::gridClassToString(g->getGridClass());
     info.activeVoxels = g->activeVoxelCount();
     const openvdb::CoordBBox b = g->evalActiveVoxelBoundingBox();
-    for (int a = 0; a < 3; ++a) { info.indexMin[a] = b.min()[a]; info.indexMax[a] = b.max()[a]; }
+    for (int a = 0; a < 3; ++a) {
+      info.indexMin[a] = b.min()[a];
+      info.indexMax[a] = b.max()[a];
+    }
     const openvdb::Vec3d vs = g->voxelSize();
     info.voxelSize = Vec3(vs.x(), vs.y(), vs.z());
     if (!b.empty()) {
@@ -1079,13 +1100,17 @@ std::vector<VdbGridInfo> inspectVdbFileUnchecked(const std::string& path) {
       info.background = fg->background();
       if (info.activeVoxels) {
         auto mm = openvdb::tools::minMax(fg->tree());
-        info.hasRange = true; info.minValue = mm.min(); info.maxValue = mm.max();
+        info.hasRange = true;
+        info.minValue = mm.min();
+        info.maxValue = mm.max();
       }
     } else if (auto dg = openvdb::gridPtrCast<openvdb::DoubleGrid>(g)) {
       info.background = dg->background();
       if (info.activeVoxels) {
         auto mm = openvdb::tools::minMax(dg->tree());
-        info.hasRange = true; info.minValue = mm.min(); info.maxValue = mm.max();
+        info.hasRange = true;
+        info.minValue = mm.min();
+        info.maxValue = mm.max();
       }
     } else if (auto vs = openvdb::gridPtrCast<openvdb::Vec3SGrid>(g)) {
       magnitudeRange(*vs, &info);
@@ -1100,17 +1125,22 @@ std::vector<VdbGridInfo> inspectVdbFileUnchecked(const std::string& path) {
 DenseGrid readVdbDense(const std::string& path, const std::string& gridName) {
   openvdb::GridBase::Ptr base = readGrid(path, gridName, path);
   openvdb::FloatGrid::Ptr g;
-  if (auto fg = openvdb::gridPtrCast<openvdb::FloatGrid>(base)) g = fg;
+  if (auto fg = openvdb::gridPtrCast<openvdb::FloatGrid>(base))
+    g = fg;
   else if (auto dg = openvdb::gridPtrCast<openvdb::DoubleGrid>(base))
     g = openvdb::FloatGrid::create(openvdb::FloatTree::Ptr(new openvdb::FloatTree(dg->tree())));
-  else fail(path, ": grid \"", gridName, "\" is ", base->valueType(), ", expected a scalar grid");
+  else
+    fail(path, ": grid \"", gridName, "\" is ", base->valueType(), ", expected a scalar grid");
   DenseGrid out;
   out.indexToWorld = affineFromVdb(base->transform(), path);
   openvdb::CoordBBox b;
   if (!g->tree().evalActiveVoxelBoundingBox(b)) return out;
   const size_t n = size_t(b.dim().x()) * b.dim().y() * b.dim().z();
   if (n > (size_t(1) << 31)) fail(path, ": grid \"", gridName, "\" is too large to read densely (", n, " voxels)");
-  for (int a = 0; a < 3; ++a) { out.indexMin[a] = b.min()[a]; out.dims[a] = b.dim()[a]; }
+  for (int a = 0; a < 3; ++a) {
+    out.indexMin[a] = b.min()[a];
+    out.dims[a] = b.dim()[a];
+  }
   out.values.assign(n, 0.0f);
   auto acc = g->getConstAccessor();
   for (int z = 0; z < out.dims[2]; ++z)
@@ -1122,8 +1152,8 @@ DenseGrid readVdbDense(const std::string& path, const std::string& gridName) {
   return out;
 }
 
-void writeDenseAsVdb(const std::string& path, const std::string& gridName, const float* data,
-                     int nx, int ny, int nz, double voxelSize, const Vec3& origin, bool saveAsHalf) {
+void writeDenseAsVdb(const std::string& path, const std::string& gridName, const float* data, int nx, int ny, int nz,
+                     double voxelSize, const Vec3& origin, bool saveAsHalf) {
   initVdb();
   auto grid = openvdb::FloatGrid::create(0.0f);
   auto acc = grid->getAccessor();

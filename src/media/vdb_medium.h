@@ -42,15 +42,14 @@ std::vector<VdbGridInfo> inspectVdbFile(const std::string& path);
 // Writes a float grid built from a dense array (x fastest) with the given
 // voxel size and world origin of voxel (0,0,0). Zeros stay inactive, so a
 // sparse array stays sparse. Used by the cloud generator and tests.
-void writeDenseAsVdb(const std::string& path, const std::string& gridName, const float* data,
-                     int nx, int ny, int nz, double voxelSize, const Vec3& origin,
-                     bool saveAsHalf = false);
+void writeDenseAsVdb(const std::string& path, const std::string& gridName, const float* data, int nx, int ny, int nz,
+                     double voxelSize, const Vec3& origin, bool saveAsHalf = false);
 
 // A scalar grid read into a dense array over its active bounding box.
 struct DenseGrid {
-  int64_t indexMin[3] = {0, 0, 0};   // index of element (0, 0, 0)
-  int dims[3] = {0, 0, 0};           // nx, ny, nz
-  std::vector<float> values;         // x fastest
+  int64_t indexMin[3] = {0, 0, 0};  // index of element (0, 0, 0)
+  int dims[3] = {0, 0, 0};          // nx, ny, nz
+  std::vector<float> values;        // x fastest
   Affine indexToWorld;
 };
 DenseGrid readVdbDense(const std::string& path, const std::string& grid);

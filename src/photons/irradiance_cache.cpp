@@ -47,10 +47,11 @@ void SurfaceIrradianceCache::buildImpl(const PhotonMap& map, int k, const std::f
       const Photon& p = map[nb.index[i]];
       if (dot(p.direction(), nrm) < 0) sum += p.flux();
     }
-    const double r2 = radius ? rFixed * rFixed
+    const double r2 = radius          ? rFixed * rFixed
                       : nb.size() > 0 ? PhotonKernel::knnRadius2(nb.size(), k, double(nb.dist2.back()), maxRadius)
                                       : maxRadius * maxRadius;
-    const double scale = r2 > 0 ? PhotonKernel::disc(PhotonKernel::boundaryFactor(nb.size(), k, radius != nullptr), r2) : 0.0;
+    const double scale =
+        r2 > 0 ? PhotonKernel::disc(PhotonKernel::boundaryFactor(nb.size(), k, radius != nullptr), r2) : 0.0;
     Photon& q = pts[j];
     for (int c = 0; c < 3; ++c) {
       q.p[c] = src.p[c];

@@ -33,8 +33,7 @@ class SurfaceIrradianceCache {
   // interpolated estimate's support is then under 2 r_i, so its bias
   // vanishes with the radius, as the exact gather's does. Called from worker
   // threads: radius(q) > 0.
-  void build(const PhotonMap& map, const std::function<double(const Vec3&)>& radius, double maxRadius,
-             int stride = 4);
+  void build(const PhotonMap& map, const std::function<double(const Vec3&)>& radius, double maxRadius, int stride = 4);
 
   bool empty() const { return points_.empty(); }
   size_t points() const { return points_.size(); }

@@ -37,7 +37,7 @@ namespace {
 
 using CellTree = openvdb::tree::Tree4<int32_t, 5, 4, 3>::Type;  // value = cell id
 using RootT = CellTree::RootNodeType;
-using UpperT = RootT::ChildNodeType;  // 4096^3 cells
+using UpperT = RootT::ChildNodeType;   // 4096^3 cells
 using LeafT = CellTree::LeafNodeType;  // 8^3 cells
 using openvdb::Coord;
 using openvdb::CoordBBox;
@@ -100,8 +100,7 @@ void radixSort(std::vector<uint64_t>& keys, std::vector<uint32_t>& vals, int bit
 
 // The permutation that sorts photons by (leaf block, voxel offset in the
 // block, original index), with lo8 the 8-aligned minimum cell.
-std::vector<uint32_t> cellOrder(const std::vector<Photon>& photons, double h, const Coord& lo8,
-                                const Coord& hi) {
+std::vector<uint32_t> cellOrder(const std::vector<Photon>& photons, double h, const Coord& lo8, const Coord& hi) {
   const size_t n = photons.size();
   std::vector<uint32_t> order(n);
   int bits[3];
@@ -133,9 +132,8 @@ std::vector<uint32_t> cellOrder(const std::vector<Photon>& photons, double h, co
       items[i] = {{c[0] >> 3, c[1] >> 3, c[2] >> 3, int32_t(LeafT::coordToOffset(c))}, uint32_t(i)};
     }
   });
-  std::sort(items.begin(), items.end(), [](const Item& a, const Item& b) {
-    return a.key != b.key ? a.key < b.key : a.index < b.index;
-  });
+  std::sort(items.begin(), items.end(),
+            [](const Item& a, const Item& b) { return a.key != b.key ? a.key < b.key : a.index < b.index; });
   for (size_t i = 0; i < n; ++i) order[i] = items[i].index;
   return order;
 }
@@ -167,10 +165,10 @@ Vec3 decodeOctahedral(uint32_t v) {
 }
 
 struct PhotonMap::Index {
-  CellTree tree{-1};                 // active voxel = occupied cell, value = cell id
-  std::vector<uint32_t> cellStart;   // cell id -> first photon; cellStart[id + 1] ends it
-  CoordBBox bbox;                    // occupied cells
-  double maxAbsCell = 0;             // largest |cell coordinate|, for rounding slack
+  CellTree tree{-1};                // active voxel = occupied cell, value = cell id
+  std::vector<uint32_t> cellStart;  // cell id -> first photon; cellStart[id + 1] ends it
+  CoordBBox bbox;                   // occupied cells
+  double maxAbsCell = 0;            // largest |cell coordinate|, for rounding slack
 };
 
 namespace {
@@ -182,11 +180,17 @@ namespace {
 class Search {
  public:
   // k == 0: collect everything within r2 (radius query); else keep the k best.
-  Search(const CellTree& tree, const std::vector<uint32_t>& cellStart,
-         const std::vector<Photon>& photons, const Vec3& x, double h, double r2, size_t k,
-         double maxAbsCell)
-      : tree_(tree), cellStart_(cellStart), photons_(photons), x_(x), r2_(r2), bound2_(r2), k_(k),
-        h_(h), scale_(h * h * (1 - 1e-12)) {
+  Search(const CellTree& tree, const std::vector<uint32_t>& cellStart, const std::vector<Photon>& photons,
+         const Vec3& x, double h, double r2, size_t k, double maxAbsCell)
+      : tree_(tree),
+        cellStart_(cellStart),
+        photons_(photons),
+        x_(x),
+        r2_(r2),
+        bound2_(r2),
+        k_(k),
+        h_(h),
+        scale_(h * h * (1 - 1e-12)) {
     for (int a = 0; a < 3; ++a) {
       u_[a] = x[a] / h;
       // (u_photon - u_query) differs from the exact difference by a few ulps of
@@ -233,8 +237,7 @@ class Search {
       for (int32_t x = o0[0]; x <= o1[0]; x += kDim)
         for (int32_t y = o0[1]; y <= o1[1]; y += kDim)
           for (int32_t z = o0[2]; z <= o1[2]; z += kDim)
-            if (const UpperT* node = root.probeConstNode<UpperT>(Coord(x, y, z)))
-              visitInternal(*node, region, skip);
+            if (const UpperT* node = root.probeConstNode<UpperT>(Coord(x, y, z))) visitInternal(*node, region, skip);
     } else {
       for (auto it = root.cbeginChildOn(); it; ++it) visitInternal(*it, region, skip);
     }
@@ -242,8 +245,10 @@ class Search {
 
   // Candidates sorted by (distance, index).
   std::vector<Candidate>& sorted() {
-    if (k_) std::sort_heap(candidates_.begin(), candidates_.end());
-    else std::sort(candidates_.begin(), candidates_.end());
+    if (k_)
+      std::sort_heap(candidates_.begin(), candidates_.end());
+    else
+      std::sort(candidates_.begin(), candidates_.end());
     return candidates_;
   }
 
@@ -288,20 +293,21 @@ class Search {
 
   // Child n = (i, j, k) of an internal node: pruned if already visited or too far.
   template <typename NodeT>
-  void visitChild(const NodeT& node, openvdb::Index n, int32_t i, int32_t j, int32_t k,
-                  const CoordBBox& region, const CoordBBox& skip) {
+  void visitChild(const NodeT& node, openvdb::Index n, int32_t i, int32_t j, int32_t k, const CoordBBox& region,
+                  const CoordBBox& skip) {
     using ChildT = typename NodeT::ChildNodeType;
     constexpr int32_t kShift = ChildT::TOTAL, kLast = (1 << kShift) - 1;
     const Coord o = node.origin().offsetBy(i << kShift, j << kShift, k << kShift);
     const Coord cmin = Coord::maxComponent(region.min(), o);
     const Coord cmax = Coord::minComponent(region.max(), o.offsetBy(kLast));
     if (skip.isInside(CoordBBox(cmin, cmax))) return;
-    const double g2 =
-        sqr(gap(0, cmin[0], cmax[0])) + sqr(gap(1, cmin[1], cmax[1])) + sqr(gap(2, cmin[2], cmax[2]));
+    const double g2 = sqr(gap(0, cmin[0], cmax[0])) + sqr(gap(1, cmin[1], cmax[1])) + sqr(gap(2, cmin[2], cmax[2]));
     if (toWorld2(g2) > bound2_) return;
     const ChildT& child = *node.getTable()[n].getChild();
-    if constexpr (ChildT::LEVEL == 0) visitLeaf(child, cmin, cmax, skip);
-    else visitInternal(child, region, skip);
+    if constexpr (ChildT::LEVEL == 0)
+      visitLeaf(child, cmin, cmax, skip);
+    else
+      visitInternal(child, region, skip);
   }
 
   static uint32_t bitRange(int32_t a, int32_t b) {  // bits a..b of a byte, empty if a > b
@@ -316,9 +322,8 @@ class Search {
     for (int a = 0; a < 3; ++a)
       for (int32_t c = lo[a]; c <= hi[a]; ++c) g2[a][c - o[a]] = sqr(gap(a, c, c));
     const uint32_t zRange = bitRange(lo[2] - o[2], hi[2] - o[2]);
-    const uint32_t zSkip = skip.empty() ? 0u
-                                        : bitRange(std::max(skip.min()[2], lo[2]) - o[2],
-                                                   std::min(skip.max()[2], hi[2]) - o[2]);
+    const uint32_t zSkip =
+        skip.empty() ? 0u : bitRange(std::max(skip.min()[2], lo[2]) - o[2], std::min(skip.max()[2], hi[2]) - o[2]);
     const auto& mask = leaf.getValueMask();
     for (int32_t x = lo[0]; x <= hi[0]; ++x) {
       const uint64_t word = mask.getWord<uint64_t>(x - o[0]);  // the 8x8 (y, z) slab at x
@@ -417,8 +422,7 @@ void PhotonMap::build(std::vector<Photon> photons, double cellSize) {
   // are dropped (a renderer bug elsewhere should not crash the gather).
   photons.erase(std::remove_if(photons.begin(), photons.end(),
                                [](const Photon& ph) {
-                                 return !std::isfinite(ph.p[0]) || !std::isfinite(ph.p[1]) ||
-                                        !std::isfinite(ph.p[2]);
+                                 return !std::isfinite(ph.p[0]) || !std::isfinite(ph.p[1]) || !std::isfinite(ph.p[2]);
                                }),
                 photons.end());
   auto index = std::make_unique<Index>();
@@ -428,8 +432,7 @@ void PhotonMap::build(std::vector<Photon> photons, double cellSize) {
     index_ = std::move(index);
     return;
   }
-  if (n >= std::numeric_limits<uint32_t>::max())
-    fail("PhotonMap: ", n, " photons; at most 2^32 - 2 can be indexed");
+  if (n >= std::numeric_limits<uint32_t>::max()) fail("PhotonMap: ", n, " photons; at most 2^32 - 2 can be indexed");
 
   // Bounding box of the cells, in cell units.
   using Range = std::array<double, 6>;  // lo xyz, hi xyz
@@ -504,8 +507,8 @@ void PhotonMap::knn(const Vec3& x, int k, double maxRadius, Neighbors* out) cons
   // (shells then just start far out; the distance bounds use the true point).
   int64_t c[3], s0 = 0, sMax = 0;
   for (int a = 0; a < 3; ++a) {
-    c[a] = int64_t(clamp(std::floor(search.u(a)), double(bb.min()[a]) - kMaxCell * 2,
-                         double(bb.max()[a]) + kMaxCell * 2));
+    c[a] =
+        int64_t(clamp(std::floor(search.u(a)), double(bb.min()[a]) - kMaxCell * 2, double(bb.max()[a]) + kMaxCell * 2));
     s0 = std::max({s0, bb.min()[a] - c[a], c[a] - bb.max()[a]});
     sMax = std::max({sMax, c[a] - bb.min()[a], bb.max()[a] - c[a]});
   }
@@ -517,8 +520,7 @@ void PhotonMap::knn(const Vec3& x, int k, double maxRadius, Neighbors* out) cons
     if (s > 0) {
       // Nothing outside that cube is nearer than its nearest face.
       double g = kInfinity;
-      for (int a = 0; a < 3; ++a)
-        g = std::min({g, search.u(a) - double(c[a] - s + 1), double(c[a] + s) - search.u(a)});
+      for (int a = 0; a < 3; ++a) g = std::min({g, search.u(a) - double(c[a] - s + 1), double(c[a] + s) - search.u(a)});
       g -= std::max({search.slack(0), search.slack(1), search.slack(2)});
       if (g > 0 && search.toWorld2(g * g) > search.bound2()) break;
       int64_t lo[3], hi[3];
@@ -540,15 +542,12 @@ void PhotonMap::radius(const Vec3& x, double r, Neighbors* out) const {
   const Index& ix = *index_;
   Search search(ix.tree, ix.cellStart, photons_, x, cellSize_, r * r, 0, ix.maxAbsCell);
   int64_t lo[3], hi[3];
-  for (int a = 0; a < 3; ++a)
-    lo[a] = std::numeric_limits<int64_t>::min(), hi[a] = std::numeric_limits<int64_t>::max();
+  for (int a = 0; a < 3; ++a) lo[a] = std::numeric_limits<int64_t>::min(), hi[a] = std::numeric_limits<int64_t>::max();
   if (search.clip(ix.bbox, lo, hi)) search.visit(toBox(lo, hi), CoordBBox());
   emit(search.sorted(), out);
 }
 
-size_t PhotonMap::cellCount() const {
-  return index_ && !index_->cellStart.empty() ? index_->cellStart.size() - 1 : 0;
-}
+size_t PhotonMap::cellCount() const { return index_ && !index_->cellStart.empty() ? index_->cellStart.size() - 1 : 0; }
 
 size_t PhotonMap::memoryBytes() const {
   size_t bytes = photons_.capacity() * sizeof(Photon);

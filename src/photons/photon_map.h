@@ -20,10 +20,10 @@ uint32_t encodeOctahedral(const Vec3& n);
 Vec3 decodeOctahedral(uint32_t v);
 
 struct Photon {
-  float p[3];      // position
-  float power[3];  // flux, W (RGB)
-  float dir[3];    // unit direction the photon was travelling when stored
-  float sigma = 0;  // volume photons: luminance of sigma_s where stored (power is flux / sigma_s)
+  float p[3];           // position
+  float power[3];       // flux, W (RGB)
+  float dir[3];         // unit direction the photon was travelling when stored
+  float sigma = 0;      // volume photons: luminance of sigma_s where stored (power is flux / sigma_s)
   uint32_t normal = 0;  // surface photons: geometric normal, octahedral
   Vec3 position() const { return {p[0], p[1], p[2]}; }
   RGB flux() const { return {power[0], power[1], power[2]}; }
@@ -36,7 +36,10 @@ struct Neighbors {
   std::vector<uint32_t> index;
   std::vector<float> dist2;
   size_t size() const { return index.size(); }
-  void clear() { index.clear(); dist2.clear(); }
+  void clear() {
+    index.clear();
+    dist2.clear();
+  }
 };
 
 class PhotonMap {

@@ -5,9 +5,9 @@
 
 #include <tbb/parallel_for.h>
 
+#include "core/interrupt.h"
 #include "core/rng.h"
 #include "materials/bsdf.h"
-#include "core/interrupt.h"
 #include "world/scene.h"
 
 namespace murk {
@@ -70,8 +70,8 @@ struct Pass {
   enum Kind { kMain, kMedia, kCaustic } kind = kMain;
   const std::vector<BoundingSphere>* targets = nullptr;  // media / caustic: where emission aims
   const std::vector<BoundingSphere>* exclude = nullptr;  // main: the media pass's stratum
-  std::array<bool, kNumMaps> store{};   // maps this pass contributes to
-  std::array<bool, kNumMaps> driver{};  // the pass ends when these are full (or at the cap)
+  std::array<bool, kNumMaps> store{};                    // maps this pass contributes to
+  std::array<bool, kNumMaps> driver{};                   // the pass ends when these are full (or at the cap)
   // Main pass, format 1.1: probability that an emission leaves an emissive
   // medium rather than a light (the media's share of the emitted power).
   double mediaEmitProb = 0;
@@ -154,8 +154,10 @@ void tracePath(const Scene& scene, const PhotonTraceSettings& s, const Pass& pas
         if (!diffuseOrVolume && specular) {
           if (wantVolCaustic) out.push_back({kVolumeCaustic, makePhoton(p, vflux, ray.d, ss.luminance())});
         } else if (!diffuseOrVolume) {
-          if ((s.volumeDirectInGlobal || fromMedium) && wantVolume) out.push_back({kVolume, makePhoton(p, vflux, ray.d, ss.luminance())});
-          else if (wantVolDirect) out.push_back({kVolumeDirect, makePhoton(p, vflux, ray.d, ss.luminance())});
+          if ((s.volumeDirectInGlobal || fromMedium) && wantVolume)
+            out.push_back({kVolume, makePhoton(p, vflux, ray.d, ss.luminance())});
+          else if (wantVolDirect)
+            out.push_back({kVolumeDirect, makePhoton(p, vflux, ray.d, ss.luminance())});
         } else if (wantVolume) {
           out.push_back({kVolume, makePhoton(p, vflux, ray.d, ss.luminance())});
         }
@@ -221,7 +223,9 @@ void runPass(const Scene& scene, const PhotonTraceSettings& s, const Pass& pass,
   if (!anyDriver) return;
   // A map that has not filled after ten emissions per stored photon gets
   // little light from this pass; more emissions would cost more than they add.
-  const int64_t maxEmitted = s.maxEmitted > 0 ? s.maxEmitted : std::max<int64_t>(1000000, maxBudget > INT64_MAX / 10 ? INT64_MAX : 10 * maxBudget);
+  const int64_t maxEmitted = s.maxEmitted > 0
+                                 ? s.maxEmitted
+                                 : std::max<int64_t>(1000000, maxBudget > INT64_MAX / 10 ? INT64_MAX : 10 * maxBudget);
   std::array<bool, kNumMaps> full{};
   std::array<int64_t, kNumMaps> emitted{};
   std::array<std::vector<Photon>, kNumMaps> photons;
@@ -307,7 +311,8 @@ PhotonTraceResult tracePhotons(const Scene& scene, const PhotonTraceSettings& s,
   const std::vector<BoundingSphere> specular =
       s.targetCaustics && hasLights ? scene.specularShapeBounds() : std::vector<BoundingSphere>{};
   const bool volumeMaps = s.budget[kVolume] > 0 || s.budget[kVolumeDirect] > 0;
-  const std::vector<BoundingSphere> media = s.targetMedia && volumeMaps && hasLights ? mediaTargets(scene) : std::vector<BoundingSphere>{};
+  const std::vector<BoundingSphere> media =
+      s.targetMedia && volumeMaps && hasLights ? mediaTargets(scene) : std::vector<BoundingSphere>{};
   const bool surfaceMaps = s.budget[kDirect] > 0 || s.budget[kIndirect] > 0;
 
   Pass main, mediaPass, caustic;

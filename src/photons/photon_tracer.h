@@ -30,10 +30,10 @@ const char* mapName(int kind);
 
 struct PhotonTraceSettings {
   std::array<int64_t, kNumMaps> budget{};  // photons to store; 0 = do not build
-  bool volumeDirectInGlobal = false;        // volume_direct = "photons"
+  bool volumeDirectInGlobal = false;       // volume_direct = "photons"
   int maxDepth = 64;
   uint64_t seed = 0;
-  int64_t maxEmitted = 0;  // stop emitting here even if a map is not full
+  int64_t maxEmitted = 0;      // stop emitting here even if a map is not full
   bool targetCaustics = true;  // shoot caustic photons at specular shapes (off: by chance, for tests)
   bool targetMedia = true;     // a pass aimed at bounded scattering media (off: by chance, for tests)
 };
@@ -41,10 +41,10 @@ struct PhotonTraceSettings {
 struct PhotonTraceResult {
   std::array<std::vector<Photon>, kNumMaps> photons;
   std::array<int64_t, kNumMaps> emitted{};  // n_i: emissions the map's flux is divided by
-  int64_t totalEmitted = 0;    // all passes
-  int64_t mainEmitted = 0;     // main pass (everywhere else)
-  int64_t mediaEmitted = 0;    // media pass (towards bounded scattering media)
-  int64_t causticEmitted = 0;  // caustic pass (towards specular shapes)
+  int64_t totalEmitted = 0;                 // all passes
+  int64_t mainEmitted = 0;                  // main pass (everywhere else)
+  int64_t mediaEmitted = 0;                 // media pass (towards bounded scattering media)
+  int64_t causticEmitted = 0;               // caustic pass (towards specular shapes)
   double seconds = 0;
 };
 

@@ -23,7 +23,7 @@ using IndexTree = openvdb::tree::Tree4<int32_t, 5, 4, 3>::Type;  // lattice poin
 struct Record {
   float f0[3];
   float f1[3][3];
-  bool fine;  // the kernel here is under half the spacing: not interpolable
+  bool fine;     // the kernel here is under half the spacing: not interpolable
   float radius;  // the kernel radius (progressive passes' r_1, evalRadius)
 };
 
@@ -81,11 +81,10 @@ void VolumeRadianceCache::build(const PhotonMap& map, int k, double maxRadius, d
   {
     openvdb::tree::ValueAccessor<openvdb::BoolTree> acc(mask);
     for (const Photon& p : map.photons())
-      acc.setValueOn(openvdb::Coord(int(std::floor(p.p[0] / h)), int(std::floor(p.p[1] / h)),
-                                    int(std::floor(p.p[2] / h))));
+      acc.setValueOn(
+          openvdb::Coord(int(std::floor(p.p[0] / h)), int(std::floor(p.p[1] / h)), int(std::floor(p.p[2] / h))));
   }
-  openvdb::tools::dilateActiveValues(mask, 2, openvdb::tools::NN_FACE_EDGE_VERTEX,
-                                     openvdb::tools::IGNORE_TILES);
+  openvdb::tools::dilateActiveValues(mask, 2, openvdb::tools::NN_FACE_EDGE_VERTEX, openvdb::tools::IGNORE_TILES);
   std::vector<openvdb::Coord> coords;
   coords.reserve(mask.activeVoxelCount());
   for (auto it = mask.cbeginValueOn(); it; ++it) coords.push_back(it.getCoord());  // tree order: deterministic
@@ -120,7 +119,8 @@ void VolumeRadianceCache::build(const PhotonMap& map, int k, double maxRadius, d
           for (int a = 0; a < 3; ++a) f1[c][a] += w * p.dir[a];
         }
       }
-      if (!(r2 > 0)) std::fill(f0, f0 + 3, 0.0), std::fill(&f1[0][0], &f1[0][0] + 9, 0.0);
+      if (!(r2 > 0))
+        std::fill(f0, f0 + 3, 0.0), std::fill(&f1[0][0], &f1[0][0] + 9, 0.0);
       else {
         for (double& v : f0) v *= scale;
         for (auto& row : f1)

@@ -47,8 +47,7 @@ struct Neighbors;
 constexpr double kVolumeWeightRatio = 100;
 // Per found photon, the factor min(1, ratio sigma_p / median sigma); `scratch`
 // is a buffer the caller owns.
-void volumeWeightCaps(const PhotonMap& map, const Neighbors& nb, std::vector<float>& scratch,
-                      std::vector<float>* caps);
+void volumeWeightCaps(const PhotonMap& map, const Neighbors& nb, std::vector<float>& scratch, std::vector<float>* caps);
 
 class VolumeRadianceCache {
  public:
@@ -63,8 +62,7 @@ class VolumeRadianceCache {
 
   // Lattice spacing h; points within two cells of any photon get the k-NN
   // estimate (k photons within maxRadius; (k-1)/k when the k-th sets r).
-  void build(const PhotonMap& map, int k, double maxRadius, double h, const SupportFn& support,
-             bool beams = false);
+  void build(const PhotonMap& map, int k, double maxRadius, double h, const SupportFn& support, bool beams = false);
   // A spacing from the map: the median k-NN radius at a deterministic
   // sample of photon positions (the estimate varies on that scale).
   static double suggestSpacing(const PhotonMap& map, int k, double maxRadius);

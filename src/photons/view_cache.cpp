@@ -70,8 +70,8 @@ void ViewRadianceCache::build(const PhotonMap& map, const Settings& s, const Rad
   {
     openvdb::tree::ValueAccessor<openvdb::BoolTree> acc(mask);
     for (const Photon& p : map.photons())
-      acc.setValueOn(openvdb::Coord(int(std::floor(p.p[0] / h)), int(std::floor(p.p[1] / h)),
-                                    int(std::floor(p.p[2] / h))));
+      acc.setValueOn(
+          openvdb::Coord(int(std::floor(p.p[0] / h)), int(std::floor(p.p[1] / h)), int(std::floor(p.p[2] / h))));
   }
   openvdb::tools::dilateActiveValues(mask, 2, openvdb::tools::NN_FACE_EDGE_VERTEX, openvdb::tools::IGNORE_TILES);
   std::vector<openvdb::Coord> coords;

@@ -55,11 +55,11 @@ class ViewRadianceCache {
   using RadiusFn = std::function<double(const Vec3& x)>;
 
   struct Settings {
-    Vec3 eye;                                   // the camera's pinhole
-    double spacing = 0;                         // h > 0
+    Vec3 eye;            // the camera's pinhole
+    double spacing = 0;  // h > 0
     int k = 64;
     double maxRadius = 0;
-    std::vector<const PhaseFunction*> phases;   // the scene's phase functions (media order)
+    std::vector<const PhaseFunction*> phases;  // the scene's phase functions (media order)
   };
   void build(const PhotonMap& map, const Settings& s, const RadiusFn& fixedRadius, const SupportFn& support);
 

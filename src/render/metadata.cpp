@@ -10,9 +10,13 @@ namespace murk {
 std::string jsonEscape(const std::string& s) {
   std::string o;
   for (char c : s) {
-    if (c == '"' || c == '\\') { o += '\\'; o += c; }
-    else if (c == '\n') o += "\\n";
-    else o += c;
+    if (c == '"' || c == '\\') {
+      o += '\\';
+      o += c;
+    } else if (c == '\n')
+      o += "\\n";
+    else
+      o += c;
   }
   return o;
 }
@@ -21,8 +25,8 @@ std::map<std::string, std::string> renderMetadata(const SceneDesc& desc, const R
                                                   const std::string& sceneFile) {
   std::ostringstream settings;
   settings << "{\"integrator\":\"" << desc.render.integrator << "\",\"spp\":" << desc.render.spp
-           << ",\"max_depth\":" << desc.render.maxDepth << ",\"seed\":" << desc.render.seed
-           << ",\"resolution\":[" << desc.camera.width << "," << desc.camera.height << "]";
+           << ",\"max_depth\":" << desc.render.maxDepth << ",\"seed\":" << desc.render.seed << ",\"resolution\":["
+           << desc.camera.width << "," << desc.camera.height << "]";
   for (const auto& [k, v] : res.settings) settings << ",\"" << jsonEscape(k) << "\":\"" << jsonEscape(v) << "\"";
   settings << "}";
   std::map<std::string, std::string> meta = {

@@ -12,8 +12,8 @@
 #include "integrators/integrator.h"
 #include "render/metadata.h"
 #include "render/renderer.h"
-#include "world/scene.h"
 #include "scene/scene_desc.h"
+#include "world/scene.h"
 
 namespace murk {
 

@@ -23,10 +23,12 @@
 namespace murk {
 
 // The render loop's counters (core/stats.h).
-static const StatCounter kSamples("samples", StatKind::Sum, "samples", "camera samples taken (a crop's margin not counted)");
+static const StatCounter kSamples("samples", StatKind::Sum, "samples",
+                                  "camera samples taken (a crop's margin not counted)");
 static const StatCounter kPixelSamplesMax("pixel_samples_max", StatKind::Max, "samples",
                                           "the most samples any pixel took (adaptive sampling)");
-static const StatCounter kNanSamples("nan_samples", StatKind::Sum, "samples", "samples that were NaN or infinite, dropped");
+static const StatCounter kNanSamples("nan_samples", StatKind::Sum, "samples",
+                                     "samples that were NaN or infinite, dropped");
 
 size_t peakRssBytes() {
   struct rusage ru;
@@ -50,8 +52,8 @@ struct PixelSums {
 // progressive passes under a pass count or a time budget, adaptive rounds).
 class CameraPass {
  public:
-  CameraPass(const Scene& scene, Integrator& integrator, const RenderOptions& opt, int threads,
-             tbb::task_arena& arena, Clock::time_point t0)
+  CameraPass(const Scene& scene, Integrator& integrator, const RenderOptions& opt, int threads, tbb::task_arena& arena,
+             Clock::time_point t0)
       : scene_(scene),
         integrator_(integrator),
         opt_(opt),
@@ -151,7 +153,8 @@ void CameraPass::run(Image& img) {
   img.rgb.assign(size_t(W) * H * 3, 0.0f);
   img.alpha.assign(size_t(W) * H, 0.0f);
   if (opt_.passes) {
-    for (int p = 0; p < kPassCount; ++p) img.layers.push_back({passName(p), 3, std::vector<float>(size_t(W) * H * 3, 0.0f)});
+    for (int p = 0; p < kPassCount; ++p)
+      img.layers.push_back({passName(p), 3, std::vector<float>(size_t(W) * H * 3, 0.0f)});
     img.layers.push_back({"depth", 1, std::vector<float>(size_t(W) * H, 0.0f)});
   }
 
@@ -167,14 +170,17 @@ void CameraPass::run(Image& img) {
   // Tiles rendered apart must assemble into one image, so each must do the
   // same work: a time budget would give each tile its own pass count.
   if (timeLimit_ && (opt_.crop[0] > 0 || opt_.crop[1] > 0 || opt_.crop[2] >= 0 || opt_.crop[3] >= 0))
-    fail("render.time_limit cannot be combined with a crop (tiles on a cluster): each tile would run its own number "
-         "of passes; set render.progressive.passes instead");
+    fail(
+        "render.time_limit cannot be combined with a crop (tiles on a cluster): each tile would run its own number "
+        "of passes; set render.progressive.passes instead");
   maxPasses_ = timeLimit_ && rd_.progressivePasses <= 1 ? INT_MAX : rd_.progressivePasses;
   progressBar_ = std::make_unique<Progress>(uint64_t(tilesX_) * tilesY_ * (rd_.adaptive ? 2 : 1), opt_.progress,
                                             progressLabel(0, timeLimit_ ? *timeLimit_ - elapsed() : 0));
   progressNow_ = progressBar_.get();
-  if (!rd_.adaptive) renderPasses();
-  else renderAdaptive();
+  if (!rd_.adaptive)
+    renderPasses();
+  else
+    renderAdaptive();
   progressNow_->finish();
 }
 
@@ -200,14 +206,20 @@ void CameraPass::sample(int x, int y, int s0, int count, PixelSums& acc, ThreadS
       scene_.media.setTime(*ts.media, shutterOpen);
     }
     const RadianceSample r = integrator_.Li(cam_.generate(x + jx, y + jy), samples, rng, ts);
-    if (!r.L.isFinite()) { ts.stats.add(kNanSamples); continue; }
+    if (!r.L.isFinite()) {
+      ts.stats.add(kNanSamples);
+      continue;
+    }
     for (int c = 0; c < 3; ++c) acc.L[c] += r.L[c];
     const double l = r.L.luminance();
     acc.lum += l, acc.lum2 += l * l;
     acc.alpha += r.alpha;
     if (opt_.passes) {
       for (int p = 0; p < kPassCount; ++p) acc.pass[p] += r.pass[p];
-      if (r.depth >= 0) { acc.depth += r.depth; ++acc.depthCount; }
+      if (r.depth >= 0) {
+        acc.depth += r.depth;
+        ++acc.depthCount;
+      }
     }
   }
   acc.n += count;
@@ -249,7 +261,8 @@ void CameraPass::forPixels(int x0, int y0, int x1, int y1, const F& f) {
             f(x, y, ts);
           }
         if (opt_.onTile)
-          opt_.onTile(*img_, std::max(tx, x0), std::max(ty, y0), std::min({W, tx + kTile, x1}), std::min({H, ty + kTile, y1}));
+          opt_.onTile(*img_, std::max(tx, x0), std::max(ty, y0), std::min({W, tx + kTile, x1}),
+                      std::min({H, ty + kTile, y1}));
         progressNow_->add(1);
       }
     });
@@ -285,7 +298,8 @@ void CameraPass::renderPasses() {
   double lastPass = std::chrono::duration<double>(Clock::now() - t0_).count();
   auto lastCheckpoint = Clock::now();
   auto maybeCheckpoint = [&] {
-    if (!opt_.checkpoint || std::chrono::duration<double>(Clock::now() - lastCheckpoint).count() < opt_.checkpointSeconds)
+    if (!opt_.checkpoint ||
+        std::chrono::duration<double>(Clock::now() - lastCheckpoint).count() < opt_.checkpointSeconds)
       return;
     opt_.checkpoint(img, passesDone_, elapsed());
     lastCheckpoint = Clock::now();

@@ -53,7 +53,6 @@ struct Interrupted : Error {
   Interrupted() : Error("render interrupted") {}
 };
 
-
 struct RenderResult {
   Image image;
   // Every statistic of the render (core/stats.h; names in docs/statistics.md):

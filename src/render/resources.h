@@ -21,7 +21,7 @@ struct MemoryEstimate {
   double media = 0;     // grids and majorants (already loaded)
   double surfaces = 0;  // triangles in murk and in Embree (already built)
   double total() const { return image + photons + media + surfaces; }
-  std::string text;     // "image 640x480 x 4 channels 4.7 MiB, photon maps 300000 photons 21 MiB, ..."
+  std::string text;  // "image 640x480 x 4 channels 4.7 MiB, photon maps 300000 photons 21 MiB, ..."
 };
 
 // settings: the integrator's effectiveSettings() ("photons.<map>" budgets).

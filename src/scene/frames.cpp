@@ -15,7 +15,9 @@ bool findPattern(const std::string& s, size_t* begin, size_t* end, int* width) {
     if (s[i] == '#') {
       size_t j = i;
       while (j < s.size() && s[j] == '#') ++j;
-      *begin = i; *end = j; *width = int(j - i);
+      *begin = i;
+      *end = j;
+      *width = int(j - i);
       return true;
     }
     if (s[i] == '%') {
@@ -23,7 +25,9 @@ bool findPattern(const std::string& s, size_t* begin, size_t* end, int* width) {
       int w = 0;
       while (j < s.size() && std::isdigit(static_cast<unsigned char>(s[j]))) w = w * 10 + (s[j++] - '0');
       if (j < s.size() && s[j] == 'd') {
-        *begin = i; *end = j + 1; *width = w;
+        *begin = i;
+        *end = j + 1;
+        *width = w;
         return true;
       }
     }
@@ -59,12 +63,18 @@ std::vector<int> parseFrameList(const std::string& spec) {
   std::vector<int> frames;
   std::stringstream ss(spec);
   std::string part;
-  auto bad = [&](const std::string& why) { fail("--frames \"", spec, "\": ", why, " (expected e.g. 150-159, 1-9:2 or 1,5,7)"); };
+  auto bad = [&](const std::string& why) {
+    fail("--frames \"", spec, "\": ", why, " (expected e.g. 150-159, 1-9:2 or 1,5,7)");
+  };
   auto toInt = [&](const std::string& t) {
     if (t.empty()) bad("missing number");
     size_t pos = 0;
     int v = 0;
-    try { v = std::stoi(t, &pos); } catch (const std::exception&) { bad("\"" + t + "\" is not a number"); }
+    try {
+      v = std::stoi(t, &pos);
+    } catch (const std::exception&) {
+      bad("\"" + t + "\" is not a number");
+    }
     if (pos != t.size()) bad("\"" + t + "\" is not a number");
     return v;
   };

@@ -128,8 +128,10 @@ class Tokens {
     while (isBlank(c)) c = sb_->snextc();
     if (c == EOF || c == '\n') return false;
     while (c != EOF && c != '\n' && !isBlank(c)) {
-      if (tok->size() < kMaxObjToken) tok->push_back(char(c));
-      else *truncated = true;
+      if (tok->size() < kMaxObjToken)
+        tok->push_back(char(c));
+      else
+        *truncated = true;
       c = sb_->snextc();
     }
     return true;
@@ -202,8 +204,8 @@ TriangleMesh readObj(std::istream& in, const std::string& name, const std::strin
         if (ok && s1 != std::string::npos) {
           const std::string tt = tok.substr(s1 + 1, s2 == std::string::npos ? std::string::npos : s2 - s1 - 1);
           ok = (tt.empty() && s2 != std::string::npos) || parseObjIndex(tt, &t);
-          if (ok && s2 != std::string::npos) ok = parseObjIndex(tok.substr(s2 + 1), &n) ||
-                                                 (tok.size() == s2 + 1 && !tt.empty());
+          if (ok && s2 != std::string::npos)
+            ok = parseObjIndex(tok.substr(s2 + 1), &n) || (tok.size() == s2 + 1 && !tt.empty());
         }
         (void)t;  // texture coordinates are not used
         if (!ok) {

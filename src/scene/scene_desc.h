@@ -23,13 +23,13 @@ struct CameraDesc {
 struct LightDesc {
   enum class Type { Point, Quad, Directional, Environment };
   Type type = Type::Point;
-  Vec3 position;            // point
-  Vec3 corner, u, v;        // quad
-  Vec3 direction;           // directional: travel direction, unit length
-  RGB intensity;            // point, W/sr
-  RGB radiance;             // quad, environment
-  RGB irradiance;           // directional, W/m^2
-  std::string jsonPath;     // "lights[2]"
+  Vec3 position;         // point
+  Vec3 corner, u, v;     // quad
+  Vec3 direction;        // directional: travel direction, unit length
+  RGB intensity;         // point, W/sr
+  RGB radiance;          // quad, environment
+  RGB irradiance;        // directional, W/m^2
+  std::string jsonPath;  // "lights[2]"
 };
 
 struct MaterialDesc {
@@ -44,14 +44,15 @@ struct MaterialDesc {
 struct ShapeDesc {
   enum class Type { Mesh, Sphere, Quad, Box };
   Type type = Type::Sphere;
-  int material = -1;          // index into SceneDesc::materials; -1 = diffuse 0.5
-  std::string file;           // mesh: absolute or scene-relative resolved path
-  Affine transform;           // mesh only
-  bool smooth = false;        // mesh only
-  Vec3 center; double radius = 1;  // sphere
-  Vec3 corner, u, v;          // quad
-  Vec3 min, max;              // box
-  std::string jsonPath;       // "shapes[3]"
+  int material = -1;    // index into SceneDesc::materials; -1 = diffuse 0.5
+  std::string file;     // mesh: absolute or scene-relative resolved path
+  Affine transform;     // mesh only
+  bool smooth = false;  // mesh only
+  Vec3 center;
+  double radius = 1;     // sphere
+  Vec3 corner, u, v;     // quad
+  Vec3 min, max;         // box
+  std::string jsonPath;  // "shapes[3]"
 };
 
 struct PhaseDesc {
@@ -64,11 +65,11 @@ struct PhaseDesc {
 // G(x) * scale * b(T(x) * temperatureScale + temperatureOffset).
 struct EmissionDesc {
   bool enabled = false;
-  std::string grid;              // G
+  std::string grid;  // G
   double scale = 1;
   RGB color{1.0};
   bool blackbody = false;
-  std::string temperatureGrid;   // T
+  std::string temperatureGrid;  // T
   double temperatureScale = 1, temperatureOffset = 0;
   bool physical = false;
 };
@@ -83,17 +84,17 @@ struct VelocityDesc {
 struct MediumDesc {
   enum class Type { Vdb, Homogeneous };
   Type type = Type::Vdb;
-  std::string file;           // vdb: resolved path
+  std::string file;  // vdb: resolved path
   std::string grid = "density";
   RGB sigmaA{0.0}, sigmaS{1.0};
   double densityScale = 1;
   PhaseDesc phase;
-  Affine transform;           // vdb: applied after the grid's index-to-world
-  bool bounded = false;       // homogeneous: min/max given
-  Vec3 min, max;              // homogeneous box
-  EmissionDesc emission;      // vdb only
-  VelocityDesc velocity;      // vdb only
-  std::string jsonPath;       // "media[0]"
+  Affine transform;       // vdb: applied after the grid's index-to-world
+  bool bounded = false;   // homogeneous: min/max given
+  Vec3 min, max;          // homogeneous box
+  EmissionDesc emission;  // vdb only
+  VelocityDesc velocity;  // vdb only
+  std::string jsonPath;   // "media[0]"
 };
 
 struct RenderDesc {
@@ -102,8 +103,7 @@ struct RenderDesc {
   int maxDepth = 64;
   uint64_t seed = 0;
   // Photons to store per map; absent = chosen from the scene.
-  std::optional<int64_t> photonsDirect, photonsIndirect, photonsCaustic, photonsVolume,
-      photonsVolumeCaustic;
+  std::optional<int64_t> photonsDirect, photonsIndirect, photonsCaustic, photonsVolume, photonsVolumeCaustic;
   int gatherK = 64;
   std::optional<double> gatherMaxRadius;
   bool gatherCache = true;  // extension: render.gather.cache
@@ -112,7 +112,7 @@ struct RenderDesc {
   std::string marchMode = "adaptive";  // "adaptive" | "fixed"
   std::string marchRule = "key";       // "key" | "radiance" (the seed's rule)
   std::optional<double> marchStep, marchMinStep, marchMaxStep, marchTolerance;
-  std::optional<int> marchShadowRays;  // extension: render.march.shadow_rays
+  std::optional<int> marchShadowRays;     // extension: render.march.shadow_rays
   std::string volumeDirect = "explicit";  // "explicit" | "photons"
   // Extension: render.emission_distance (path): "mis" adds equiangular
   // distances towards emissive media (integrators/emission_distance.h).
@@ -137,8 +137,8 @@ struct RenderDesc {
 };
 
 struct SceneDesc {
-  std::string sourceName;     // the scene file as named by the user (for errors)
-  std::string baseDir;        // folder that relative paths resolve against
+  std::string sourceName;  // the scene file as named by the user (for errors)
+  std::string baseDir;     // folder that relative paths resolve against
   CameraDesc camera;
   std::vector<LightDesc> lights;
   std::vector<MaterialDesc> materials;
@@ -156,8 +156,7 @@ SceneDesc loadSceneFile(const std::string& path, const std::vector<std::string>&
 
 // Same, from JSON text already in memory. sourceName is used in messages;
 // baseDir resolves relative paths.
-SceneDesc parseSceneText(const std::string& jsonText, const std::string& sourceName,
-                         const std::string& baseDir,
+SceneDesc parseSceneText(const std::string& jsonText, const std::string& sourceName, const std::string& baseDir,
                          const std::vector<std::string>& overrides = {});
 
 }  // namespace murk

@@ -20,8 +20,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/error.h"
 #include "core/byte_size.h"
+#include "core/error.h"
 #include "core/limits.h"
 #include "scene/json_reader.h"
 #include "scene/scene_desc.h"
@@ -67,7 +67,10 @@ void dumpBounded(const Json& j, std::string& out, size_t budget, int depth) {
   if (out.size() > budget) return;
   if (j.is_structured()) {
     const bool array = j.is_array();
-    if (depth >= 16) { out += array ? "[...]" : "{...}"; return; }
+    if (depth >= 16) {
+      out += array ? "[...]" : "{...}";
+      return;
+    }
     out += array ? '[' : '{';
     bool first = true;
     for (auto it = j.begin(); it != j.end() && out.size() <= budget; ++it) {
@@ -94,9 +97,8 @@ std::string describe(const Json& j) {
 }
 
 bool isPlainKey(const std::string& key) {
-  return !key.empty() && std::all_of(key.begin(), key.end(), [](unsigned char c) {
-    return std::isalnum(c) || c == '_' || c == '-';
-  });
+  return !key.empty() &&
+         std::all_of(key.begin(), key.end(), [](unsigned char c) { return std::isalnum(c) || c == '_' || c == '-'; });
 }
 
 // JSON paths: "media[0].phase.k"; keys that would be ambiguous are quoted.
@@ -105,9 +107,7 @@ std::string keyPath(const std::string& parent, const std::string& key) {
   return parent.empty() ? key : parent + "." + key;
 }
 
-std::string indexPath(const std::string& parent, size_t i) {
-  return parent + "[" + std::to_string(i) + "]";
-}
+std::string indexPath(const std::string& parent, size_t i) { return parent + "[" + std::to_string(i) + "]"; }
 
 size_t editDistance(const std::string& a, const std::string& b) {
   std::vector<size_t> row(b.size() + 1);
@@ -173,8 +173,7 @@ struct Range {
   std::string text() const {
     const bool hasLo = lo > -kInfinity, hasHi = hi < kInfinity;
     if (hasLo && hasHi)
-      return std::string("in ") + (loOpen ? "(" : "[") + fmtNumber(lo) + ", " + fmtNumber(hi) +
-             (hiOpen ? ")" : "]");
+      return std::string("in ") + (loOpen ? "(" : "[") + fmtNumber(lo) + ", " + fmtNumber(hi) + (hiOpen ? ")" : "]");
     if (hasLo) return (loOpen ? "> " : ">= ") + fmtNumber(lo);
     if (hasHi) return (hiOpen ? "< " : "<= ") + fmtNumber(hi);
     return {};
@@ -187,17 +186,14 @@ class Object;
 // data or a precise error.
 class Value {
  public:
-  Value(const Json& j, std::string path, const Context& ctx)
-      : j_(&j), path_(std::move(path)), ctx_(&ctx) {}
+  Value(const Json& j, std::string path, const Context& ctx) : j_(&j), path_(std::move(path)), ctx_(&ctx) {}
 
   const Json& json() const { return *j_; }
   const std::string& path() const { return path_; }
   const Context& ctx() const { return *ctx_; }
 
   [[noreturn]] void fail(const std::string& what) const { failAt(*ctx_, path_, what, path_); }
-  [[noreturn]] void expected(const std::string& what) const {
-    fail("expected " + what + ", got " + describe(*j_));
-  }
+  [[noreturn]] void expected(const std::string& what) const { fail("expected " + what + ", got " + describe(*j_)); }
 
   double number(const Range& r = Range::any(), const std::string& noun = "a number") const {
     if (!j_->is_number() || !r.contains(j_->get<double>())) {
@@ -288,8 +284,7 @@ class Value {
       const double v = number(r, "a colour (a number or [r, g, b]) with components");
       return RGB(v);
     }
-    if (!j_->is_array() || j_->size() != 3)
-      expected("a colour: a number or an array of 3 numbers");
+    if (!j_->is_array() || j_->size() != 3) expected("a colour: a number or an array of 3 numbers");
     const Value& self = *this;
     const std::string noun = "a colour component";
     return {self[0].number(r, noun), self[1].number(r, noun), self[2].number(r, noun)};
@@ -323,8 +318,8 @@ class Object {
   // hint, when given, says what the key should hold ("one of ...").
   Value required(const std::string& key, const std::string& hint = {}) {
     if (auto v = optional(key)) return *v;
-    std::string what = path().empty() ? "missing required top-level key " + jsonQuote(key)
-                                      : "missing required key " + jsonQuote(key);
+    std::string what =
+        path().empty() ? "missing required top-level key " + jsonQuote(key) : "missing required key " + jsonQuote(key);
     if (!hint.empty()) {
       what += " (expected " + hint + ")";
     } else {
@@ -340,14 +335,12 @@ class Object {
     for (auto it = self_.json().begin(); it != self_.json().end(); ++it) {
       const std::string& key = it.key();
       if (std::find(queried_.begin(), queried_.end(), key) != queried_.end()) continue;
-      std::string what = path().empty() ? "unknown top-level key " + jsonQuote(key)
-                                        : "unknown key " + jsonQuote(key);
+      std::string what = path().empty() ? "unknown top-level key " + jsonQuote(key) : "unknown key " + jsonQuote(key);
       std::string best;  // suggest only near misses
       size_t bestDistance = SIZE_MAX;
       for (const std::string& q : queried_) {
         const size_t d = editDistance(key, q);
-        if (d <= std::max<size_t>(2, q.size() / 3) && d < q.size() && d < bestDistance)
-          bestDistance = d, best = q;
+        if (d <= std::max<size_t>(2, q.size() / 3) && d < q.size() && d < bestDistance) bestDistance = d, best = q;
       }
       what += " (";
       if (!best.empty()) what += "did you mean " + jsonQuote(best) + "? ";
@@ -422,11 +415,9 @@ void applyOverride(Json& root, const std::string& text, Context& ctx) {
     const std::string where = path.empty() ? "the top level" : path;
     if (node->is_array()) {
       size_t index = 0;
-      if (!parseIndex(part, index))
-        bad("expected an array index into " + where + ", got " + jsonQuote(part));
+      if (!parseIndex(part, index)) bad("expected an array index into " + where + ", got " + jsonQuote(part));
       if (index >= node->size())
-        bad("expected an index below " + std::to_string(node->size()) + " (the length of " + where +
-            "), got " + part);
+        bad("expected an index below " + std::to_string(node->size()) + " (the length of " + where + "), got " + part);
       node = &(*node)[index];
       path = indexPath(path, index);
     } else if (node->is_object()) {
@@ -470,8 +461,8 @@ void readEdges(Object& o, Vec3& u, Vec3& v) {
 void checkBox(const Object& o, const Vec3& lo, const Vec3& hi) {
   for (int a = 0; a < 3; ++a)
     if (!(lo[a] < hi[a]))
-      o.value().fail("expected min strictly less than max on every axis, got min " + vecText(lo) +
-                     " and max " + vecText(hi) + " (axis " + "xyz"[a] + ")");
+      o.value().fail("expected min strictly less than max on every axis, got min " + vecText(lo) + " and max " +
+                     vecText(hi) + " (axis " + "xyz"[a] + ")");
 }
 
 Affine rotation(const Vec3& axis, double degrees) {
@@ -513,8 +504,8 @@ Affine parseTransform(const Value& v) {
     double m[16];
     for (size_t i = 0; i < 16; ++i) m[i] = (*matrix)[i].number();
     if (m[12] != 0 || m[13] != 0 || m[14] != 0 || m[15] != 1)
-      matrix->fail("expected the last row [0, 0, 0, 1] (an affine map), got [" + fmtNumber(m[12]) +
-                   ", " + fmtNumber(m[13]) + ", " + fmtNumber(m[14]) + ", " + fmtNumber(m[15]) + "]");
+      matrix->fail("expected the last row [0, 0, 0, 1] (an affine map), got [" + fmtNumber(m[12]) + ", " +
+                   fmtNumber(m[13]) + ", " + fmtNumber(m[14]) + ", " + fmtNumber(m[15]) + "]");
     Affine a;
     double largest = 0;
     for (int i = 0; i < 3; ++i)
@@ -546,8 +537,7 @@ Affine parseTransform(const Value& v) {
     s.m[0][0] = f.x, s.m[1][1] = f.y, s.m[2][2] = f.z;
   }
   if (rotate) {
-    if (!rotate->json().is_array() || rotate->json().size() != 4)
-      rotate->expected("[axis x, axis y, axis z, degrees]");
+    if (!rotate->json().is_array() || rotate->json().size() != 4) rotate->expected("[axis x, axis y, axis z, degrees]");
     const Vec3 axis((*rotate)[0].number(), (*rotate)[1].number(), (*rotate)[2].number());
     const double degrees = (*rotate)[3].number();
     if (length2(axis) == 0) rotate->expected("a non-zero rotation axis");
@@ -570,8 +560,7 @@ CameraDesc parseCamera(const Value& v) {
   if (up) c.up = up->vec3();
   if (auto fov = o.optional("fov")) c.fov = fov->number(Range::open(0, 180));
   if (auto res = o.optional("resolution")) {
-    if (!res->json().is_array() || res->json().size() != 2)
-      res->expected("[width, height], two integers >= 1");
+    if (!res->json().is_array() || res->json().size() != 2) res->expected("[width, height], two integers >= 1");
     c.width = (*res)[0].intIn(1);
     c.height = (*res)[1].intIn(1);
   }
@@ -580,7 +569,8 @@ CameraDesc parseCamera(const Value& v) {
     c.shutterOpen = (*sh)[0].number();
     c.shutterClose = (*sh)[1].number();
     if (c.shutterOpen > c.shutterClose)
-      sh->fail("expected open <= close, got open " + fmtNumber(c.shutterOpen) + " > close " + fmtNumber(c.shutterClose));
+      sh->fail("expected open <= close, got open " + fmtNumber(c.shutterOpen) + " > close " +
+               fmtNumber(c.shutterClose));
   }
   o.finish();
 
@@ -589,8 +579,8 @@ CameraDesc parseCamera(const Value& v) {
   // Also catches up = [0,0,0]: normalize() gives NaN and the test fails.
   if (!(length(cross(normalize(forward), normalize(c.up))) > 1e-9))
     failAt(v.ctx(), keyPath(v.path(), "up"),
-           "expected a vector not parallel to the view direction look_at - position = " +
-               vecText(forward) + ", got " + (up ? describe(up->json()) : "[0,1,0] (the default)"),
+           "expected a vector not parallel to the view direction look_at - position = " + vecText(forward) + ", got " +
+               (up ? describe(up->json()) : "[0,1,0] (the default)"),
            keyPath(v.path(), "up"));
   return c;
 }
@@ -771,8 +761,7 @@ MediumDesc parseMedium(const Value& v) {
     m.type = MediumDesc::Type::Homogeneous;
     const auto lo = o.optional("min"), hi = o.optional("max");
     if (lo.has_value() != hi.has_value())
-      v.fail(std::string("expected both \"min\" and \"max\" or neither, got only ") +
-             (lo ? "\"min\"" : "\"max\""));
+      v.fail(std::string("expected both \"min\" and \"max\" or neither, got only ") + (lo ? "\"min\"" : "\"max\""));
     if (lo) {
       m.bounded = true;
       m.min = lo->vec3();
@@ -796,10 +785,11 @@ RenderDesc parseRender(const Value& v) {
   if (auto x = o.optional("seed")) r.seed = x->unsignedInteger();
   if (auto x = o.optional("photons")) {
     Object p = x->object();
-    const std::pair<const char*, std::optional<int64_t>*> maps[] = {
-        {"direct", &r.photonsDirect}, {"indirect", &r.photonsIndirect},
-        {"caustic", &r.photonsCaustic}, {"volume", &r.photonsVolume},
-        {"volume_caustic", &r.photonsVolumeCaustic}};
+    const std::pair<const char*, std::optional<int64_t>*> maps[] = {{"direct", &r.photonsDirect},
+                                                                    {"indirect", &r.photonsIndirect},
+                                                                    {"caustic", &r.photonsCaustic},
+                                                                    {"volume", &r.photonsVolume},
+                                                                    {"volume_caustic", &r.photonsVolumeCaustic}};
     for (const auto& [key, field] : maps)
       if (auto n = p.optional(key)) *field = n->integer(0, INT64_MAX);
     p.finish();
@@ -836,8 +826,8 @@ RenderDesc parseRender(const Value& v) {
     if (auto n = m.optional("shadow_rays")) r.marchShadowRays = n->intIn(0);
     m.finish();
     if (r.marchMinStep && r.marchMaxStep && *r.marchMinStep > *r.marchMaxStep)
-      x->fail("expected min_step <= max_step, got min_step " + fmtNumber(*r.marchMinStep) +
-              " and max_step " + fmtNumber(*r.marchMaxStep));
+      x->fail("expected min_step <= max_step, got min_step " + fmtNumber(*r.marchMinStep) + " and max_step " +
+              fmtNumber(*r.marchMaxStep));
   }
   if (auto x = o.optional("volume_direct")) r.volumeDirect = x->oneOf({"explicit", "photons"});
   if (auto x = o.optional("emission_distance")) r.emissionDistance = x->oneOf({"mis", "free_flight"});
@@ -851,11 +841,12 @@ RenderDesc parseRender(const Value& v) {
   if (auto x = o.optional("time_limit")) r.timeLimit = x->number(Range::above(0));
   if (r.adaptive && (r.timeLimit || r.progressivePasses > 1))
     o.value().fail(std::string("render.adaptive cannot be combined with ") +
-           (r.timeLimit ? "render.time_limit" : "render.progressive.passes > 1") +
-           " (progressive passes average whole passes; drop one of them)");
+                   (r.timeLimit ? "render.time_limit" : "render.progressive.passes > 1") +
+                   " (progressive passes average whole passes; drop one of them)");
   if (auto x = o.optional("memory_limit")) {
     double bytes = 0;
-    if (x->json().is_number()) bytes = x->number(Range::above(0), "a size in bytes");
+    if (x->json().is_number())
+      bytes = x->number(Range::above(0), "a size in bytes");
     else if (!x->json().is_string() || !parseByteSize(x->json().get<std::string>(), &bytes))
       x->expected("a size: bytes, or a string such as \"8G\" or \"512MiB\"");
     r.memoryLimit = bytes;
@@ -882,8 +873,7 @@ SceneDesc parseScene(const Json& root, const Context& ctx) {
     }
   }
   if (auto shapes = o.optional("shapes"))
-    for (size_t i = 0, n = shapes->arraySize(); i < n; ++i)
-      s.shapes.push_back(parseShape((*shapes)[i], names));
+    for (size_t i = 0, n = shapes->arraySize(); i < n; ++i) s.shapes.push_back(parseShape((*shapes)[i], names));
   if (auto media = o.optional("media"))
     for (size_t i = 0, n = media->arraySize(); i < n; ++i) s.media.push_back(parseMedium((*media)[i]));
   if (auto render = o.optional("render")) s.render = parseRender(*render);
@@ -893,8 +883,8 @@ SceneDesc parseScene(const Json& root, const Context& ctx) {
 
 }  // namespace
 
-SceneDesc parseSceneText(const std::string& jsonText, const std::string& sourceName,
-                         const std::string& baseDir, const std::vector<std::string>& overrides) {
+SceneDesc parseSceneText(const std::string& jsonText, const std::string& sourceName, const std::string& baseDir,
+                         const std::vector<std::string>& overrides) {
   Context ctx{sourceName, baseDir, {}};
   Json root = parseJsonText(jsonText, sourceName);
   if (!root.is_object()) Value(root, "", ctx).expected("a JSON object at the top level");

@@ -159,9 +159,11 @@ void validateSceneLimits(const SceneDesc& s) {
   c.count("render.final_gather.rays", r.finalGatherRays, limits::kMaxFinalGatherRays, "rays per final gather");
   if (r.marchShadowRays)
     c.count("render.march.shadow_rays", *r.marchShadowRays, limits::kMaxShadowRays, "shadow rays per march step");
-  const std::pair<const char*, const std::optional<int64_t>*> maps[] = {
-      {"direct", &r.photonsDirect}, {"indirect", &r.photonsIndirect}, {"caustic", &r.photonsCaustic},
-      {"volume", &r.photonsVolume}, {"volume_caustic", &r.photonsVolumeCaustic}};
+  const std::pair<const char*, const std::optional<int64_t>*> maps[] = {{"direct", &r.photonsDirect},
+                                                                        {"indirect", &r.photonsIndirect},
+                                                                        {"caustic", &r.photonsCaustic},
+                                                                        {"volume", &r.photonsVolume},
+                                                                        {"volume_caustic", &r.photonsVolumeCaustic}};
   for (const auto& [key, n] : maps)
     if (*n) c.count(std::string("render.photons.") + key, **n, limits::kMaxPhotons, "photons per map");
 }

@@ -9,7 +9,11 @@ namespace murk {
 class Camera {
  public:
   explicit Camera(const CameraDesc& d)
-      : width_(d.width), height_(d.height), pos_(d.position), shutterOpen_(d.shutterOpen), shutterClose_(d.shutterClose) {
+      : width_(d.width),
+        height_(d.height),
+        pos_(d.position),
+        shutterOpen_(d.shutterOpen),
+        shutterClose_(d.shutterClose) {
     forward_ = normalize(d.lookAt - d.position);
     right_ = normalize(cross(forward_, d.up));
     up_ = cross(right_, forward_);

@@ -27,12 +27,18 @@ std::unique_ptr<Scene> buildScene(const SceneDesc& desc) {
                                      std::max(std::abs(desc.camera.shutterOpen), std::abs(desc.camera.shutterClose))));
     } else {
       BBox box;
-      if (m.bounded) { box.lo = m.min; box.hi = m.max; }
-      else { box.lo = Vec3(-kInfinity); box.hi = Vec3(kInfinity); }
+      if (m.bounded) {
+        box.lo = m.min;
+        box.hi = m.max;
+      } else {
+        box.lo = Vec3(-kInfinity);
+        box.hi = Vec3(kInfinity);
+      }
       scene->media.add(std::make_unique<HomogeneousMedium>(m.sigmaA, m.sigmaS, makePhase(m.phase), box));
     }
   }
-  for (const MediumDesc& m : desc.media) scene->mediumScatters_.push_back(m.sigmaS.maxComponent() > 0 && m.densityScale > 0);
+  for (const MediumDesc& m : desc.media)
+    scene->mediumScatters_.push_back(m.sigmaS.maxComponent() > 0 && m.densityScale > 0);
   scene->geometry = std::make_unique<Geometry>(desc);
   for (size_t i = 0; i < desc.shapes.size(); ++i) {
     if (scene->material(desc.shapes[i].material).isSpecular()) {
@@ -51,7 +57,10 @@ std::unique_ptr<Scene> buildScene(const SceneDesc& desc) {
   b.expand(desc.camera.position);
   for (const LightDesc& l : desc.lights) {
     if (l.type == LightDesc::Type::Point) b.expand(l.position);
-    if (l.type == LightDesc::Type::Quad) { b.expand(l.corner); b.expand(l.corner + l.u + l.v); }
+    if (l.type == LightDesc::Type::Quad) {
+      b.expand(l.corner);
+      b.expand(l.corner + l.u + l.v);
+    }
   }
   scene->bounds = b;
   scene->lights = std::make_unique<Lights>(desc.lights, b);

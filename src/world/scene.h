@@ -14,8 +14,8 @@
 #include "lights/lights.h"
 #include "materials/bsdf.h"
 #include "media/media.h"
-#include "world/camera.h"
 #include "scene/scene_desc.h"
+#include "world/camera.h"
 
 namespace murk {
 
@@ -25,7 +25,7 @@ struct Scene {
   MediaSystem media;
   std::unique_ptr<Lights> lights;
   std::unique_ptr<Camera> camera;
-  BBox bounds;        // finite bounds of surfaces, media and camera
+  BBox bounds;  // finite bounds of surfaces, media and camera
   double loadSeconds = 0;
 
   // Material of a surface hit (SurfaceHit::material; -1: diffuse, albedo 0.5).

@@ -18,9 +18,15 @@ void validateRenderable(const Scene& scene) {
     double power = 0;
     const char* key = "radiance";
     switch (l.type) {
-      case LightDesc::Type::Point: power = 4 * kPi * l.intensity.maxComponent(); key = "intensity"; break;
+      case LightDesc::Type::Point:
+        power = 4 * kPi * l.intensity.maxComponent();
+        key = "intensity";
+        break;
       case LightDesc::Type::Quad: power = kPi * length(cross(l.u, l.v)) * l.radiance.maxComponent(); break;
-      case LightDesc::Type::Directional: power = kPi * R * R * l.irradiance.maxComponent(); key = "irradiance"; break;
+      case LightDesc::Type::Directional:
+        power = kPi * R * R * l.irradiance.maxComponent();
+        key = "irradiance";
+        break;
       case LightDesc::Type::Environment: power = kPi * kPi * R * R * l.radiance.maxComponent(); break;
     }
     if (!(power <= limits::kMaxPower))
@@ -39,20 +45,21 @@ void validateRenderable(const Scene& scene) {
     if (m.type != MediumDesc::Type::Homogeneous) continue;  // VDB media check in loadVdbMedium
     const double sigmaT = (m.sigmaA + m.sigmaS).maxComponent();
     if (!(sigmaT * diag <= limits::kMaxOpticalDepth))
-      fail(src, ": ", m.jsonPath, ".sigma_s: the optical depth across the medium (sigma_t ", sigmaT, " x extent ",
-           diag, ") is ", sigmaT * diag, ", more than ", limits::kMaxOpticalDepth,
+      fail(src, ": ", m.jsonPath, ".sigma_s: the optical depth across the medium (sigma_t ", sigmaT, " x extent ", diag,
+           ") is ", sigmaT * diag, ", more than ", limits::kMaxOpticalDepth,
            " (free-flight sampling would not finish)");
   }
 
   // Ray-march steps across the largest medium.
   if (mediaDiag > 0) {
     const RenderDesc& r = d.render;
-    const std::pair<const char*, const std::optional<double>*> steps[] = {
-        {"render.march.step", &r.marchStep}, {"render.march.min_step", &r.marchMinStep}};
+    const std::pair<const char*, const std::optional<double>*> steps[] = {{"render.march.step", &r.marchStep},
+                                                                          {"render.march.min_step", &r.marchMinStep}};
     for (const auto& [key, h] : steps)
       if (*h && !(mediaDiag / **h <= limits::kMaxMarchSteps))
         fail(src, ": ", key, ": a step of ", **h, " takes ", mediaDiag / **h, " steps across the media (extent ",
-             mediaDiag, "), more than ", limits::kMaxMarchSteps, "; use a step >= ", mediaDiag / limits::kMaxMarchSteps);
+             mediaDiag, "), more than ", limits::kMaxMarchSteps,
+             "; use a step >= ", mediaDiag / limits::kMaxMarchSteps);
   }
 }
 

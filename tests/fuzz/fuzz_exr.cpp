@@ -43,7 +43,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (img.rgb.size() != n * 3 || (!img.alpha.empty() && img.alpha.size() != n)) __builtin_trap();
     for (const murk::ImageLayer& l : img.layers)
       if (l.data.size() != n * l.channels) __builtin_trap();
-  } catch (const murk::Error&) {
-  }
+  } catch (const murk::Error&) {}
   return 0;
 }

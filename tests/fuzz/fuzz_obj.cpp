@@ -35,7 +35,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
           if (n < -1 || n >= int(m.normals.size())) __builtin_trap();
         }
       }
-  } catch (const murk::Error&) {
-  }
+  } catch (const murk::Error&) {}
   return 0;
 }

@@ -159,10 +159,13 @@ int structured(const uint8_t* data, size_t size) {
   if (!xf) return 0;
   openvdb::GridBase::Ptr density;
   switch (flags % 6) {
-    case 0: case 1: density = makeGrid<openvdb::FloatGrid>(b, 0.0f, "density", nVoxels); break;
+    case 0:
+    case 1: density = makeGrid<openvdb::FloatGrid>(b, 0.0f, "density", nVoxels); break;
     case 2: density = makeGrid<openvdb::DoubleGrid>(b, 0.0, "density", nVoxels); break;
-    case 3: density = makeGrid<openvdb::FloatGrid>(b, 0.0f, "density", nVoxels);
-            density->setSaveFloatAsHalf(true); break;
+    case 3:
+      density = makeGrid<openvdb::FloatGrid>(b, 0.0f, "density", nVoxels);
+      density->setSaveFloatAsHalf(true);
+      break;
     case 4: density = makeGrid<openvdb::Int32Grid>(b, 0, "density", nVoxels); break;
     default: density = makeGrid<openvdb::Vec3SGrid>(b, openvdb::Vec3s(0.0f), "density", nVoxels); break;
   }
@@ -214,13 +217,11 @@ int structured(const uint8_t* data, size_t size) {
   }
   try {
     murk::inspectVdbFile(path);
-  } catch (const murk::Error&) {
-  }
+  } catch (const murk::Error&) {}
   try {
     const auto m = murk::loadVdbMedium(d, "fuzz.json", (flags & 4) ? b.number() : 0.0);
     if (m) useMedium(*m);
-  } catch (const murk::Error&) {
-  }
+  } catch (const murk::Error&) {}
   return 0;
 }
 
@@ -232,15 +233,13 @@ int rawFile(const uint8_t* data, size_t size) {
   }
   try {
     murk::inspectVdbFile(path);
-  } catch (const murk::Error&) {
-  }
+  } catch (const murk::Error&) {}
   try {
     murk::MediumDesc d;
     d.file = path;
     d.jsonPath = "media[0]";
     murk::loadVdbMedium(d, "fuzz.json");
-  } catch (const murk::Error&) {
-  }
+  } catch (const murk::Error&) {}
   return 0;
 }
 

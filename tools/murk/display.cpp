@@ -98,8 +98,8 @@ struct TevDisplay::Impl {
   void (*warn)(const std::string&);
   std::mutex mu;
   std::condition_variable cv;
-  std::vector<float> rgb;       // the display's copy of the image
-  std::vector<uint8_t> dirty;   // per display tile
+  std::vector<float> rgb;      // the display's copy of the image
+  std::vector<uint8_t> dirty;  // per display tile
   bool anyDirty = false, stop = false;
   std::thread thread;
   int fd = -1;
@@ -127,8 +127,9 @@ struct TevDisplay::Impl {
       ::close(s);
     }
     freeaddrinfo(res);
-    if (fd < 0) warnOnce(strCat("display ", host, ":", port, ": cannot connect (", std::strerror(errno),
-                                "); rendering without it, retrying"));
+    if (fd < 0)
+      warnOnce(strCat("display ", host, ":", port, ": cannot connect (", std::strerror(errno),
+                      "); rendering without it, retrying"));
     created = false;
   }
 

@@ -6,10 +6,10 @@
 #include <unistd.h>
 
 #include <cerrno>
-#include <cmath>
-#include <cstdlib>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
 #include <filesystem>
@@ -19,13 +19,14 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/interrupt.h"
+#include "core/limits.h"
+#include "core/rng.h"
 #include "core/stats.h"
 #include "core/text_file.h"
-#include "core/limits.h"
 #include "display.h"
-#include "core/rng.h"
-#include "image/image.h"
 #include "image/heatmap.h"
+#include "image/image.h"
 #include "image/image_check.h"
 #include "image/metrics.h"
 #include "integrators/integrator.h"
@@ -33,12 +34,11 @@
 #include "media/procedural.h"
 #include "media/vdb_medium.h"
 #include "render/metadata.h"
-#include "core/interrupt.h"
 #include "render/reference.h"
 #include "render/renderer.h"
-#include "world/scene.h"
 #include "scene/frames.h"
 #include "scene/scene_desc.h"
+#include "world/scene.h"
 
 using namespace murk;
 
@@ -170,7 +170,10 @@ int parseThreads(const std::string& opt, const std::string& v) {
 std::string humanBytes(double b) {
   const char* units[] = {"B", "KiB", "MiB", "GiB", "TiB"};
   int u = 0;
-  while (b >= 1024 && u < 4) { b /= 1024; ++u; }
+  while (b >= 1024 && u < 4) {
+    b /= 1024;
+    ++u;
+  }
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.1f %s", b, units[u]);
   return buf;
@@ -200,9 +203,12 @@ void renderFrame(const SceneDesc& desc, const RenderJob& job, const std::string&
   opt.progress = verbosity > 0 && isatty(STDERR_FILENO);
   std::unique_ptr<TevDisplay> display;
   if (!job.display.empty()) {
-    display = std::make_unique<TevDisplay>(job.display, std::filesystem::path(output).filename().string(),
-                                           desc.camera.width, desc.camera.height, [](const std::string& m) { logLine(m); });
-    opt.onTile = [d = display.get()](const Image& img, int x0, int y0, int x1, int y1) { d->tile(img, x0, y0, x1, y1); };
+    display =
+        std::make_unique<TevDisplay>(job.display, std::filesystem::path(output).filename().string(), desc.camera.width,
+                                     desc.camera.height, [](const std::string& m) { logLine(m); });
+    opt.onTile = [d = display.get()](const Image& img, int x0, int y0, int x1, int y1) {
+      d->tile(img, x0, y0, x1, y1);
+    };
   }
   Image resumed;
   if (job.resume) {
@@ -260,7 +266,8 @@ void renderFrame(const SceneDesc& desc, const RenderJob& job, const std::string&
       o << "  WARNING " << nan << " samples were NaN/Inf and were dropped\n";
     if (verbosity > 1) {
       for (const auto& [k, v] : res.settings) o << "  setting " << k << " = " << v << "\n";
-      for (size_t i = 0; i < scene->media.size(); ++i) o << "  medium " << i << " " << scene->media.medium(i).describe() << "\n";
+      for (size_t i = 0; i < scene->media.size(); ++i)
+        o << "  medium " << i << " " << scene->media.medium(i).describe() << "\n";
     }
     std::fputs(o.str().c_str(), stderr);
   }
@@ -311,7 +318,8 @@ int forwardToPython(const std::string& module, const std::vector<std::string>& a
   for (auto& a : argv) cargv.push_back(a.data());
   cargv.push_back(nullptr);
   execvp(cargv[0], cargv.data());
-  std::fprintf(stderr, "murk: error: this command needs Python with the murk package%s; cannot run %s (%s); set MURK_PYTHON\n",
+  std::fprintf(stderr,
+               "murk: error: this command needs Python with the murk package%s; cannot run %s (%s); set MURK_PYTHON\n",
                needs, cargv[0], std::strerror(errno));
   return kExitError;
 }
@@ -343,7 +351,10 @@ int runCapture(const std::vector<std::string>& argv, std::string* out) {
   const int rc = posix_spawnp(&pid, cargv[0], &fa, nullptr, cargv.data(), environ);
   posix_spawn_file_actions_destroy(&fa);
   close(fds[1]);
-  if (rc != 0) { close(fds[0]); return -1; }
+  if (rc != 0) {
+    close(fds[0]);
+    return -1;
+  }
   char buf[4096];
   for (ssize_t n; (n = read(fds[0], buf, sizeof buf)) > 0;) out->append(buf, size_t(n));
   close(fds[0]);
@@ -365,9 +376,12 @@ bool computeFlip(const std::string& a, const std::string& b, double* flip, std::
     *flip = std::strtod(out.c_str() + 3, nullptr);
     return true;
   }
-  if (out.rfind("unavailable ", 0) == 0) *why = out.substr(12);
-  else if (rc < 0) *why = "cannot run " + py + "; set MURK_PYTHON (pip install flip-evaluator)";
-  else *why = py + " cannot import murk.flip; set MURK_PYTHON (pip install flip-evaluator)";
+  if (out.rfind("unavailable ", 0) == 0)
+    *why = out.substr(12);
+  else if (rc < 0)
+    *why = "cannot run " + py + "; set MURK_PYTHON (pip install flip-evaluator)";
+  else
+    *why = py + " cannot import murk.flip; set MURK_PYTHON (pip install flip-evaluator)";
   return false;
 }
 
@@ -384,8 +398,11 @@ int forwardUsdRender(const std::vector<std::string>& args) {
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     if (a == "-o" || a == "--output" || a == "--preview" || a == "--spp" || a == "--seed" || a == "--threads" ||
-        a == "--set" || a == "--frames" || a == "--display" || a == "--time" || a == "--tile" ||
-        a == "--camera" || a == "--memory-limit" || a == "--checkpoint" || a == "--stats-json") { ++i; continue; }
+        a == "--set" || a == "--frames" || a == "--display" || a == "--time" || a == "--tile" || a == "--camera" ||
+        a == "--memory-limit" || a == "--checkpoint" || a == "--stats-json") {
+      ++i;
+      continue;
+    }
     if (a.empty() || a[0] == '-') continue;
     std::string ext = std::filesystem::path(a).extension().string();
     for (auto& c : ext) c = char(std::tolower(c));
@@ -404,7 +421,8 @@ bool keepExisting(const std::string& out) {
   if (!std::filesystem::exists(out, ec)) return false;
   std::string why;
   if (imageFileComplete(out, &why)) return true;
-  std::fprintf(stderr, "murk: %s exists but is not a complete image (%s); rendering it again\n", out.c_str(), why.c_str());
+  std::fprintf(stderr, "murk: %s exists but is not a complete image (%s); rendering it again\n", out.c_str(),
+               why.c_str());
   return false;
 }
 
@@ -418,15 +436,30 @@ int cmdRender(const std::vector<std::string>& args) {
   bool skipExisting = false, sppGiven = false, timeGiven = false;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
-    if (a == "-h" || a == "--help") { std::fputs(kRenderHelp, stdout); return 0; }
-    else if (a == "-o" || a == "--output") job.output = needValue(args, i);
-    else if (a == "--preview") job.preview = needValue(args, i);
-    else if (a == "--stats-json") job.statsJson = needValue(args, i);
-    else if (a == "--display") job.display = needValue(args, i);
-    else if (a == "--spp") { const auto v = needValue(args, i); parseInt(a, v); overrides.push_back("render.spp=" + v); sppGiven = true; }
-    else if (a == "--seed") { const auto v = needValue(args, i); parseInt(a, v); overrides.push_back("render.seed=" + v); }
-    else if (a == "--threads") job.threads = parseThreads(a, needValue(args, i));
-    else if (a == "--set") overrides.push_back(needValue(args, i));
+    if (a == "-h" || a == "--help") {
+      std::fputs(kRenderHelp, stdout);
+      return 0;
+    } else if (a == "-o" || a == "--output")
+      job.output = needValue(args, i);
+    else if (a == "--preview")
+      job.preview = needValue(args, i);
+    else if (a == "--stats-json")
+      job.statsJson = needValue(args, i);
+    else if (a == "--display")
+      job.display = needValue(args, i);
+    else if (a == "--spp") {
+      const auto v = needValue(args, i);
+      parseInt(a, v);
+      overrides.push_back("render.spp=" + v);
+      sppGiven = true;
+    } else if (a == "--seed") {
+      const auto v = needValue(args, i);
+      parseInt(a, v);
+      overrides.push_back("render.seed=" + v);
+    } else if (a == "--threads")
+      job.threads = parseThreads(a, needValue(args, i));
+    else if (a == "--set")
+      overrides.push_back(needValue(args, i));
     else if (a == "--time") {
       const auto v = needValue(args, i);
       char* end = nullptr;
@@ -435,28 +468,37 @@ int cmdRender(const std::vector<std::string>& args) {
         throw UsageError("option --time expects a number of seconds > 0, got \"" + v + "\"");
       overrides.push_back("render.time_limit=" + v);
       timeGiven = true;
-    }
-    else if (a == "--checkpoint") {
+    } else if (a == "--checkpoint") {
       const auto v = needValue(args, i);
       char* end = nullptr;
       job.checkpointSeconds = std::strtod(v.c_str(), &end);
       if (v.empty() || *end != '\0' || !(job.checkpointSeconds > 0) || !std::isfinite(job.checkpointSeconds))
         throw UsageError("option --checkpoint expects a number of seconds > 0, got \"" + v + "\"");
-    }
-    else if (a == "--resume") job.resume = true;
-    else if (a == "--memory-limit") overrides.push_back("render.memory_limit=" + needValue(args, i));
-    else if (a == "--frames") frameSpec = needValue(args, i);
-    else if (a == "--skip-existing") skipExisting = true;
-    else if (a == "--passes") job.passes = true;
-    else if (a == "-q" || a == "--quiet") verbosity = 0;
-    else if (a == "-v" || a == "--verbose") verbosity = 2;
-    else if (!a.empty() && a[0] == '-') throw UsageError("unknown option " + a + " (see murk render --help)");
-    else if (job.scenePath.empty()) job.scenePath = a;
-    else throw UsageError("unexpected argument \"" + a + "\"");
+    } else if (a == "--resume")
+      job.resume = true;
+    else if (a == "--memory-limit")
+      overrides.push_back("render.memory_limit=" + needValue(args, i));
+    else if (a == "--frames")
+      frameSpec = needValue(args, i);
+    else if (a == "--skip-existing")
+      skipExisting = true;
+    else if (a == "--passes")
+      job.passes = true;
+    else if (a == "-q" || a == "--quiet")
+      verbosity = 0;
+    else if (a == "-v" || a == "--verbose")
+      verbosity = 2;
+    else if (!a.empty() && a[0] == '-')
+      throw UsageError("unknown option " + a + " (see murk render --help)");
+    else if (job.scenePath.empty())
+      job.scenePath = a;
+    else
+      throw UsageError("unexpected argument \"" + a + "\"");
   }
   if (sppGiven && timeGiven)
-    throw UsageError("murk render: --time and --spp are exclusive: drop --spp to render for a time budget "
-                     "(render.spp is then the samples of each pass), or drop --time for a fixed number of samples");
+    throw UsageError(
+        "murk render: --time and --spp are exclusive: drop --spp to render for a time budget "
+        "(render.spp is then the samples of each pass), or drop --time for a fixed number of samples");
   if (job.scenePath.empty()) throw UsageError("murk render: no scene file given (see murk render --help)");
   if (job.output.empty()) throw UsageError("murk render: no output given; use -o OUT.exr");
   if (!job.statsJson.empty()) {  // before the work, not after it
@@ -521,7 +563,10 @@ int cmdRender(const std::vector<std::string>& args) {
 int cmdInfo(const std::vector<std::string>& args) {
   std::string path;
   for (const auto& a : args) {
-    if (a == "-h" || a == "--help") { std::fputs(kInfoHelp, stdout); return 0; }
+    if (a == "-h" || a == "--help") {
+      std::fputs(kInfoHelp, stdout);
+      return 0;
+    }
     if (!a.empty() && a[0] == '-') throw UsageError("unknown option " + a);
     if (!path.empty()) throw UsageError("murk info takes one file");
     path = a;
@@ -566,16 +611,28 @@ int cmdReference(const std::vector<std::string>& args) {
   long long spp = 1024;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
-    if (a == "-h" || a == "--help") { std::fputs(kReferenceHelp, stdout); return 0; }
-    else if (a == "-o" || a == "--output") output = needValue(args, i);
-    else if (a == "--spp") { spp = parseInt(a, needValue(args, i)); if (spp < 2) throw UsageError("--spp must be >= 2"); }
-    else if (a == "--cache") cacheDir = needValue(args, i);
-    else if (a == "--threads") threads = parseThreads(a, needValue(args, i));
-    else if (a == "--set") overrides.push_back(needValue(args, i));
-    else if (a == "-q" || a == "--quiet") verbosity = 0;
-    else if (!a.empty() && a[0] == '-') throw UsageError("unknown option " + a + " (see murk reference --help)");
-    else if (scenePath.empty()) scenePath = a;
-    else throw UsageError("unexpected argument \"" + a + "\"");
+    if (a == "-h" || a == "--help") {
+      std::fputs(kReferenceHelp, stdout);
+      return 0;
+    } else if (a == "-o" || a == "--output")
+      output = needValue(args, i);
+    else if (a == "--spp") {
+      spp = parseInt(a, needValue(args, i));
+      if (spp < 2) throw UsageError("--spp must be >= 2");
+    } else if (a == "--cache")
+      cacheDir = needValue(args, i);
+    else if (a == "--threads")
+      threads = parseThreads(a, needValue(args, i));
+    else if (a == "--set")
+      overrides.push_back(needValue(args, i));
+    else if (a == "-q" || a == "--quiet")
+      verbosity = 0;
+    else if (!a.empty() && a[0] == '-')
+      throw UsageError("unknown option " + a + " (see murk reference --help)");
+    else if (scenePath.empty())
+      scenePath = a;
+    else
+      throw UsageError("unexpected argument \"" + a + "\"");
   }
   if (scenePath.empty()) throw UsageError("murk reference: no scene file given");
   ReferenceOptions opt;
@@ -608,12 +665,19 @@ int cmdCompare(const std::vector<std::string>& args) {
   std::string heatmap;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
-    if (a == "-h" || a == "--help") { std::fputs(kCompareHelp, stdout); return 0; }
-    else if (a == "--json") json = true;
-    else if (a == "--heatmap") heatmap = needValue(args, i);
-    else if (a == "--no-flip") noFlip = true;
-    else if (!a.empty() && a[0] == '-') throw UsageError("unknown option " + a + " (see murk compare --help)");
-    else files.push_back(a);
+    if (a == "-h" || a == "--help") {
+      std::fputs(kCompareHelp, stdout);
+      return 0;
+    } else if (a == "--json")
+      json = true;
+    else if (a == "--heatmap")
+      heatmap = needValue(args, i);
+    else if (a == "--no-flip")
+      noFlip = true;
+    else if (!a.empty() && a[0] == '-')
+      throw UsageError("unknown option " + a + " (see murk compare --help)");
+    else
+      files.push_back(a);
   }
   if (files.size() != 2) throw UsageError("murk compare needs two images: A.exr B.exr");
   const Image a = readImage(files[0]), b = readImage(files[1]);
@@ -628,18 +692,22 @@ int cmdCompare(const std::vector<std::string>& args) {
     std::snprintf(flipNum, sizeof flipNum, "\"flip\": %.9g", flip);
     const std::string flipJson =
         hasFlip ? flipNum : "\"flip\": null, \"flip_unavailable\": \"" + jsonEscape(flipWhy) + "\"";
-    std::printf("{\"a\": \"%s\", \"b\": \"%s\", \"width\": %d, \"height\": %d, \"rmse\": %.9g, \"relmse\": %.9g, "
-                "\"mae\": %.9g, \"ssim\": %.9g, %s, \"mean_a\": %.9g, \"mean_b\": %.9g, \"nonfinite_a\": %ld, "
-                "\"nonfinite_b\": %ld, \"heatmap_max\": %.9g}\n",
-                jsonEscape(files[0]).c_str(), jsonEscape(files[1]).c_str(), a.width, a.height, m.rmse, m.relMSE, m.mae,
-                m.ssim, flipJson.c_str(), m.meanA, m.meanB, m.nonFiniteA, m.nonFiniteB, heatMax);
+    std::printf(
+        "{\"a\": \"%s\", \"b\": \"%s\", \"width\": %d, \"height\": %d, \"rmse\": %.9g, \"relmse\": %.9g, "
+        "\"mae\": %.9g, \"ssim\": %.9g, %s, \"mean_a\": %.9g, \"mean_b\": %.9g, \"nonfinite_a\": %ld, "
+        "\"nonfinite_b\": %ld, \"heatmap_max\": %.9g}\n",
+        jsonEscape(files[0]).c_str(), jsonEscape(files[1]).c_str(), a.width, a.height, m.rmse, m.relMSE, m.mae, m.ssim,
+        flipJson.c_str(), m.meanA, m.meanB, m.nonFiniteA, m.nonFiniteB, heatMax);
   } else {
     std::printf("%s against %s (%dx%d)\n  rmse    %.6g\n  relmse  %.6g\n  mae     %.6g\n  ssim    %.6f\n",
                 files[0].c_str(), files[1].c_str(), a.width, a.height, m.rmse, m.relMSE, m.mae, m.ssim);
-    if (hasFlip) std::printf("  flip    %.6f\n", flip);
-    else std::printf("  FLIP: unavailable: %s\n", flipWhy.c_str());
+    if (hasFlip)
+      std::printf("  flip    %.6f\n", flip);
+    else
+      std::printf("  FLIP: unavailable: %s\n", flipWhy.c_str());
     std::printf("  means   %.6g vs %.6g\n", m.meanA, m.meanB);
-    if (m.nonFiniteA || m.nonFiniteB) std::printf("  non-finite values: %ld in A, %ld in B\n", m.nonFiniteA, m.nonFiniteB);
+    if (m.nonFiniteA || m.nonFiniteB)
+      std::printf("  non-finite values: %ld in A, %ld in B\n", m.nonFiniteA, m.nonFiniteB);
     if (!heatmap.empty()) std::printf("  heatmap %s (scale 0 .. %.3g)\n", heatmap.c_str(), heatMax);
   }
   return 0;
@@ -651,17 +719,22 @@ int cmdGenFireball(const std::vector<std::string>& args) {
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     if (a == "-h" || a == "--help") {
-      std::fputs("usage: murk gen-fireball OUT.vdb [--resolution N] [--seed S]\n\nWrites a deterministic fireball "
-                 "about 2 wide at the origin: float grids density, temperature (0..1), flame (0..1) and a vec3 grid "
-                 "vel (units/s). Default resolution 96.\n", stdout);
+      std::fputs(
+          "usage: murk gen-fireball OUT.vdb [--resolution N] [--seed S]\n\nWrites a deterministic fireball "
+          "about 2 wide at the origin: float grids density, temperature (0..1), flame (0..1) and a vec3 grid "
+          "vel (units/s). Default resolution 96.\n",
+          stdout);
       return 0;
     } else if (a == "--resolution") {
       p.resolution = int(parseInt(a, needValue(args, i)));
       if (p.resolution < 4 || p.resolution > 1024) throw UsageError("--resolution must be in [4, 1024]");
       p.voxelSize = 2.0 / p.resolution;
-    } else if (a == "--seed") p.seed = uint64_t(parseInt(a, needValue(args, i)));
-    else if (!a.empty() && a[0] == '-') throw UsageError("unknown option " + a);
-    else path = a;
+    } else if (a == "--seed")
+      p.seed = uint64_t(parseInt(a, needValue(args, i)));
+    else if (!a.empty() && a[0] == '-')
+      throw UsageError("unknown option " + a);
+    else
+      path = a;
   }
   if (path.empty()) throw UsageError("murk gen-fireball: no output file given");
   const uint64_t active = writeFireballVdb(path, p);
@@ -674,14 +747,19 @@ int cmdGenCloud(const std::vector<std::string>& args) {
   CloudParams p;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
-    if (a == "-h" || a == "--help") { std::fputs(kGenHelp, stdout); return 0; }
-    else if (a == "--resolution") {
+    if (a == "-h" || a == "--help") {
+      std::fputs(kGenHelp, stdout);
+      return 0;
+    } else if (a == "--resolution") {
       p.resolution = int(parseInt(a, needValue(args, i)));
       if (p.resolution < 4 || p.resolution > 2048) throw UsageError("--resolution must be in [4, 2048]");
       p.voxelSize = 2.0 / p.resolution;
-    } else if (a == "--seed") p.seed = uint64_t(parseInt(a, needValue(args, i)));
-    else if (!a.empty() && a[0] == '-') throw UsageError("unknown option " + a);
-    else path = a;
+    } else if (a == "--seed")
+      p.seed = uint64_t(parseInt(a, needValue(args, i)));
+    else if (!a.empty() && a[0] == '-')
+      throw UsageError("unknown option " + a);
+    else
+      path = a;
   }
   if (path.empty()) throw UsageError("murk gen-cloud: no output file given");
   const uint64_t active = writeCloudVdb(path, p);
@@ -698,7 +776,10 @@ int main(int argc, char** argv) {
       std::fputs(kMainHelp, args.empty() ? stderr : stdout);
       return args.empty() ? kExitUsage : 0;
     }
-    if (args[0] == "--version") { std::printf("murk %s\n", MURK_VERSION); return 0; }
+    if (args[0] == "--version") {
+      std::printf("murk %s\n", MURK_VERSION);
+      return 0;
+    }
     const std::string cmd = args[0];
     const std::vector<std::string> rest(args.begin() + 1, args.end());
     if (cmd == "render") return cmdRender(rest);
@@ -717,7 +798,8 @@ int main(int argc, char** argv) {
     return kExitUsage;
   } catch (const Interrupted& e) {
     const int sig = interruptSignal();
-    std::fprintf(stderr, "murk: interrupted by %s; the output was not written\n", sig == SIGTERM ? "SIGTERM" : "SIGINT");
+    std::fprintf(stderr, "murk: interrupted by %s; the output was not written\n",
+                 sig == SIGTERM ? "SIGTERM" : "SIGINT");
     return 128 + (sig ? sig : SIGINT);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "murk: error: %s\n", e.what());

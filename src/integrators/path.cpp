@@ -151,25 +151,17 @@ static bool russianRoulette(int depth, RGB& beta, double etaScale, RNG& rng) {
   return true;
 }
 
-RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RNG& rng, ThreadState& ts) const {
-  const Lights& lights = *scene_.lights;
-  const MediaSystem& media = scene_.media;
+// The state of one camera path between the steps of Li.
+struct PathIntegrator::PathState {
   RadianceSample out;
-  RGB beta(1.0);
+  RGB beta{1.0};
   double etaScale = 1;  // product of eta^2 over refractions
   // Pass routing: count non-specular events; which kind came first; whether
   // specular bounces followed the first one (then light is a caustic there).
   int nonSpecular = 0;
   bool firstInVolume = false, specularSinceFirst = false;
-  auto passOf = [&](bool nee) -> int {
-    if (nonSpecular == 0) return kPassEmission;
-    if (nonSpecular == 1 && !nee && specularSinceFirst) return kPassCaustics;
-    if (nonSpecular == 1) return firstInVolume ? kPassVolumeDirect : kPassSurfaceDirect;
-    return firstInVolume ? kPassVolumeIndirect : kPassSurfaceIndirect;
-  };
   SpectralMIS spectral;
-  const bool emissiveNee = media.emissive();  // format 1.1: NEE towards emissive media
-  const int hero = int(rng.uniformInt(3));
+  int hero = 0;
   int depth = 0;
   bool specularBounce = true;  // emitters seen directly or via delta BSDFs take full weight
   double prevPdf = 0;
@@ -182,171 +174,224 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
   // NEE and reused by the MIS pmf when the next ray hits a light.
   double phiBuf[LightVisibility::kMaxLights];
   const double* prevPhi = nullptr;
-  Ray ray = cameraRay;
+  Ray ray;
+
+  int passOf(bool nee) const {
+    if (nonSpecular == 0) return kPassEmission;
+    if (nonSpecular == 1 && !nee && specularSinceFirst) return kPassCaustics;
+    if (nonSpecular == 1) return firstInVolume ? kPassVolumeDirect : kPassSurfaceDirect;
+    return firstInVolume ? kPassVolumeIndirect : kPassSurfaceIndirect;
+  }
+};
+
+RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RNG& rng, ThreadState& ts) const {
+  const MediaSystem& media = scene_.media;
+  PathState st;
+  st.hero = int(rng.uniformInt(3));
+  st.ray = cameraRay;
   ts.stats.add(kStatCameraPaths);
 
   for (bool primary = true;; primary = false) {
     SurfaceHit hit;
     ts.stats.add(kStatRays);
-    const bool hitSurface = scene_.geometry->intersect(ray, kInfinity, &hit);
+    const bool hitSurface = scene_.geometry->intersect(st.ray, kInfinity, &hit);
     const double tMax = hitSurface ? hit.t : kInfinity;
     if (primary) {
-      out.alpha = hitSurface ? 1.0 : 1.0 - media.transmittance(ray, kInfinity, rng, *ts.media).average();
-      if (hitSurface) out.depth = hit.t;
+      st.out.alpha = hitSurface ? 1.0 : 1.0 - media.transmittance(st.ray, kInfinity, rng, *ts.media).average();
+      if (hitSurface) st.out.depth = hit.t;
     }
-
     if (!media.empty()) {
-      // Format 1.1: emission seen from the camera (or through specular
-      // bounces, where no NEE competes) as ratio tracking's expected value
-      // along the whole line; the pick-up along the flight then stays off.
-      const bool lineEmission = media.emissive() && specularBounce;
-      if (lineEmission) out.add(passOf(false), beta * media.emissionAlong(ray, tMax, rng, *ts.media));
-      // Format 1.1: in-scattered emission by a second distance technique
-      // towards the emission, MIS against the free flight's vertex below
-      // (integrators/emission_distance.h); only where that vertex could
-      // still take NEE (depth < max_depth).
-      EmissionDistance ed;
-      const bool edActive =
-          emissiveNee && emissionDistanceMis_ && depth < maxDepth_ && ed.begin(media, ray, tMax, rng, *ts.media);
-      if (edActive) {
-        const int pass =
-            nonSpecular == 0 ? kPassVolumeDirect : (firstInVolume ? kPassVolumeIndirect : kPassSurfaceIndirect);
-        out.add(pass, beta * equiangularEmission(ray, ed, guideAt(depth + 1), rng, ts));
-      }
-      const FreeFlight ff = media.sampleFreeFlight(ray, tMax, rng, *ts.media, hero,
-                                                   media.emissive() && !lineEmission ? &spectral.rMedium : nullptr,
-                                                   emissiveNee && !specularBounce ? prevPdfEm : 0.0,
-                                                   /*albedoWeighted=*/true);
-      // Format 1.1: volume emission picked up along the flight.
-      if (!ff.Le.isBlack()) out.add(passOf(false), beta * ff.Le);
-      if (primary && ff.event != FreeFlight::Event::Escaped) out.depth = ff.t;
-      if (ff.event == FreeFlight::Event::Absorbed) break;
-      if (!spectral.apply(ff.weight, &beta)) break;
-      if (ff.event == FreeFlight::Event::Scattered) {
-        beta *= ff.albedo;  // albedo weighting: absorption in the throughput, roulette below ends faint paths
-        if (beta.isBlack()) break;
-        ts.stats.add(kScatterEvents);
-        if (++depth > maxDepth_) break;
-        if (++nonSpecular == 1) firstInVolume = true;
-        const Vec3 p = ray.at(ff.t);
-        prevPhi = visibility_.factors(p, phiBuf);
-        out.add(passOf(true), beta * directMedium(p, ray.d, *ff.phase, prevPhi, samples, rng, ts));
-        if (emissiveNee) {
-          const PhaseFunction& ph = *ff.phase;
-          const Vec3 d = ray.d;
-          const double wFF = edActive ? ed.weightFreeFlight(ff.t) : 1.0;
-          out.add(passOf(true), beta * wFF *
+      const FlightOutcome f = trackMedium(st, tMax, primary, samples, rng, ts);
+      if (f == FlightOutcome::End) break;
+      if (f == FlightOutcome::Scattered) continue;  // st.ray is the continuation
+    }
+    if (!hitSurface || hit.light >= 0) {  // quad lights are opaque and reflect nothing
+      emitterHit(st, hitSurface, hit);
+      break;
+    }
+    if (!surfaceInteraction(st, hit, samples, rng, ts)) break;
+    if (!russianRoulette(st.depth, st.beta, st.etaScale, rng)) break;
+  }
+  return st.out;
+}
+
+PathIntegrator::FlightOutcome PathIntegrator::trackMedium(PathState& st, double tMax, bool primary,
+                                                          PathSamples& samples, RNG& rng, ThreadState& ts) const {
+  const MediaSystem& media = scene_.media;
+  const bool emissiveNee = media.emissive();  // format 1.1: NEE towards emissive media
+  const Ray& ray = st.ray;
+  // Format 1.1: emission seen from the camera (or through specular
+  // bounces, where no NEE competes) as ratio tracking's expected value
+  // along the whole line; the pick-up along the flight then stays off.
+  const bool lineEmission = media.emissive() && st.specularBounce;
+  if (lineEmission) st.out.add(st.passOf(false), st.beta * media.emissionAlong(ray, tMax, rng, *ts.media));
+  // Format 1.1: in-scattered emission by a second distance technique
+  // towards the emission, MIS against the free flight's vertex below
+  // (integrators/emission_distance.h); only where that vertex could
+  // still take NEE (depth < max_depth).
+  EmissionDistance ed;
+  const bool edActive =
+      emissiveNee && emissionDistanceMis_ && st.depth < maxDepth_ && ed.begin(media, ray, tMax, rng, *ts.media);
+  if (edActive) {
+    const int pass =
+        st.nonSpecular == 0 ? kPassVolumeDirect : (st.firstInVolume ? kPassVolumeIndirect : kPassSurfaceIndirect);
+    st.out.add(pass, st.beta * equiangularEmission(ray, ed, guideAt(st.depth + 1), rng, ts));
+  }
+  const FreeFlight ff = media.sampleFreeFlight(ray, tMax, rng, *ts.media, st.hero,
+                                               media.emissive() && !lineEmission ? &st.spectral.rMedium : nullptr,
+                                               emissiveNee && !st.specularBounce ? st.prevPdfEm : 0.0,
+                                               /*albedoWeighted=*/true);
+  // Format 1.1: volume emission picked up along the flight.
+  if (!ff.Le.isBlack()) st.out.add(st.passOf(false), st.beta * ff.Le);
+  if (primary && ff.event != FreeFlight::Event::Escaped) st.out.depth = ff.t;
+  if (ff.event == FreeFlight::Event::Absorbed) return FlightOutcome::End;
+  if (!st.spectral.apply(ff.weight, &st.beta)) return FlightOutcome::End;
+  if (ff.event != FreeFlight::Event::Scattered) return FlightOutcome::Surface;
+  const double wFF = edActive ? ed.weightFreeFlight(ff.t) : 1.0;
+  return scatterInMedium(st, ff, wFF, samples, rng, ts) ? FlightOutcome::Scattered : FlightOutcome::End;
+}
+
+bool PathIntegrator::scatterInMedium(PathState& st, const FreeFlight& ff, double wFF, PathSamples& samples, RNG& rng,
+                                     ThreadState& ts) const {
+  const MediaSystem& media = scene_.media;
+  st.beta *= ff.albedo;  // albedo weighting: absorption in the throughput, roulette below ends faint paths
+  if (st.beta.isBlack()) return false;
+  ts.stats.add(kScatterEvents);
+  if (++st.depth > maxDepth_) return false;
+  if (++st.nonSpecular == 1) st.firstInVolume = true;
+  const Vec3 d = st.ray.d;
+  const Vec3 p = st.ray.at(ff.t);
+  const PhaseFunction& ph = *ff.phase;
+  // Next-event estimation: the lights, then (format 1.1) the emission.
+  st.prevPhi = visibility_.factors(p, st.phiBuf);
+  st.out.add(st.passOf(true), st.beta * directMedium(p, d, ph, st.prevPhi, samples, rng, ts));
+  if (media.emissive()) {
+    st.out.add(st.passOf(true), st.beta * wFF *
                                     directEmission(
                                         p,
                                         [&](const Vec3& wi, double* pdf) {
                                           *pdf = ph.eval(dot(d, wi));
                                           return RGB(*pdf);
                                         },
-                                        guideAt(depth), rng, ts));
-        }
-        double pdf = 0;
-        double u1, u2;
-        samples.get2D(&u1, &u2);
-        Vec3 wi = ff.phase->sample(ray.d, u1, u2, &pdf);
-        // Exact sampling: phase / pdf == 1, beta unchanged.
-        double pdfEm = pdf;
-        if (const double alpha = guideAt(depth); alpha > 0) {
-          // Format 1.1: a one-sample mixture with directions towards the
-          // emission; f / p = phase / ((1 - alpha) phase + alpha P_N).
-          if (rng.uniform() < alpha && !sampleEmissionDirection(p, &wi, rng)) break;
-          pdf = ff.phase->eval(dot(ray.d, wi));
-          pdfEm = (1 - alpha) * pdf + alpha * media.emissionLinePdf(p, wi, *ts.media);
-          if (!(pdf > 0) || !(pdfEm > 0)) break;
-          beta *= pdf / pdfEm;
-        }
-        specularBounce = false;
-        prevPdf = pdf;
-        prevPdfEm = pdfEm;
-        prev = {p, Vec3(0, 0, 0)};
-        ray = Ray{p, wi};
-        if (!russianRoulette(depth, beta, etaScale, rng)) break;
-        continue;
-      }
-    }
-
-    if (!hitSurface) {
-      if (lights.hasEnvironment()) {
-        const double w = specularBounce
-                             ? 1.0
-                             : powerHeuristic(prevPdf, lightSampler_.pmf(prev, lights.environmentIndex(), prevPhi) *
-                                                           uniformSpherePdf());
-        out.add(passOf(false), beta * lights.environmentRadiance() * w);
-      }
-      break;
-    }
-    if (hit.light >= 0) {  // quad lights are opaque and reflect nothing
-      const RGB Le = lights.quadEmission(hit.light, ray.d);
-      if (!Le.isBlack()) {
-        const double lightPdf = specularBounce ? 0.0
-                                               : lightSampler_.pmf(prev, hit.light, prevPhi) *
-                                                     lights.quadSolidAnglePdf(hit.light, prev.p, hit.p);
-        const double w = specularBounce ? 1.0 : powerHeuristic(prevPdf, lightPdf);
-        out.add(passOf(false), beta * Le * w);
-      }
-      break;
-    }
-    if (++depth > maxDepth_) break;
-    {
-      const Material& m = scene_.material(hit.material);
-      const Vec3 wo = -ray.d;
-      if (!m.isSpecular()) {
-        if (++nonSpecular == 1) firstInVolume = false;
-        prevPhi = visibility_.factors(hit.p, phiBuf);
-        out.add(passOf(true), beta * directSurface(hit.p, wo, hit.ns, hit.ng, hit.material, prevPhi, samples, rng, ts));
-        if (emissiveNee) {
-          out.add(passOf(true), beta * directEmission(
-                                           offsetRayOrigin(hit.p, hit.ng, wo),
-                                           [&](const Vec3& wi, double* pdf) {
-                                             *pdf = m.pdf(wo, wi, hit.ns, hit.ng);
-                                             return m.eval(wo, wi, hit.ns, hit.ng);
-                                           },
-                                           guideAt(depth), rng, ts));
-        }
-      } else if (nonSpecular > 0) {
-        specularSinceFirst = true;
-      }
-      BSDFSample bs;
-      const double uc = rng.uniform();
-      double u1, u2;
-      samples.get2D(&u1, &u2);
-      const double alpha = m.isSpecular() ? 0.0 : guideAt(depth);
-      if (alpha > 0) {
-        // Format 1.1: a one-sample mixture of BSDF sampling and directions
-        // towards the emission (from the origin NEE uses; a diffuse
-        // material reflects only to wo's side, where the ray starts there too).
-        const Vec3 o = offsetRayOrigin(hit.p, hit.ng, wo);
-        if (rng.uniform() < alpha) {
-          if (!sampleEmissionDirection(o, &bs.wi, rng)) break;
-        } else if (!m.sample(wo, hit.ns, hit.ng, uc, u1, u2, TransportMode::Radiance, &bs)) {
-          break;
-        }
-        const RGB f = m.eval(wo, bs.wi, hit.ns, hit.ng);
-        bs.pdf = m.pdf(wo, bs.wi, hit.ns, hit.ng);
-        const double pdfMix = (1 - alpha) * bs.pdf + alpha * media.emissionLinePdf(o, bs.wi, *ts.media);
-        if (f.isBlack() || !(bs.pdf > 0) || !(pdfMix > 0)) break;
-        bs.weight = f * (1.0 / pdfMix);
-        bs.specular = false;
-        bs.etaSq = 1;
-        prevPdfEm = pdfMix;
-      } else if (!m.sample(wo, hit.ns, hit.ng, uc, u1, u2, TransportMode::Radiance, &bs)) {
-        break;
-      }
-      beta *= bs.weight;
-      etaScale *= bs.etaSq;
-      specularBounce = bs.specular;
-      prevPdf = bs.pdf;
-      if (!(alpha > 0)) prevPdfEm = bs.pdf;
-      prev = {hit.p, hit.ns};
-      ray = Ray{offsetRayOrigin(hit.p, hit.ng, bs.wi), bs.wi};
-    }
-    if (!russianRoulette(depth, beta, etaScale, rng)) break;
+                                        guideAt(st.depth), rng, ts));
   }
-  return out;
+  return samplePhaseContinuation(st, p, ph, samples, rng, ts);
+}
+
+bool PathIntegrator::samplePhaseContinuation(PathState& st, const Vec3& p, const PhaseFunction& ph,
+                                             PathSamples& samples, RNG& rng, ThreadState& ts) const {
+  const MediaSystem& media = scene_.media;
+  const Vec3 d = st.ray.d;
+  double pdf = 0;
+  double u1, u2;
+  samples.get2D(&u1, &u2);
+  Vec3 wi = ph.sample(d, u1, u2, &pdf);
+  // Exact sampling: phase / pdf == 1, beta unchanged.
+  double pdfEm = pdf;
+  if (const double alpha = guideAt(st.depth); alpha > 0) {
+    // Format 1.1: a one-sample mixture with directions towards the
+    // emission; f / p = phase / ((1 - alpha) phase + alpha P_N).
+    if (rng.uniform() < alpha && !sampleEmissionDirection(p, &wi, rng)) return false;
+    pdf = ph.eval(dot(d, wi));
+    pdfEm = (1 - alpha) * pdf + alpha * media.emissionLinePdf(p, wi, *ts.media);
+    if (!(pdf > 0) || !(pdfEm > 0)) return false;
+    st.beta *= pdf / pdfEm;
+  }
+  st.specularBounce = false;
+  st.prevPdf = pdf;
+  st.prevPdfEm = pdfEm;
+  st.prev = {p, Vec3(0, 0, 0)};
+  st.ray = Ray{p, wi};
+  return russianRoulette(st.depth, st.beta, st.etaScale, rng);
+}
+
+void PathIntegrator::emitterHit(PathState& st, bool hitSurface, const SurfaceHit& hit) const {
+  const Lights& lights = *scene_.lights;
+  if (!hitSurface) {
+    if (lights.hasEnvironment()) {
+      const double w =
+          st.specularBounce
+              ? 1.0
+              : powerHeuristic(st.prevPdf,
+                               lightSampler_.pmf(st.prev, lights.environmentIndex(), st.prevPhi) * uniformSpherePdf());
+      st.out.add(st.passOf(false), st.beta * lights.environmentRadiance() * w);
+    }
+    return;
+  }
+  const RGB Le = lights.quadEmission(hit.light, st.ray.d);
+  if (Le.isBlack()) return;
+  const double lightPdf = st.specularBounce ? 0.0
+                                            : lightSampler_.pmf(st.prev, hit.light, st.prevPhi) *
+                                                  lights.quadSolidAnglePdf(hit.light, st.prev.p, hit.p);
+  const double w = st.specularBounce ? 1.0 : powerHeuristic(st.prevPdf, lightPdf);
+  st.out.add(st.passOf(false), st.beta * Le * w);
+}
+
+bool PathIntegrator::surfaceInteraction(PathState& st, const SurfaceHit& hit, PathSamples& samples, RNG& rng,
+                                        ThreadState& ts) const {
+  const MediaSystem& media = scene_.media;
+  if (++st.depth > maxDepth_) return false;
+  const Material& m = scene_.material(hit.material);
+  const Vec3 wo = -st.ray.d;
+  if (!m.isSpecular()) {
+    // Next-event estimation: the lights, then (format 1.1) the emission.
+    if (++st.nonSpecular == 1) st.firstInVolume = false;
+    st.prevPhi = visibility_.factors(hit.p, st.phiBuf);
+    st.out.add(st.passOf(true),
+               st.beta * directSurface(hit.p, wo, hit.ns, hit.ng, hit.material, st.prevPhi, samples, rng, ts));
+    if (media.emissive()) {
+      st.out.add(st.passOf(true), st.beta * directEmission(
+                                                offsetRayOrigin(hit.p, hit.ng, wo),
+                                                [&](const Vec3& wi, double* pdf) {
+                                                  *pdf = m.pdf(wo, wi, hit.ns, hit.ng);
+                                                  return m.eval(wo, wi, hit.ns, hit.ng);
+                                                },
+                                                guideAt(st.depth), rng, ts));
+    }
+  } else if (st.nonSpecular > 0) {
+    st.specularSinceFirst = true;
+  }
+  return sampleSurfaceContinuation(st, hit, m, samples, rng, ts);
+}
+
+bool PathIntegrator::sampleSurfaceContinuation(PathState& st, const SurfaceHit& hit, const Material& m,
+                                               PathSamples& samples, RNG& rng, ThreadState& ts) const {
+  const MediaSystem& media = scene_.media;
+  const Vec3 wo = -st.ray.d;
+  BSDFSample bs;
+  const double uc = rng.uniform();
+  double u1, u2;
+  samples.get2D(&u1, &u2);
+  const double alpha = m.isSpecular() ? 0.0 : guideAt(st.depth);
+  if (alpha > 0) {
+    // Format 1.1: a one-sample mixture of BSDF sampling and directions
+    // towards the emission (from the origin NEE uses; a diffuse
+    // material reflects only to wo's side, where the ray starts there too).
+    const Vec3 o = offsetRayOrigin(hit.p, hit.ng, wo);
+    if (rng.uniform() < alpha) {
+      if (!sampleEmissionDirection(o, &bs.wi, rng)) return false;
+    } else if (!m.sample(wo, hit.ns, hit.ng, uc, u1, u2, TransportMode::Radiance, &bs)) {
+      return false;
+    }
+    const RGB f = m.eval(wo, bs.wi, hit.ns, hit.ng);
+    bs.pdf = m.pdf(wo, bs.wi, hit.ns, hit.ng);
+    const double pdfMix = (1 - alpha) * bs.pdf + alpha * media.emissionLinePdf(o, bs.wi, *ts.media);
+    if (f.isBlack() || !(bs.pdf > 0) || !(pdfMix > 0)) return false;
+    bs.weight = f * (1.0 / pdfMix);
+    bs.specular = false;
+    bs.etaSq = 1;
+    st.prevPdfEm = pdfMix;
+  } else if (!m.sample(wo, hit.ns, hit.ng, uc, u1, u2, TransportMode::Radiance, &bs)) {
+    return false;
+  }
+  st.beta *= bs.weight;
+  st.etaScale *= bs.etaSq;
+  st.specularBounce = bs.specular;
+  st.prevPdf = bs.pdf;
+  if (!(alpha > 0)) st.prevPdfEm = bs.pdf;
+  st.prev = {hit.p, hit.ns};
+  st.ray = Ray{offsetRayOrigin(hit.p, hit.ng, bs.wi), bs.wi};
+  return true;
 }
 
 }  // namespace murk

@@ -13,6 +13,9 @@
 
 namespace murk {
 
+class Material;
+struct SurfaceHit;
+
 class PathIntegrator final : public Integrator {
  public:
   explicit PathIntegrator(const Scene& scene);
@@ -40,6 +43,44 @@ class PathIntegrator final : public Integrator {
                    RNG& rng, ThreadState& ts) const;
   RGB directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng, int material, const double* phi,
                     PathSamples& samples, RNG& rng, ThreadState& ts) const;
+
+  // The steps of Li (path.cpp), in the order of one iteration of its loop
+  // (after pbrt-v4's VolPathIntegrator::Li): the state of the path between
+  // them is a PathState.
+  struct PathState;
+  enum class FlightOutcome { Surface, Scattered, End };
+  // Medium: the emission estimates made before the free flight (line
+  // emission seen through specular vertices; the equiangular distance
+  // technique), the free flight by delta tracking with the emission picked
+  // up along it, and at a real collision scatterInMedium.
+  FlightOutcome trackMedium(PathState& st, double tMax, bool primary, PathSamples& samples, RNG& rng,
+                            ThreadState& ts) const;
+  // Medium scattering at a real collision at ray.at(t): next-event
+  // estimation towards the lights and the emission, the phase function's
+  // continuation (with guiding), Russian roulette. wFF: the free flight's
+  // MIS weight against the equiangular technique at t. False ends the path.
+  bool scatterInMedium(PathState& st, const FreeFlight& ff, double wFF, PathSamples& samples, RNG& rng,
+                       ThreadState& ts) const;
+  // The continuation from a medium vertex p: a direction from the phase
+  // function, or with guiding (format 1.1) from the one-sample mixture with
+  // directions towards the emission; updates the throughput, the pdfs MIS
+  // compares at the next hit, the ray; Russian roulette. False ends the path.
+  bool samplePhaseContinuation(PathState& st, const Vec3& p, const PhaseFunction& ph, PathSamples& samples, RNG& rng,
+                               ThreadState& ts) const;
+  // Emission pick-up at the end of a ray: the environment (escaped) or a
+  // quad light (hit), MIS-weighted against next-event estimation at the
+  // previous vertex.
+  void emitterHit(PathState& st, bool hitSurface, const SurfaceHit& hit) const;
+  // Surface interaction at a non-emitting hit: next-event estimation at
+  // non-specular materials, the BSDF's continuation (with guiding). False
+  // ends the path (max_depth, or no continuation).
+  bool surfaceInteraction(PathState& st, const SurfaceHit& hit, PathSamples& samples, RNG& rng, ThreadState& ts) const;
+
+  // The continuation from a surface hit: the BSDF's direction, or with
+  // guiding at a non-specular material the one-sample mixture with
+  // directions towards the emission. False ends the path.
+  bool sampleSurfaceContinuation(PathState& st, const SurfaceHit& hit, const Material& m, PathSamples& samples,
+                                 RNG& rng, ThreadState& ts) const;
 
   const Scene& scene_;
   int maxDepth_;

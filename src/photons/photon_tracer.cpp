@@ -77,12 +77,134 @@ struct Pass {
   double mediaEmitProb = 0;
 };
 
+// The state of one photon path between the steps of tracePath.
+struct PhotonPath {
+  RGB flux;         // the photon's flux now
+  RGB emittedFlux;  // and as it left the emitter
+  SpectralMIS spectral;
+  Ray ray;
+  int hero = 0;
+  int depth = 0;
+  bool fromMedium = false;  // emitted by an emissive medium
+  // Whether a diffuse or volume event came before (the map routing), and
+  // whether a specular bounce came before the first of them.
+  bool diffuseOrVolume = false, specular = false;
+};
+
+// Emission: a photon from an emissive medium (main pass, with probability
+// mediaEmitProb), aimed at the pass's targets, or from the lights by power.
+// False: nothing is emitted (or the main pass drops the media pass's emission).
+bool emitPhotonRay(const Scene& scene, const Pass& pass, RNG& rng, MediaContext& mctx, PhotonRay* pr,
+                   bool* fromMedium) {
+  *fromMedium = false;
+  if (pass.mediaEmitProb > 0 && rng.uniform() < pass.mediaEmitProb) {
+    // Emissive media emit photons too: a point x from the medium's sampler
+    // with flux 4 pi eps(x) / pdf(x), isotropic direction (flux already per
+    // 4 pi sr), divided by the probability of choosing the media.
+    const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform(), u4 = rng.uniform();
+    Vec3 x;
+    if (!scene.media.sampleEmittedPhoton(u0, u1, u2, u3, u4, mctx, &x, &pr->flux)) return false;
+    pr->flux *= 1.0 / pass.mediaEmitProb;
+    pr->ray = Ray{x, sampleUniformSphere(rng.uniform(), rng.uniform())};
+    pr->light = -1;
+    *fromMedium = true;
+  } else if (pass.targets) {
+    if (!emitTargetedPhoton(scene, *pass.targets, rng, pr)) return false;
+  } else {
+    const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform(), u4 = rng.uniform();
+    if (!scene.lights->emitPhoton(u0, u1, u2, u3, u4, pr)) return false;
+    if (pass.exclude && hitsAny(*pass.exclude, pr->ray)) return false;  // the media pass's emission
+    if (pass.mediaEmitProb > 0) pr->flux *= 1.0 / (1 - pass.mediaEmitProb);
+  }
+  return true;
+}
+
+// A real collision in a medium at ray.at(t): stores the volume photon in
+// the map its history selects, then scatters by the phase function. False
+// ends the path (max_depth; the caustic pass after its first event).
+bool scatterPhotonInMedium(const Scene& scene, const PhotonTraceSettings& s, const Pass& pass, const FreeFlight& ff,
+                           PhotonPath& path, RNG& rng, MediaContext& mctx, std::vector<Stored>& out) {
+  if (++path.depth > s.maxDepth) return false;
+  const Ray& ray = path.ray;
+  const Vec3 p = ray.at(ff.t);
+  // Volume photons carry flux / sigma_s at their own position: their
+  // density then estimates fluence, and the camera pass multiplies by
+  // sigma_s where it looks (Jensen & Christensen's 1/sigma_s factor,
+  // applied per photon so kernels do not smear in-scattering into
+  // thin regions of a heterogeneous medium).
+  RGB sa, ss;
+  scene.media.coefficients(p, mctx, &sa, &ss);
+  RGB vflux;
+  for (int c = 0; c < 3; ++c) vflux[c] = ss[c] > 0 ? path.flux[c] / ss[c] : 0.0;
+  const bool wantVolume = pass.store[kVolume], wantVolCaustic = pass.store[kVolumeCaustic],
+             wantVolDirect = pass.store[kVolumeDirect];
+  if (pass.kind == Pass::kCaustic) {
+    if (path.specular && wantVolCaustic) out.push_back({kVolumeCaustic, makePhoton(p, vflux, ray.d, ss.luminance())});
+    return false;
+  }
+  if (!path.diffuseOrVolume && path.specular) {
+    if (wantVolCaustic) out.push_back({kVolumeCaustic, makePhoton(p, vflux, ray.d, ss.luminance())});
+  } else if (!path.diffuseOrVolume) {
+    if ((s.volumeDirectInGlobal || path.fromMedium) && wantVolume)
+      out.push_back({kVolume, makePhoton(p, vflux, ray.d, ss.luminance())});
+    else if (wantVolDirect)
+      out.push_back({kVolumeDirect, makePhoton(p, vflux, ray.d, ss.luminance())});
+  } else if (wantVolume) {
+    out.push_back({kVolume, makePhoton(p, vflux, ray.d, ss.luminance())});
+  }
+  const double a = rng.uniform(), b = rng.uniform();
+  path.ray = Ray{p, ff.phase->sample(ray.d, a, b, nullptr)};
+  path.diffuseOrVolume = true;
+  return true;
+}
+
+// A surface hit: at a non-specular material the surface photon goes to the
+// map its history selects and Russian roulette on the albedo keeps photon
+// powers even; then the BSDF scatters (importance transport). False ends
+// the path (max_depth, roulette, absorption; the caustic pass after its
+// first non-specular hit).
+bool scatterPhotonAtSurface(const Scene& scene, const PhotonTraceSettings& s, const Pass& pass, const SurfaceHit& hit,
+                            PhotonPath& path, RNG& rng, std::vector<Stored>& out) {
+  if (++path.depth > s.maxDepth) return false;
+  const Material& m = scene.material(hit.material);
+  const Vec3 wo = -path.ray.d;
+  if (!m.isSpecular()) {
+    const int map = !path.diffuseOrVolume ? (path.specular ? kCaustic : kDirect) : kIndirect;
+    if (pass.kind == Pass::kCaustic) {
+      if (path.specular && pass.store[kCaustic]) out.push_back({kCaustic, surfacePhoton(hit, path.flux, path.ray.d)});
+      return false;
+    }
+    if (pass.store[map]) out.push_back({map, surfacePhoton(hit, path.flux, path.ray.d)});
+    // Russian roulette on the albedo keeps photon powers even.
+    const double pSurvive = std::min(1.0, m.albedo().maxComponent());
+    if (rng.uniform() >= pSurvive) return false;
+    BSDFSample bs;
+    const double uc = rng.uniform(), a = rng.uniform(), b = rng.uniform();
+    if (!m.sample(wo, hit.ns, hit.ng, uc, a, b, TransportMode::Importance, &bs)) return false;
+    path.flux *= bs.weight / pSurvive;
+    path.diffuseOrVolume = true;
+    path.ray = Ray{offsetRayOrigin(hit.p, hit.ng, bs.wi), bs.wi};
+  } else {
+    BSDFSample bs;
+    const double uc = rng.uniform(), a = rng.uniform(), b = rng.uniform();
+    if (!m.sample(wo, hit.ns, hit.ng, uc, a, b, TransportMode::Importance, &bs)) return false;
+    path.flux *= bs.weight;
+    if (!path.diffuseOrVolume) path.specular = true;
+    path.ray = Ray{offsetRayOrigin(hit.p, hit.ng, bs.wi), bs.wi};
+    const double q = path.flux.maxComponent() / std::max(1e-300, path.emittedFlux.maxComponent());
+    if (q < 0.1) {  // faint after many absorbing bounces: roulette
+      if (rng.uniform() >= q * 10) return false;
+      path.flux *= 1.0 / (q * 10);
+    }
+  }
+  return !path.flux.isBlack();
+}
+
 // Traces emission e of pass `pass`; appends what it stores to `out`. The
 // caustic pass keeps only the first non-specular event after at least one
 // specular bounce.
 void tracePath(const Scene& scene, const PhotonTraceSettings& s, const Pass& pass, int64_t e, MediaContext& mctx,
                std::vector<Stored>& out) {
-  const bool causticPass = pass.kind == Pass::kCaustic;
   static constexpr uint64_t kTags[3] = {0x70686f746f6e73ULL, 0x6d65646961ULL, 0x636175737469637ULL};
   RNG rng(hashValues(s.seed, kTags[pass.kind], uint64_t(e)));
   // Format 1.1 motion blur: each photon path at its own time in the shutter,
@@ -93,30 +215,11 @@ void tracePath(const Scene& scene, const PhotonTraceSettings& s, const Pass& pas
   else if (open != 0)
     scene.media.setTime(mctx, open);
   PhotonRay pr;
-  bool fromMedium = false;
-  if (pass.mediaEmitProb > 0 && rng.uniform() < pass.mediaEmitProb) {
-    // Emissive media emit photons too: a point x from the medium's sampler
-    // with flux 4 pi eps(x) / pdf(x), isotropic direction (flux already per
-    // 4 pi sr), divided by the probability of choosing the media.
-    const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform(), u4 = rng.uniform();
-    Vec3 x;
-    if (!scene.media.sampleEmittedPhoton(u0, u1, u2, u3, u4, mctx, &x, &pr.flux)) return;
-    pr.flux *= 1.0 / pass.mediaEmitProb;
-    pr.ray = Ray{x, sampleUniformSphere(rng.uniform(), rng.uniform())};
-    pr.light = -1;
-    fromMedium = true;
-  } else if (pass.targets) {
-    if (!emitTargetedPhoton(scene, *pass.targets, rng, &pr)) return;
-  } else {
-    const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform(), u4 = rng.uniform();
-    if (!scene.lights->emitPhoton(u0, u1, u2, u3, u4, &pr)) return;
-    if (pass.exclude && hitsAny(*pass.exclude, pr.ray)) return;  // the media pass's emission
-    if (pass.mediaEmitProb > 0) pr.flux *= 1.0 / (1 - pass.mediaEmitProb);
-  }
-  const int hero = int(rng.uniformInt(3));
-  RGB flux = pr.flux;
-  SpectralMIS spectral;
-  Ray ray = pr.ray;
+  PhotonPath path;
+  if (!emitPhotonRay(scene, pass, rng, mctx, &pr, &path.fromMedium)) return;
+  path.hero = int(rng.uniformInt(3));
+  path.flux = path.emittedFlux = pr.flux;
+  path.ray = pr.ray;
   // Light leaving an emissive medium is seen by the camera's marcher (and by
   // final-gather rays) directly, so a medium's photons store only scattered
   // light: their first volume event goes to the global volume map (which the
@@ -124,83 +227,22 @@ void tracePath(const Scene& scene, const PhotonTraceSettings& s, const Pass& pas
   // the lights), and their first surface hit to the direct map where final
   // gathering reads it at gather hits, or, without final gathering (no
   // direct map), to the indirect map the camera hit reads.
-  bool diffuseOrVolume = fromMedium && s.budget[kDirect] == 0, specular = false;
-  int depth = 0;
-  const bool wantVolume = pass.store[kVolume], wantVolCaustic = pass.store[kVolumeCaustic],
-             wantVolDirect = pass.store[kVolumeDirect];
+  path.diffuseOrVolume = path.fromMedium && s.budget[kDirect] == 0;
   for (;;) {
     SurfaceHit hit;
-    const bool hitSurface = scene.geometry->intersect(ray, kInfinity, &hit);
+    const bool hitSurface = scene.geometry->intersect(path.ray, kInfinity, &hit);
     if (!scene.media.empty()) {
-      const FreeFlight ff = scene.media.sampleFreeFlight(ray, hitSurface ? hit.t : kInfinity, rng, mctx, hero);
+      const FreeFlight ff =
+          scene.media.sampleFreeFlight(path.ray, hitSurface ? hit.t : kInfinity, rng, mctx, path.hero);
       if (ff.event == FreeFlight::Event::Absorbed) return;
-      if (!spectral.apply(ff.weight, &flux)) return;
+      if (!path.spectral.apply(ff.weight, &path.flux)) return;
       if (ff.event == FreeFlight::Event::Scattered) {
-        if (++depth > s.maxDepth) return;
-        const Vec3 p = ray.at(ff.t);
-        // Volume photons carry flux / sigma_s at their own position: their
-        // density then estimates fluence, and the camera pass multiplies by
-        // sigma_s where it looks (Jensen & Christensen's 1/sigma_s factor,
-        // applied per photon so kernels do not smear in-scattering into
-        // thin regions of a heterogeneous medium).
-        RGB sa, ss;
-        scene.media.coefficients(p, mctx, &sa, &ss);
-        RGB vflux;
-        for (int c = 0; c < 3; ++c) vflux[c] = ss[c] > 0 ? flux[c] / ss[c] : 0.0;
-        if (causticPass) {
-          if (specular && wantVolCaustic) out.push_back({kVolumeCaustic, makePhoton(p, vflux, ray.d, ss.luminance())});
-          return;
-        }
-        if (!diffuseOrVolume && specular) {
-          if (wantVolCaustic) out.push_back({kVolumeCaustic, makePhoton(p, vflux, ray.d, ss.luminance())});
-        } else if (!diffuseOrVolume) {
-          if ((s.volumeDirectInGlobal || fromMedium) && wantVolume)
-            out.push_back({kVolume, makePhoton(p, vflux, ray.d, ss.luminance())});
-          else if (wantVolDirect)
-            out.push_back({kVolumeDirect, makePhoton(p, vflux, ray.d, ss.luminance())});
-        } else if (wantVolume) {
-          out.push_back({kVolume, makePhoton(p, vflux, ray.d, ss.luminance())});
-        }
-        const double a = rng.uniform(), b = rng.uniform();
-        ray = Ray{p, ff.phase->sample(ray.d, a, b, nullptr)};
-        diffuseOrVolume = true;
+        if (!scatterPhotonInMedium(scene, s, pass, ff, path, rng, mctx, out)) return;
         continue;
       }
     }
     if (!hitSurface || hit.light >= 0) return;  // escaped, or absorbed by a light's black body
-    if (++depth > s.maxDepth) return;
-    const Material& m = scene.material(hit.material);
-    const Vec3 wo = -ray.d;
-    if (!m.isSpecular()) {
-      const int map = !diffuseOrVolume ? (specular ? kCaustic : kDirect) : kIndirect;
-      if (causticPass) {
-        if (specular && pass.store[kCaustic]) out.push_back({kCaustic, surfacePhoton(hit, flux, ray.d)});
-        return;
-      }
-      if (pass.store[map]) out.push_back({map, surfacePhoton(hit, flux, ray.d)});
-      // Russian roulette on the albedo keeps photon powers even.
-      const double pSurvive = std::min(1.0, m.albedo().maxComponent());
-      if (rng.uniform() >= pSurvive) return;
-      BSDFSample bs;
-      const double uc = rng.uniform(), a = rng.uniform(), b = rng.uniform();
-      if (!m.sample(wo, hit.ns, hit.ng, uc, a, b, TransportMode::Importance, &bs)) return;
-      flux *= bs.weight / pSurvive;
-      diffuseOrVolume = true;
-      ray = Ray{offsetRayOrigin(hit.p, hit.ng, bs.wi), bs.wi};
-    } else {
-      BSDFSample bs;
-      const double uc = rng.uniform(), a = rng.uniform(), b = rng.uniform();
-      if (!m.sample(wo, hit.ns, hit.ng, uc, a, b, TransportMode::Importance, &bs)) return;
-      flux *= bs.weight;
-      if (!diffuseOrVolume) specular = true;
-      ray = Ray{offsetRayOrigin(hit.p, hit.ng, bs.wi), bs.wi};
-      const double q = flux.maxComponent() / std::max(1e-300, pr.flux.maxComponent());
-      if (q < 0.1) {  // faint after many absorbing bounces: roulette
-        if (rng.uniform() >= q * 10) return;
-        flux *= 1.0 / (q * 10);
-      }
-    }
-    if (flux.isBlack()) return;
+    if (!scatterPhotonAtSurface(scene, s, pass, hit, path, rng, out)) return;
   }
 }
 

@@ -37,8 +37,16 @@ endforeach()
 add_custom_target(murk_python_files ALL DEPENDS ${MURK_PY_OUTPUTS})
 add_dependencies(_murk murk_python_files)
 
+# The isolated VDB reader (tools/vdb_read) beside the extension, where the
+# module looks for it: a fork of Python with TBB workers running must not read.
+add_dependencies(_murk murk-vdb-read)
+add_custom_command(TARGET _murk POST_BUILD
+  COMMAND ${CMAKE_COMMAND} -E copy_if_different $<TARGET_FILE:murk-vdb-read> ${MURK_PY_PKG_DIR}/
+  COMMENT "Copying murk-vdb-read into the Python package")
+
 if(SKBUILD)
   install(TARGETS _murk LIBRARY DESTINATION murk)
+  install(PROGRAMS $<TARGET_FILE:murk-vdb-read> DESTINATION murk)
   install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/murk/ DESTINATION murk
           FILES_MATCHING PATTERN "*.py" PATTERN "*.pyi" PATTERN "py.typed")
 endif()

@@ -18,7 +18,9 @@ foreach(src ${MURK_TEST_SOURCES})
   target_link_libraries(${name} PRIVATE murk_lib OpenVDB::openvdb GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     MURK_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    MURK_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
+    MURK_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data"
+    MURK_BUILD_TOOLS_DIR="$<TARGET_FILE_DIR:murk-vdb-read>")
+  add_dependencies(${name} murk-vdb-read)
   # Tests that take more than about a second (renders, brute-force checks)
   # carry the label "slow": `ctest -LE slow` runs the rest in seconds.
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "${MURK_SLOW_TESTS}"

@@ -234,3 +234,102 @@ TEST(VdbTiles, HugeDisplacementIsRefusedBeforeTheWork) {
   EXPECT_EQ(m->majorantAt(Vec3(3.5 + 390, 3.5, 3.5), ts.get()), 1.0);
   EXPECT_EQ(m->majorantAt(Vec3(3.5 - 390, 3.5, 3.5), ts.get()), 1.0);
 }
+
+// The majorant walk crosses empty tiles and the space between root nodes a
+// block at a time (issue 14: a fuzzed grid of two voxels 2^30 apart walked
+// 2^27 empty cells a ray). Two voxels 2^26 apart: exactly their four cells.
+TEST(VdbTiles, FarApartVoxelsYieldOnlyTheirCells) {
+  const std::string dir = tempDir();
+  initVdb();
+  auto g = openvdb::FloatGrid::create(0.0f);
+  g->setName("density");
+  const int far = 1 << 26;
+  g->tree().setValue(openvdb::Coord(0, 0, 0), 1.0f);
+  g->tree().setValue(openvdb::Coord(far, 0, 0), 1.0f);
+  writeGrids(dir + "/far.vdb", {g});
+  MediumDesc d = vdbDesc(dir + "/far.vdb");
+  d.sigmaA = RGB(0.0);
+  d.sigmaS = RGB(1e-3);  // an optical depth across the grid murk accepts
+  auto m = loadVdbMedium(d, "s.json");
+  auto ts = m->makeThreadState();
+  SegmentCursor c;
+  m->beginSegments(Ray{Vec3(-10, 0.5, 0.5), Vec3(1, 0, 0)}, 0, kInfinity, &c);
+  MajorantSegment seg;
+  std::vector<std::pair<double, double>> got;
+  while (m->nextSegment(&c, ts.get(), &seg)) got.emplace_back(seg.t0 - 10, seg.t1 - 10);  // t - 10 = index x
+  // The index clip is -1 .. far + 1; voxel i reaches cells floor((i-1)/8) .. floor(i/8).
+  const std::vector<std::pair<double, double>> want = {{-1, 0}, {0, 8}, {far - 8, far}, {far, far + 1}};
+  ASSERT_EQ(got.size(), want.size());
+  for (size_t i = 0; i < want.size(); ++i) {
+    EXPECT_NEAR(got[i].first, want[i].first, 1e-6) << i;
+    EXPECT_NEAR(got[i].second, want[i].second, 1e-6) << i;
+  }
+}
+
+// Random rays through a sparse grid of clusters, tiles and lone voxels spread
+// over +-6000 voxels (several root nodes, empty internal and leaf tiles
+// between them): the segments are ordered and disjoint, each lies in a
+// non-empty cell, and every point along the ray where the majorant is not
+// zero lies in a segment, so the block skipping misses no cell.
+TEST(VdbTiles, BlockSkippingMissesNoCell) {
+  const std::string dir = tempDir();
+  initVdb();
+  auto g = openvdb::FloatGrid::create(0.0f);
+  g->setName("density");
+  RNG rng(11);
+  auto acc = g->getAccessor();
+  auto coord = [&](double span) {
+    return openvdb::Coord(int(std::floor((rng.uniform() - 0.5) * span)), int(std::floor((rng.uniform() - 0.5) * span)),
+                          int(std::floor((rng.uniform() - 0.5) * span)));
+  };
+  std::vector<Vec3> centres = {Vec3(804, 0, 44)};  // the 8^3 tile
+  for (int k = 0; k < 12; ++k) {                   // clusters
+    const openvdb::Coord o = coord(12000);
+    centres.push_back(Vec3(o.x(), o.y(), o.z()));
+    for (int i = 0; i < 60; ++i) acc.setValue(o + coord(40), float(0.5 + rng.uniform()));
+  }
+  for (int k = 0; k < 200; ++k) acc.setValue(coord(12000), 2.0f);  // lone voxels
+  g->tree().addTile(1, openvdb::Coord(800, -8, 40), 3.0f, true);
+  g->tree().addTile(2, openvdb::Coord(-1024, 256, 0), 1.0f, true);
+  writeGrids(dir + "/sparse.vdb", {g});
+  auto m = loadVdbMedium(vdbDesc(dir + "/sparse.vdb"), "s.json");
+  auto ts = m->makeThreadState();
+  const BBox bb = m->bounds();
+  int segments = 0, checked = 0;
+  for (int r = 0; r < 60; ++r) {
+    // Through one of the voxels' neighbourhoods, so that rays meet cells.
+    const Vec3 target = centres[size_t(r) % centres.size()];
+    Vec3 d(rng.uniform() - 0.5, rng.uniform() - 0.5, rng.uniform() - 0.5);
+    if (r % 3 == 0) d = Vec3(1, 1e-3 * rng.uniform(), 0);  // nearly axis-aligned
+    d = normalize(d);
+    const Vec3 o = target - d * (2 * length(bb.diagonal()));
+    SegmentCursor c;
+    const double tMax = 4 * length(bb.diagonal());
+    m->beginSegments(Ray{o, d}, 0, tMax, &c);
+    MajorantSegment seg;
+    std::vector<std::pair<double, double>> segs;
+    double last = -kInfinity;
+    while (m->nextSegment(&c, ts.get(), &seg)) {
+      ASSERT_LT(seg.t0, seg.t1);
+      ASSERT_GE(seg.t0, last - 1e-9);
+      last = seg.t1;
+      // (Slivers where the ray passes a cell's edge can put their midpoint in the next cell.)
+      const Vec3 mid = o + d * (0.5 * (seg.t0 + seg.t1));
+      if (seg.t1 - seg.t0 > 1e-6) {
+        EXPECT_GT(m->majorantAt(mid, ts.get()), 0.0) << "ray " << r << " segment " << seg.t0 << ".." << seg.t1;
+      }
+      segs.emplace_back(seg.t0, seg.t1);
+    }
+    segments += int(segs.size());
+    // Every nonzero majorant point along the ray (0.37 voxel apart) is covered.
+    size_t s = 0;
+    for (double t = 0; t < tMax; t += 0.37) {
+      if (m->majorantAt(o + d * t, ts.get()) == 0) continue;
+      while (s < segs.size() && segs[s].second < t - 1e-6) ++s;
+      ++checked;
+      ASSERT_TRUE(s < segs.size() && segs[s].first <= t + 1e-6) << "ray " << r << ": t " << t << " not in a segment";
+    }
+  }
+  EXPECT_GT(segments, 40);  // not vacuous: 55 and 825 when written
+  EXPECT_GT(checked, 400);
+}

@@ -1,5 +1,6 @@
 #include "media/vdb_medium.h"
 
+#include <dlfcn.h>
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
@@ -11,6 +12,7 @@
 #include <algorithm>
 #include <array>
 #include <cerrno>
+#include <climits>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -21,6 +23,7 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/Count.h>
@@ -305,10 +308,30 @@ class VdbMedium final : public Medium {
   // the caller treats gaps between segments as zero majorant. A cell's value
   // is its largest density; emissive cells store minus their majorant
   // extinction (see buildMajorant), so cold cells read exactly as before.
+  // An empty cell held by a tile or outside the tree lies in an empty block
+  // of 8^3, 128^3 or 4096^3 cells that is crossed in one go, so the cost of a
+  // ray follows the tree's nodes, not the bounding box (a fuzzed grid with
+  // two voxels 2^30 apart took minutes a ray).
   bool nextSegment(SegmentCursor* c, MediumThreadState* ts, MajorantSegment* out) const override {
     auto& acc = static_cast<VdbThreadState*>(ts)->majorant;
     while (!c->done) {
-      const float maj = acc.getValue(openvdb::Coord(c->cell[0], c->cell[1], c->cell[2]));
+      const openvdb::Coord cc(c->cell[0], c->cell[1], c->cell[2]);
+      const float maj = acc.getValue(cc);
+      if (maj == 0) {
+        using Root = openvdb::FloatTree::RootNodeType;
+        using Upper = Root::ChildNodeType;
+        using Lower = Upper::ChildNodeType;
+        // getValueDepth: -1 background, 0 a root tile, 1 and 2 internal tiles, 3 a leaf voxel.
+        const int depth = acc.getValueDepth(cc);
+        const int log2 = depth <= 0   ? Upper::TOTAL
+                         : depth == 1 ? Lower::TOTAL
+                         : depth == 2 ? Lower::ChildNodeType::TOTAL
+                                      : 0;
+        if (log2 > 0) {
+          skipEmptyBlock(c, log2);
+          continue;
+        }
+      }
       const int axis =
           (c->tNext[0] < c->tNext[1]) ? (c->tNext[0] < c->tNext[2] ? 0 : 2) : (c->tNext[1] < c->tNext[2] ? 1 : 2);
       const double tEntry = c->t;
@@ -333,6 +356,57 @@ class VdbMedium final : public Medium {
       }
     }
     return false;
+  }
+
+  // t + n * dt, summed one step at a time for short runs so that crossing a
+  // small block lands on exactly the values the cell-by-cell walk reaches.
+  static double advanceT(double t, double dt, int64_t n) {
+    if (n > 64) return t + double(n) * dt;
+    for (int64_t i = 0; i < n; ++i) t += dt;
+    return t;
+  }
+
+  // Moves the cursor out of the empty block of 2^log2 cells a side that holds
+  // its cell: the axis whose block face the ray meets first steps out, the
+  // others take the cell steps they cross before that.
+  void skipEmptyBlock(SegmentCursor* c, int log2) const {
+    const int64_t dim = int64_t(1) << log2;
+    int64_t steps[3] = {0, 0, 0};
+    int exitAxis = -1;
+    double tBlock = kInfinity;
+    for (int a = 0; a < 3; ++a) {
+      if (c->step[a] == 0) continue;
+      const int64_t lo = int64_t(c->cell[a]) & ~(dim - 1);  // floors negatives too (two's complement)
+      steps[a] = c->step[a] > 0 ? lo + dim - c->cell[a] : c->cell[a] - lo + 1;
+      const double t = advanceT(c->tNext[a], c->tDelta[a], steps[a] - 1);
+      if (t < tBlock) tBlock = t, exitAxis = a;
+    }
+    if (exitAxis < 0) {
+      c->done = true;
+      return;
+    }
+    for (int a = 0; a < 3; ++a) {
+      if (c->step[a] == 0) continue;
+      int64_t m = steps[a];
+      if (a != exitAxis) {
+        // The faces of axis a crossed before tBlock, at most up to its own block face.
+        const double x = (tBlock - c->tNext[a]) / c->tDelta[a];
+        m = x <= 0 ? 0 : std::min<int64_t>(steps[a] - 1, int64_t(std::ceil(std::min(x, 1e18))));
+        if (m <= 64) {
+          m = 0;
+          while (m < steps[a] - 1 && c->tNext[a] < tBlock) c->tNext[a] += c->tDelta[a], ++m;
+        } else {
+          c->tNext[a] += double(m) * c->tDelta[a];
+        }
+      } else {
+        c->tNext[a] = advanceT(c->tNext[a], c->tDelta[a], m);
+      }
+      const int64_t cell = int64_t(c->cell[a]) + c->step[a] * m;
+      c->cell[a] = int(std::max<int64_t>(cellLo_[a] - 1, std::min<int64_t>(cellHi_[a] + 1, cell)));
+      if (c->cell[a] < cellLo_[a] || c->cell[a] > cellHi_[a]) c->done = true;
+    }
+    c->t = std::min(tBlock, c->tEnd);
+    if (tBlock >= c->tEnd) c->done = true;
   }
 
   std::string describe() const override {
@@ -726,19 +800,92 @@ void checkVdbHeader(const std::string& path, const std::string& where) {
 
 // OpenVDB 10 overruns a heap buffer in bloscFromStream (readCompressedValues)
 // on some corrupt files, and allocates without bound on corrupt counts in a
-// header: murk must not die with the farm job. So the read is first done in
-// a forked child, with CPU and address-space limits; if it crashes or runs
+// header: murk must not die with the farm job. So the file is first read by
+// another process, with CPU and address-space limits; if it crashes or runs
 // out, the parent reports the file as corrupt and never reads it itself.
-// MURK_VDB_CHILD=0 skips this (trusted files; the cost is one extra read).
-void readInChildFirst(const std::string& path, const std::string& where, const std::function<void()>& read) {
-  if (const char* e = std::getenv("MURK_VDB_CHILD"); e && std::string(e) == "0") return;
+// That process is murk-vdb-read, started fresh (fork + exec), when it is
+// found next to the running binary or library; a bare fork of a process with
+// running TBB workers (Python after a render) can deadlock in OpenVDB's
+// parallel code, since the child has none of the workers TBB's state lists.
+// Without the reader, a forked child reads, watched for that deadlock.
+// MURK_VDB_CHILD=0 skips this (trusted files; the cost is one extra read),
+// MURK_VDB_CHILD=fork forces the forked child, MURK_VDB_READER names the
+// reader.
+
+// Where this code's own binary or shared object lives.
+std::string ownDirectory() {
+  Dl_info info;
+  if (!::dladdr(reinterpret_cast<void*>(&ownDirectory), &info) || !info.dli_fname) return {};
+  char resolved[PATH_MAX];
+  if (!::realpath(info.dli_fname, resolved)) return {};
+  std::string p(resolved);
+  const size_t slash = p.rfind('/');
+  return slash == std::string::npos ? std::string(".") : p.substr(0, slash);
+}
+
+const std::string& vdbReaderPath() {
+  static const std::string path = [] {
+    if (const char* e = std::getenv("MURK_VDB_READER"); e && *e) return std::string(e);
+    const std::string dir = ownDirectory();
+    if (dir.empty()) return std::string();
+    // Beside murk or the Python module (which gets a copy); from a build's
+    // tests/ or python/murk/, the build's tools/.
+    for (const std::string& c :
+         {dir + "/murk-vdb-read", dir + "/../tools/murk-vdb-read", dir + "/../../tools/murk-vdb-read"})
+      if (::access(c.c_str(), X_OK) == 0) return c;
+    return std::string();
+  }();
+  return path;
+}
+
+// Reads what args name in this process, as the isolated reader does: exit
+// status 0 read, 2 murk's own error (the caller repeats the read and raises
+// it with its context), 1 OpenVDB's error with its message in *msg.
+int readReporting(const std::function<void()>& read, std::string* msg) {
+  try {
+    read();
+    return 0;
+  } catch (const Error&) {
+    return 2;
+  } catch (const std::bad_alloc&) {
+    *msg = "OpenVDB ran out of memory reading it (a corrupt size in the file?)";
+  } catch (const std::exception& e) {
+    *msg = e.what();
+  } catch (...) {
+    *msg = "unknown error";
+  }
+  return 1;
+}
+
+void readInChildFirst(const std::string& path, const std::string& where, const std::vector<std::string>& readerArgs,
+                      const std::function<void()>& read) {
+  const char* mode = std::getenv("MURK_VDB_CHILD");
+  if (mode && std::string(mode) == "0") return;
+  const bool forkOnly = mode && std::string(mode) == "fork";
+  const std::string& reader = forkOnly ? std::string() : vdbReaderPath();
+  // Everything the child needs, made before the fork: after it, a child of
+  // a threaded process may only make async-signal-safe calls before exec.
+  std::vector<std::string> args;
+  std::vector<char*> argv;
+  if (!reader.empty()) {
+    args.push_back(reader);
+    args.insert(args.end(), readerArgs.begin(), readerArgs.end());
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+  }
+  rlimit ra = {RLIM_INFINITY, RLIM_INFINITY};
+  const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGESIZE);
+  if (pages > 0 && page > 0) ra.rlim_cur = ra.rlim_max = rlim_t(0.75 * double(pages) * double(page));
+  const rlimit rc = {300, 300};  // CPU seconds
   int fds[2];
   if (::pipe(fds) != 0) return;  // cannot isolate: read in process
+  const int devnull = ::open("/dev/null", O_WRONLY);
   std::fflush(nullptr);
   const pid_t pid = ::fork();
   if (pid < 0) {
     ::close(fds[0]);
     ::close(fds[1]);
+    if (devnull >= 0) ::close(devnull);
     return;
   }
   if (pid == 0) {
@@ -749,44 +896,27 @@ void readInChildFirst(const std::string& path, const std::string& where, const s
     ::signal(SIGTERM, SIG_DFL);
     ::prctl(PR_SET_PDEATHSIG, SIGKILL);
     // glibc's "malloc(): corrupted top size" and the like: the parent reports.
-    const int devnull = ::open("/dev/null", O_WRONLY);
     if (devnull >= 0) ::dup2(devnull, STDERR_FILENO);
-    const rlim_t cpu = 300;
-    struct rlimit rc = {cpu, cpu};
     ::setrlimit(RLIMIT_CPU, &rc);
-    const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGESIZE);
-    if (pages > 0 && page > 0) {
-      const rlim_t as = rlim_t(0.75 * double(pages) * double(page));
-      struct rlimit ra = {as, as};
-      ::setrlimit(RLIMIT_AS, &ra);
+    if (ra.rlim_cur != RLIM_INFINITY) ::setrlimit(RLIMIT_AS, &ra);
+    if (!argv.empty()) {
+      ::dup2(fds[1], STDOUT_FILENO);  // the reader's message
+      ::execv(argv[0], argv.data());
+      ::_exit(127);
     }
-    int code = 0;
     std::string msg;
-    try {
-      read();
-    } catch (const Error&) {
-      // murk's own checks (a missing grid, say): the file read safely, and
-      // the parent's own read raises the same message with its full context.
-      ::_exit(2);
-    } catch (const std::bad_alloc&) {
-      msg = "OpenVDB ran out of memory reading it (a corrupt size in the file?)", code = 1;
-    } catch (const std::exception& e) {
-      msg = e.what(), code = 1;
-    } catch (...) {
-      msg = "unknown error", code = 1;
-    }
-    if (code) [[maybe_unused]]
+    const int code = readReporting(read, &msg);
+    if (code == 1) [[maybe_unused]]
       const ssize_t n = ::write(fds[1], msg.data(), std::min<size_t>(msg.size(), 2000));
     ::_exit(code);
   }
   ::close(fds[1]);
+  if (devnull >= 0) ::close(devnull);
   std::string msg;
   char buf[512];
-  // A child forked from a process whose TBB workers are running (Python,
-  // after a render) can deadlock in OpenVDB's first parallel reduce: the
-  // workers do not exist in the child. A child that uses no CPU for 10 s is
-  // taken for that, killed, and the file is read in process (unisolated, as
-  // with MURK_VDB_CHILD=0) instead of hanging.
+  // A forked child that deadlocked (above) uses no CPU: one idle for 10 s
+  // is killed and the file is read in process (unisolated, as with
+  // MURK_VDB_CHILD=0) instead of hanging.
   auto cpuTicks = [pid] {
     std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
     std::string st((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
@@ -808,7 +938,7 @@ void readInChildFirst(const std::string& path, const std::string& where, const s
     if (r > 0) {
       const ssize_t n = ::read(fds[0], buf, sizeof buf);
       if (n > 0) {
-        msg.append(buf, size_t(n));
+        if (msg.size() < 4000) msg.append(buf, size_t(n));
         continue;
       }
       if (n < 0 && errno == EINTR) continue;
@@ -818,7 +948,7 @@ void readInChildFirst(const std::string& path, const std::string& where, const s
     const long long t = cpuTicks();
     idleSeconds = t == lastTicks ? idleSeconds + 1 : 0;
     lastTicks = t;
-    if (idleSeconds >= 10) {
+    if (argv.empty() && idleSeconds >= 10) {
       ::kill(pid, SIGKILL);
       while (::waitpid(pid, nullptr, 0) < 0 && errno == EINTR) {}
       ::close(fds[0]);
@@ -833,9 +963,11 @@ void readInChildFirst(const std::string& path, const std::string& where, const s
     fail(where, ": OpenVDB failed reading \"", path, "\" (", sig == SIGXCPU ? "out of CPU time" : strsignal(sig),
          " in the reading process): the file is corrupt or not a VDB file");
   }
-  if (WIFEXITED(status) && WEXITSTATUS(status) == 2) return;
-  if (WIFEXITED(status) && WEXITSTATUS(status) != 0)
-    fail(where, ": cannot read VDB file \"", path, "\": ", cleanMessage(msg));
+  if (!WIFEXITED(status)) return;
+  const int code = WEXITSTATUS(status);
+  if (code == 0 || code == 2) return;  // read, or murk's own error: the caller's read raises it with context
+  if (code == 1) fail(where, ": cannot read VDB file \"", path, "\": ", cleanMessage(msg));
+  // 127: the reader could not be started (exec failed): read in process.
 }
 
 openvdb::GridBase::Ptr readGridUnchecked(const std::string& path, const std::string& gridName,
@@ -844,7 +976,8 @@ openvdb::GridBase::Ptr readGridUnchecked(const std::string& path, const std::str
 openvdb::GridBase::Ptr readGrid(const std::string& path, const std::string& gridName, const std::string& where) {
   initVdb();
   checkVdbHeader(path, where);
-  readInChildFirst(path, strCat(where, " grid \"", gridName, "\""), [&] { readGridUnchecked(path, gridName, where); });
+  readInChildFirst(path, strCat(where, " grid \"", gridName, "\""), {"grid", path, gridName, where},
+                   [&] { readGridUnchecked(path, gridName, where); });
   return readGridUnchecked(path, gridName, where);
 }
 
@@ -1040,7 +1173,7 @@ std::vector<VdbGridInfo> inspectVdbFile(const std::string& path) {
   try {
     initVdb();
     checkVdbHeader(path, path);
-    readInChildFirst(path, path, [&] { inspectVdbFileUnchecked(path); });
+    readInChildFirst(path, path, {"inspect", path}, [&] { inspectVdbFileUnchecked(path); });
     return inspectVdbFileUnchecked(path);
   } catch (const Error& e) {
     throw;
@@ -1176,6 +1309,25 @@ void writeDenseAsVdb(const std::string& path, const std::string& gridName, const
     f.close();
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0) fail(path, ": cannot rename temporary file");
+}
+
+int vdbReadChildMain(int argc, char** argv) {
+  const std::string op = argc > 1 ? argv[1] : "";
+  std::function<void()> read;
+  if (op == "inspect" && argc == 3) {
+    read = [&] { inspectVdbFileUnchecked(argv[2]); };
+  } else if (op == "grid" && argc == 5) {
+    read = [&] { readGridUnchecked(argv[2], argv[3], argv[4]); };
+  } else {
+    std::fprintf(stderr, "usage: murk-vdb-read inspect FILE | grid FILE GRID WHERE\n");
+    return 64;
+  }
+  initVdb();
+  std::string msg;
+  const int code = readReporting(read, &msg);
+  if (code == 1) std::fwrite(msg.data(), 1, std::min<size_t>(msg.size(), 2000), stdout);
+  std::fflush(stdout);
+  return code;
 }
 
 }  // namespace murk

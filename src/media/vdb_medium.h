@@ -56,4 +56,8 @@ DenseGrid readVdbDense(const std::string& path, const std::string& grid);
 
 void initVdb();  // openvdb::initialize(), once
 
+// The isolated reader's entry point (tools/vdb_read, murk-vdb-read): reads
+// what argv names the way murk does, in a fresh process; see vdb_medium.cpp.
+int vdbReadChildMain(int argc, char** argv);
+
 }  // namespace murk

@@ -6,6 +6,7 @@ import copy
 import json
 import pathlib
 import subprocess
+import sys
 import time
 
 import pytest
@@ -336,3 +337,43 @@ def test_corrupt_vdb_that_crashes_openvdb_fails_cleanly(murk_bin, tmp_path, keep
     p.write_text(json.dumps(with_("media", [{"type": "vdb", "file": str(vdb)}])))
     r = run(murk_bin, "render", str(p), "-o", str(keep), "-q")
     assert_clean_failure(r, keep, before, "bad.json", "media[0]", vdb.name, '"density"', "corrupt")
+
+
+_BUSY_PROCESS_READS = r"""
+import sys, threading, murk
+scene, vdb, bad = sys.argv[1:4]
+s = murk.Scene.load(scene, ["camera.resolution=[24,18]", "render.spp=1", "render.integrator=path"])
+murk.render(s, threads=2)  # TBB's workers are up from here on
+stop = threading.Event()
+def busy():
+    while not stop.is_set():
+        murk.render(s, threads=2)
+t = threading.Thread(target=busy)
+t.start()
+try:
+    for _ in range(20):
+        assert [g["name"] for g in murk.vdb_info(vdb)] == ["density"]
+    for _ in range(3):
+        try:
+            murk.vdb_info(bad)
+            raise SystemExit("the corrupt file was read")
+        except murk.Error as e:
+            assert "corrupt" in str(e), str(e)
+finally:
+    stop.set()
+    t.join()
+print("ok")
+"""
+
+
+@pytest.mark.slow
+def test_vdb_reads_in_a_process_with_busy_tbb_workers(tmp_path, cloud_vdb):
+    # A bare fork of a process whose TBB workers run (Python rendering in a
+    # thread) could deadlock in OpenVDB's parallel code in the child (seen
+    # once in pytest, issue 14); murk now starts a fresh murk-vdb-read. In a
+    # subprocess with a timeout, so that a hang fails instead of stalling.
+    bad = sorted(REGRESSIONS.glob("openvdb10-*.vdb"))[0]
+    scene = pathlib.Path(__file__).resolve().parents[2] / "scenes" / "cloud.json"
+    r = subprocess.run([sys.executable, "-c", _BUSY_PROCESS_READS, str(scene), str(cloud_vdb), str(bad)],
+                       capture_output=True, text=True, timeout=240)
+    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr[-3000:]

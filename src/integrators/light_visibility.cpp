@@ -41,6 +41,10 @@ struct LightVisibility::Impl {
     RNG rng(hashValues(0x4c56495349424cULL, uint64_t(i), uint64_t(j), uint64_t(k)));
     Values v{};
     for (int li = 0; li < nLights; ++li) {
+      if (scene.lights->light(size_t(li)).isVolume()) {  // seen along lines: no hint
+        v[size_t(li)] = 1.0f;
+        continue;
+      }
       double sumC = 0, sumCT = 0;
       for (int s = 0; s < kSamples; ++s) {
         // Stratified in u1 so a quad's samples spread over it.

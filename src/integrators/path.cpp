@@ -18,8 +18,9 @@ static const StatCounter kScatterEvents("scatter_events", StatKind::Sum, "events
 PathIntegrator::PathIntegrator(const Scene& scene)
     : scene_(scene),
       maxDepth_(scene.maxDepth()),
+      volumeLight_(scene.lights->volumeLightIndex()),
       emissionDistanceMis_(scene.settings().emissionDistance == "mis" && scene.anyMediumScatters()),
-      guide_(scene.media.emissive() ? scene.settings().emissionGuiding : 0.0),
+      guide_(volumeLight_ >= 0 ? scene.settings().emissionGuiding : 0.0),
       lightSampler_(*scene.lights),
       visibility_(scene) {}
 
@@ -35,42 +36,36 @@ std::map<std::string, std::string> PathIntegrator::effectiveSettings() const {
 }
 
 template <typename F>
-RGB PathIntegrator::directEmission(const Vec3& origin, const F& fPdf, double alpha, RNG& rng, ThreadState& ts) const {
-  const MediaSystem& media = scene_.media;
-  Vec3 x;
-  double pdfV = 0;
-  const double uSel = rng.uniform(), u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform();
-  if (!media.sampleEmission(uSel, u0, u1, u2, u3, &x, &pdfV)) return RGB(0.0);
-  const Vec3 dv = x - origin;
-  const double s2 = length2(dv);
-  if (!(s2 > 0)) return RGB(0.0);
-  const double s = std::sqrt(s2);
-  const Vec3 wi = dv / s;
+RGB PathIntegrator::lineEmission(const Vec3& origin, const F& fPdf, double selWeight, double selPdf, double alpha,
+                                 double u1, double u2, RNG& rng, ThreadState& ts) const {
+  LightSample ls;
+  if (!scene_.lights->light(size_t(volumeLight_)).sampleLine(origin, u1, u2, rng, *ts.media, &ls)) return RGB(0.0);
   double dirPdf = 0;
-  const RGB f = fPdf(wi, &dirPdf);
+  const RGB f = fPdf(ls.wi, &dirPdf);
   if (f.isBlack()) return RGB(0.0);
-  // The direction's pdf is NEE's marginal over the line, P_N; the estimate
-  // is the emission along the whole line up to the first surface.
-  const double pN = media.emissionLinePdf(origin, wi, *ts.media);
-  if (!(pN > 0)) return RGB(0.0);
+  // The direction's pdf is the light's marginal over the line, P_N; the
+  // estimate is the emission along the whole line up to the first surface.
+  const double pN = ls.pdf;
   if (alpha > 0) dirPdf = (1 - alpha) * dirPdf + alpha * pN;  // the continuation's mixture pdf
-  const Ray ray{origin, wi};
+  const Ray ray{origin, ls.wi};
   ts.stats.add(kStatRays);
   SurfaceHit hit;
   const double tMax = scene_.geometry->intersect(ray, kInfinity, &hit) ? hit.t : kInfinity;
-  const RGB L = media.emissionAlong(ray, tMax, rng, *ts.media);
+  const RGB L = scene_.media.emissionAlong(ray, tMax, rng, *ts.media);
   if (L.isBlack()) return RGB(0.0);
-  return f * L * (emissionNeeWeight(pN, dirPdf) / pN);
+  return f * L * (emissionNeeWeight(selWeight * pN, dirPdf) / (selPdf * pN));
 }
 
-bool PathIntegrator::sampleEmissionDirection(const Vec3& o, Vec3* wi, RNG& rng) const {
-  Vec3 x;
-  double pdfV = 0;
-  const double uSel = rng.uniform(), u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform();
-  if (!scene_.media.sampleEmission(uSel, u0, u1, u2, u3, &x, &pdfV)) return false;
-  const double s2 = length2(x - o);
-  if (!(s2 > 0)) return false;
-  *wi = (x - o) / std::sqrt(s2);
+double PathIntegrator::volumeLightPmf(const LightSampleContext& ctx, const double* phi) const {
+  return volumeLight_ >= 0 ? lightSampler_.pmf(ctx, volumeLight_, phi) : 0.0;
+}
+
+bool PathIntegrator::sampleEmissionDirection(const Vec3& o, Vec3* wi, double* pN, RNG& rng, ThreadState& ts) const {
+  LightSample ls;
+  const double u1 = rng.uniform(), u2 = rng.uniform();
+  if (!scene_.lights->light(size_t(volumeLight_)).sampleLine(o, u1, u2, rng, *ts.media, &ls)) return false;
+  *wi = ls.wi;
+  *pN = ls.pdf;
   return true;
 }
 
@@ -87,25 +82,48 @@ RGB PathIntegrator::equiangularEmission(const Ray& r, const EmissionDistance& ed
   const double w = ed.weightEquiangular(t);
   if (!(w > 0)) return RGB(0.0);
   const PhaseFunction& ph = media.phaseAt(p, *ts.media);
-  const RGB G = directEmission(
+  // The volume light sampled directly (no selection), weighted as NEE at a
+  // free-flight vertex at p weighs it: against the continuation's pick-up
+  // by the volume light's selection probability at p times P_N.
+  double phiBuf[LightVisibility::kMaxLights];
+  const double sel = volumeLightPmf({p, Vec3(0, 0, 0)}, visibility_.factors(p, phiBuf));
+  if (!(sel > 0)) return RGB(0.0);
+  const double u1 = rng.uniform(), u2 = rng.uniform();
+  const RGB G = lineEmission(
       p,
       [&](const Vec3& wi, double* phPdf) {
         *phPdf = ph.eval(dot(r.d, wi));
         return RGB(*phPdf);
       },
-      alpha, rng, ts);
+      sel, 1.0, alpha, u1, u2, rng, ts);
   if (G.isBlack()) return RGB(0.0);
   const RGB T = media.transmittance(r, t, rng, *ts.media);
   return T * sigmaS * G * (w / pdf);
 }
 
-RGB PathIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, const double* phi,
-                                 PathSamples& samples, RNG& rng, ThreadState& ts) const {
-  LightSample ls;
+RGB PathIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, const double* phi, double wFF,
+                                 double alpha, PathSamples& samples, RNG& rng, ThreadState& ts) const {
   const double uSel = rng.uniform();
   double u1, u2;
   samples.get2D(&u1, &u2);
-  if (!lightSampler_.sample({p, Vec3(0, 0, 0)}, uSel, u1, u2, &ls, phi)) return RGB(0.0);
+  const LightSampleContext ctx{p, Vec3(0, 0, 0)};
+  double sel = 0;
+  const int li = lightSampler_.select(ctx, uSel, &sel, phi);
+  if (li < 0 || sel <= 0) return RGB(0.0);
+  if (li == volumeLight_) {
+    // Format 1.1: the emissive media, along the sampled line; wFF is the
+    // free flight's weight against the equiangular technique here.
+    return wFF * lineEmission(
+                     p,
+                     [&](const Vec3& wi, double* pdf) {
+                       *pdf = ph.eval(dot(d, wi));
+                       return RGB(*pdf);
+                     },
+                     sel, sel, alpha, u1, u2, rng, ts);
+  }
+  LightSample ls;
+  if (!scene_.lights->sampleLight(li, p, u1, u2, &ls)) return RGB(0.0);
+  ls.pdf *= sel;
   const double f = ph.eval(dot(ls.wi, d));  // cos t between light's travel directions
   if (f <= 0 || ls.Li.isBlack()) return RGB(0.0);
   const RGB Tr = shadowTransmittance(scene_, p, p, ls, rng, ts);
@@ -115,13 +133,30 @@ RGB PathIntegrator::directMedium(const Vec3& p, const Vec3& d, const PhaseFuncti
 }
 
 RGB PathIntegrator::directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng, int material,
-                                  const double* phi, PathSamples& samples, RNG& rng, ThreadState& ts) const {
-  LightSample ls;
+                                  const double* phi, double alpha, PathSamples& samples, RNG& rng,
+                                  ThreadState& ts) const {
   const double uSel = rng.uniform();
   double u1, u2;
   samples.get2D(&u1, &u2);
-  if (!lightSampler_.sample({p, ns}, uSel, u1, u2, &ls, phi)) return RGB(0.0);
+  const LightSampleContext ctx{p, ns};
+  double sel = 0;
+  const int li = lightSampler_.select(ctx, uSel, &sel, phi);
+  if (li < 0 || sel <= 0) return RGB(0.0);
   const Material& m = scene_.material(material);
+  if (li == volumeLight_) {
+    // Format 1.1: the emissive media, along the sampled line from the side
+    // the diffuse material reflects to (wo's).
+    return lineEmission(
+        offsetRayOrigin(p, ng, wo),
+        [&](const Vec3& wi, double* pdf) {
+          *pdf = m.pdf(wo, wi, ns, ng);
+          return m.eval(wo, wi, ns, ng);
+        },
+        sel, sel, alpha, u1, u2, rng, ts);
+  }
+  LightSample ls;
+  if (!scene_.lights->sampleLight(li, p, u1, u2, &ls)) return RGB(0.0);
+  ls.pdf *= sel;
   const RGB f = m.eval(wo, ls.wi, ns, ng);
   if (f.isBlack() || ls.Li.isBlack()) return RGB(0.0);
   const RGB Tr = shadowTransmittance(scene_, offsetRayOrigin(p, ng, ls.wi), p, ls, rng, ts);
@@ -218,7 +253,7 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
 PathIntegrator::FlightOutcome PathIntegrator::trackMedium(PathState& st, double tMax, bool primary,
                                                           PathSamples& samples, RNG& rng, ThreadState& ts) const {
   const MediaSystem& media = scene_.media;
-  const bool emissiveNee = media.emissive();  // format 1.1: NEE towards emissive media
+  const bool emissiveNee = volumeLight_ >= 0;  // format 1.1: emissive media as a light
   const Ray& ray = st.ray;
   // Format 1.1: emission seen from the camera (or through specular
   // bounces, where no NEE competes) as ratio tracking's expected value
@@ -237,10 +272,18 @@ PathIntegrator::FlightOutcome PathIntegrator::trackMedium(PathState& st, double 
         st.nonSpecular == 0 ? kPassVolumeDirect : (st.firstInVolume ? kPassVolumeIndirect : kPassSurfaceIndirect);
     st.out.add(pass, st.beta * equiangularEmission(ray, ed, guideAt(st.depth + 1), rng, ts));
   }
+  // The pick-up's MIS against NEE towards the volume light at the previous
+  // vertex: NEE's density there is P_N times the light's selection
+  // probability, and the power heuristic on (sel P_N, p) equals the one on
+  // (P_N, p / sel) that sampleFreeFlight evaluates.
+  double misDirPdf = 0;
+  if (emissiveNee && !st.specularBounce) {
+    const double sel = volumeLightPmf(st.prev, st.prevPhi);
+    misDirPdf = sel > 0 ? st.prevPdfEm / sel : 0.0;
+  }
   const FreeFlight ff = media.sampleFreeFlight(ray, tMax, rng, *ts.media, st.hero,
                                                media.emissive() && !lineEmission ? &st.spectral.rMedium : nullptr,
-                                               emissiveNee && !st.specularBounce ? st.prevPdfEm : 0.0,
-                                               /*albedoWeighted=*/true);
+                                               misDirPdf, /*albedoWeighted=*/true);
   // Format 1.1: volume emission picked up along the flight.
   if (!ff.Le.isBlack()) st.out.add(st.passOf(false), st.beta * ff.Le);
   if (primary && ff.event != FreeFlight::Event::Escaped) st.out.depth = ff.t;
@@ -253,7 +296,6 @@ PathIntegrator::FlightOutcome PathIntegrator::trackMedium(PathState& st, double 
 
 bool PathIntegrator::scatterInMedium(PathState& st, const FreeFlight& ff, double wFF, PathSamples& samples, RNG& rng,
                                      ThreadState& ts) const {
-  const MediaSystem& media = scene_.media;
   st.beta *= ff.albedo;  // albedo weighting: absorption in the throughput, roulette below ends faint paths
   if (st.beta.isBlack()) return false;
   ts.stats.add(kScatterEvents);
@@ -262,25 +304,15 @@ bool PathIntegrator::scatterInMedium(PathState& st, const FreeFlight& ff, double
   const Vec3 d = st.ray.d;
   const Vec3 p = st.ray.at(ff.t);
   const PhaseFunction& ph = *ff.phase;
-  // Next-event estimation: the lights, then (format 1.1) the emission.
+  // Next-event estimation: one light (the emissive media among them) by
+  // its importance at p.
   st.prevPhi = visibility_.factors(p, st.phiBuf);
-  st.out.add(st.passOf(true), st.beta * directMedium(p, d, ph, st.prevPhi, samples, rng, ts));
-  if (media.emissive()) {
-    st.out.add(st.passOf(true), st.beta * wFF *
-                                    directEmission(
-                                        p,
-                                        [&](const Vec3& wi, double* pdf) {
-                                          *pdf = ph.eval(dot(d, wi));
-                                          return RGB(*pdf);
-                                        },
-                                        guideAt(st.depth), rng, ts));
-  }
+  st.out.add(st.passOf(true), st.beta * directMedium(p, d, ph, st.prevPhi, wFF, guideAt(st.depth), samples, rng, ts));
   return samplePhaseContinuation(st, p, ph, samples, rng, ts);
 }
 
 bool PathIntegrator::samplePhaseContinuation(PathState& st, const Vec3& p, const PhaseFunction& ph,
                                              PathSamples& samples, RNG& rng, ThreadState& ts) const {
-  const MediaSystem& media = scene_.media;
   const Vec3 d = st.ray.d;
   double pdf = 0;
   double u1, u2;
@@ -291,9 +323,11 @@ bool PathIntegrator::samplePhaseContinuation(PathState& st, const Vec3& p, const
   if (const double alpha = guideAt(st.depth); alpha > 0) {
     // Format 1.1: a one-sample mixture with directions towards the
     // emission; f / p = phase / ((1 - alpha) phase + alpha P_N).
-    if (rng.uniform() < alpha && !sampleEmissionDirection(p, &wi, rng)) return false;
+    double pN = -1;
+    if (rng.uniform() < alpha && !sampleEmissionDirection(p, &wi, &pN, rng, ts)) return false;
+    if (pN < 0) pN = scene_.lights->light(size_t(volumeLight_)).pdfLine(p, wi, *ts.media);
     pdf = ph.eval(dot(d, wi));
-    pdfEm = (1 - alpha) * pdf + alpha * media.emissionLinePdf(p, wi, *ts.media);
+    pdfEm = (1 - alpha) * pdf + alpha * pN;
     if (!(pdf > 0) || !(pdfEm > 0)) return false;
     st.beta *= pdf / pdfEm;
   }
@@ -329,25 +363,16 @@ void PathIntegrator::emitterHit(PathState& st, bool hitSurface, const SurfaceHit
 
 bool PathIntegrator::surfaceInteraction(PathState& st, const SurfaceHit& hit, PathSamples& samples, RNG& rng,
                                         ThreadState& ts) const {
-  const MediaSystem& media = scene_.media;
   if (++st.depth > maxDepth_) return false;
   const Material& m = scene_.material(hit.material);
   const Vec3 wo = -st.ray.d;
   if (!m.isSpecular()) {
-    // Next-event estimation: the lights, then (format 1.1) the emission.
+    // Next-event estimation: one light (the emissive media among them) by
+    // its importance at the hit.
     if (++st.nonSpecular == 1) st.firstInVolume = false;
     st.prevPhi = visibility_.factors(hit.p, st.phiBuf);
-    st.out.add(st.passOf(true),
-               st.beta * directSurface(hit.p, wo, hit.ns, hit.ng, hit.material, st.prevPhi, samples, rng, ts));
-    if (media.emissive()) {
-      st.out.add(st.passOf(true), st.beta * directEmission(
-                                                offsetRayOrigin(hit.p, hit.ng, wo),
-                                                [&](const Vec3& wi, double* pdf) {
-                                                  *pdf = m.pdf(wo, wi, hit.ns, hit.ng);
-                                                  return m.eval(wo, wi, hit.ns, hit.ng);
-                                                },
-                                                guideAt(st.depth), rng, ts));
-    }
+    st.out.add(st.passOf(true), st.beta * directSurface(hit.p, wo, hit.ns, hit.ng, hit.material, st.prevPhi,
+                                                        guideAt(st.depth), samples, rng, ts));
   } else if (st.nonSpecular > 0) {
     st.specularSinceFirst = true;
   }
@@ -356,7 +381,6 @@ bool PathIntegrator::surfaceInteraction(PathState& st, const SurfaceHit& hit, Pa
 
 bool PathIntegrator::sampleSurfaceContinuation(PathState& st, const SurfaceHit& hit, const Material& m,
                                                PathSamples& samples, RNG& rng, ThreadState& ts) const {
-  const MediaSystem& media = scene_.media;
   const Vec3 wo = -st.ray.d;
   BSDFSample bs;
   const double uc = rng.uniform();
@@ -368,14 +392,16 @@ bool PathIntegrator::sampleSurfaceContinuation(PathState& st, const SurfaceHit& 
     // towards the emission (from the origin NEE uses; a diffuse
     // material reflects only to wo's side, where the ray starts there too).
     const Vec3 o = offsetRayOrigin(hit.p, hit.ng, wo);
+    double pN = -1;
     if (rng.uniform() < alpha) {
-      if (!sampleEmissionDirection(o, &bs.wi, rng)) return false;
+      if (!sampleEmissionDirection(o, &bs.wi, &pN, rng, ts)) return false;
     } else if (!m.sample(wo, hit.ns, hit.ng, uc, u1, u2, TransportMode::Radiance, &bs)) {
       return false;
     }
+    if (pN < 0) pN = scene_.lights->light(size_t(volumeLight_)).pdfLine(o, bs.wi, *ts.media);
     const RGB f = m.eval(wo, bs.wi, hit.ns, hit.ng);
     bs.pdf = m.pdf(wo, bs.wi, hit.ns, hit.ng);
-    const double pdfMix = (1 - alpha) * bs.pdf + alpha * media.emissionLinePdf(o, bs.wi, *ts.media);
+    const double pdfMix = (1 - alpha) * bs.pdf + alpha * pN;
     if (f.isBlack() || !(bs.pdf > 0) || !(pdfMix > 0)) return false;
     bs.weight = f * (1.0 / pdfMix);
     bs.specular = false;

@@ -24,25 +24,34 @@ class PathIntegrator final : public Integrator {
   std::map<std::string, std::string> effectiveSettings() const override;
 
  private:
-  // Format 1.1: NEE towards emissive media from `origin` (p, possibly offset
-  // off a surface); fPdf(wi, &pdf) gives the phase value or BSDF * cos and
-  // its sampling pdf. A direction from the emissive-voxel sampler, the
-  // emission along its whole line; power heuristic against the free-flight
-  // pick-up on the directional pdfs (media/emission_line_pdf.h).
-  // alpha: the vertex's guiding probability (guideAt), which mixes the
-  // directional pdf that NEE's MIS weight compares.
+  // Format 1.1: the volume light (the emissive media, world/medium_light.h)
+  // from `origin` (p, possibly offset off a surface): a direction from its
+  // sampleLine (u1, u2 and the path's RNG), the emission along the whole
+  // line up to the first surface; fPdf(wi, &pdf) gives the phase value or
+  // BSDF * cos and its sampling pdf. The estimate divides by selPdf P_N
+  // (selPdf: the light's selection probability when NEE selected it, 1 when
+  // sampled directly) and takes the power heuristic of selWeight P_N
+  // against the continuation's pdf, the free-flight pick-up's other
+  // technique (media/emission_line_pdf.h). alpha: the vertex's guiding
+  // probability (guideAt), which mixes the continuation's pdf.
   template <typename F>
-  RGB directEmission(const Vec3& origin, const F& fPdf, double alpha, RNG& rng, ThreadState& ts) const;
+  RGB lineEmission(const Vec3& origin, const F& fPdf, double selWeight, double selPdf, double alpha, double u1,
+                   double u2, RNG& rng, ThreadState& ts) const;
+  // The volume light's selection probability at ctx (0 without one).
+  double volumeLightPmf(const LightSampleContext& ctx, const double* phi) const;
   // Format 1.1: the equiangular estimator of the in-scattered emission on
   // one ray segment (integrators/emission_distance.h): t from ed, the
-  // emission NEE at r(t) times T(0, t) by ratio tracking, sigma_s(t) and the
-  // MIS weight, over p_eq(t). Multiply by the throughput at r.o.
+  // volume light sampled at r(t) times T(0, t) by ratio tracking, sigma_s(t)
+  // and the MIS weight, over p_eq(t). Multiply by the throughput at r.o.
   RGB equiangularEmission(const Ray& r, const EmissionDistance& ed, double alpha, RNG& rng, ThreadState& ts) const;
-  // phi: the light-selection factors at p (LightVisibility::factors; nullptr: none).
-  RGB directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, const double* phi, PathSamples& samples,
-                   RNG& rng, ThreadState& ts) const;
+  // Next-event estimation: one light chosen by LightSampler (with phi, the
+  // selection factors at p, LightVisibility::factors; nullptr: none); the
+  // volume light by lineEmission (weighted by wFF in a medium, the free
+  // flight's weight against the equiangular technique). alpha: guideAt.
+  RGB directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, const double* phi, double wFF, double alpha,
+                   PathSamples& samples, RNG& rng, ThreadState& ts) const;
   RGB directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns, const Vec3& ng, int material, const double* phi,
-                    PathSamples& samples, RNG& rng, ThreadState& ts) const;
+                    double alpha, PathSamples& samples, RNG& rng, ThreadState& ts) const;
 
   // The steps of Li (path.cpp), in the order of one iteration of its loop
   // (after pbrt-v4's VolPathIntegrator::Li): the state of the path between
@@ -84,6 +93,7 @@ class PathIntegrator final : public Integrator {
 
   const Scene& scene_;
   int maxDepth_;
+  int volumeLight_;           // the emissive media's light index (Lights::volumeLightIndex; -1: none)
   bool emissionDistanceMis_;  // render.emission_distance == "mis" and some medium scatters
   // render.emission_guiding with emissive media (else 0): the probability
   // alpha of continuing towards the emission; every directional pdf that
@@ -97,9 +107,9 @@ class PathIntegrator final : public Integrator {
   // while the fire's fireflies come from the first bounces (docs/performance.md).
   static constexpr int kGuideDepth = 2;
   double guideAt(int depth) const { return depth <= kGuideDepth ? guide_ : 0.0; }
-  // The guided branch: the direction from o towards a point of the
-  // emissive-voxel sampler (false if none could be drawn).
-  bool sampleEmissionDirection(const Vec3& o, Vec3* wi, RNG& rng) const;
+  // The guided branch: a direction from o by the volume light's
+  // sampleLine, with its pdf P_N (false if none could be drawn).
+  bool sampleEmissionDirection(const Vec3& o, Vec3* wi, double* pN, RNG& rng, ThreadState& ts) const;
   LightSampler lightSampler_;
   LightVisibility visibility_;  // occlusion-aware selection factors (inactive: phi = 1)
 };

@@ -454,9 +454,9 @@ static void draw2D(RNG& rng, PathSamples* samples, double* u1, double* u2) {
 template <class F>
 RGB overLights(const Lights& lights, RNG& rng, const F& one) {
   constexpr size_t kSampleAllLights = 8;
-  if (lights.size() <= kSampleAllLights) {
+  if (lights.describedLights() <= kSampleAllLights) {  // not the emissive media's volume light
     RGB sum(0.0);
-    for (size_t li = 0; li < lights.size(); ++li)
+    for (size_t li = 0; li < lights.describedLights(); ++li)
       if (lights.selectionProbability(int(li)) > 0) sum += one(int(li), 1.0);
     return sum;
   }

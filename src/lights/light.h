@@ -17,6 +17,8 @@
 
 namespace murk {
 
+struct MediaContext;
+
 struct LightSample {
   Vec3 wi;  // unit direction from the shading point to the light
   double dist = kInfinity;
@@ -98,6 +100,24 @@ class Light {
   // A smooth, deterministic stand-in for the light arriving at x, ignoring
   // visibility (the photon marcher's step control).
   virtual double unoccludedProxy(const Vec3& x) const = 0;
+
+  // A light spread through a volume (an emissive medium,
+  // world/medium_light.h) is seen along whole lines: a sample picks only a
+  // direction wi from p, with the solid-angle pdf P_N(p, wi) of the
+  // directions its points give (media/emission_line_pdf.h), and the
+  // radiance it brings is the emission along that line up to the first
+  // surface, transmittance included (MediaSystem::emissionAlong), which
+  // the caller estimates. Both need the media's per-thread lookups. The
+  // point-sampling functions above do nothing for such a light (sampleLi
+  // false, pdfLi and Le 0), and photon emission (Lights::emitPhoton) leaves
+  // it to the photon tracer's own emission stratum.
+  virtual bool isVolume() const { return false; }
+  // s->pdf = P_N(p, wi) (no selection); s->Li = 1, s->dist infinite. False
+  // when no direction could be drawn.
+  virtual bool sampleLine(const Vec3& p, double u1, double u2, RNG& rng, MediaContext& ctx, LightSample* s) const {
+    return false;
+  }
+  virtual double pdfLine(const Vec3& p, const Vec3& wi, MediaContext& ctx) const { return 0; }
 };
 
 std::unique_ptr<Light> makePointLight(const LightDesc& d);

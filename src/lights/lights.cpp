@@ -44,6 +44,12 @@ Lights::Lights(const std::vector<LightDesc>& lights, const BBox& bounds) {
   if (!cdf_.empty()) cdf_.back() = 1.0;
 }
 
+void Lights::addVolumeLight(std::unique_ptr<Light> l) {
+  volumeIndex_ = int(lights_.size());
+  descs_.push_back(LightDesc{});
+  lights_.push_back(std::move(l));
+}
+
 int Lights::select(double u) const {
   int li = 0;
   while (li + 1 < int(cdf_.size()) && u >= cdf_[li]) ++li;
@@ -51,7 +57,7 @@ int Lights::select(double u) const {
 }
 
 bool Lights::sample(const Vec3& p, double uSelect, double u1, double u2, LightSample* s) const {
-  if (lights_.empty()) return false;
+  if (prob_.empty()) return false;
   const int li = select(uSelect);
   const double sel = prob_[li];
   if (sel <= 0 || !sampleLight(li, p, u1, u2, s)) return false;
@@ -66,18 +72,18 @@ bool Lights::sampleLight(int li, const Vec3& p, double u1, double u2, LightSampl
 
 double Lights::unoccludedProxy(const Vec3& x) const {
   double e = 0;
-  for (const auto& l : lights_) e += l->unoccludedProxy(x);
+  for (size_t i = 0; i < prob_.size(); ++i) e += lights_[i]->unoccludedProxy(x);
   return e;
 }
 
 RGB Lights::totalPower() const {
   RGB p(0.0);
-  for (const auto& l : lights_) p += l->power(sphere_);
+  for (size_t i = 0; i < prob_.size(); ++i) p += lights_[i]->power(sphere_);
   return p;
 }
 
 bool Lights::emitPhoton(double uSel, double u1, double u2, double u3, double u4, PhotonRay* out) const {
-  if (lights_.empty()) return false;
+  if (prob_.empty()) return false;
   const int li = select(uSel);
   const double sel = prob_[li];
   if (sel <= 0) return false;
@@ -86,6 +92,7 @@ bool Lights::emitPhoton(double uSel, double u1, double u2, double u3, double u4,
 }
 
 bool Lights::emitTowards(const std::vector<BoundingSphere>& targets, RNG& rng, PhotonRay* out) const {
+  if (prob_.empty()) return false;
   const int li = select(rng.uniform());
   const double sel = prob_[li];
   if (sel <= 0) return false;

@@ -19,7 +19,18 @@ class Lights {
   Lights(const std::vector<LightDesc>& lights, const BBox& bounds);
 
   bool empty() const { return lights_.empty(); }
-  size_t size() const { return lights_.size(); }
+  size_t size() const { return lights_.size(); }  // with the volume lights
+  // Appends a light spread through a volume (Light::isVolume; the emissive
+  // media, world/medium_light.h) after the described lights. Next-event
+  // estimation selects it like any other light (LightSampler); the
+  // power-proportional photon choice (select, emitPhoton, emitTowards,
+  // selectionProbability, totalPower, unoccludedProxy) covers the described
+  // lights only.
+  void addVolumeLight(std::unique_ptr<Light> l);
+  // The volume light's index (-1 without one).
+  int volumeLightIndex() const { return volumeIndex_; }
+  // The described lights (photon emission's choice); the volume light follows them.
+  size_t describedLights() const { return prob_.size(); }
   const Light& light(size_t i) const { return *lights_[i]; }
   // The description light i was built from (environment lights merged).
   const LightDesc& desc(size_t i) const { return descs_[i]; }
@@ -42,7 +53,7 @@ class Lights {
   int environmentIndex() const { return envIndex_; }  // -1 without one
   RGB environmentRadiance() const { return envRadiance_; }
   double environmentPdf() const;  // solid angle, with selection
-  double selectionProbability(int li) const { return prob_[li]; }
+  double selectionProbability(int li) const { return size_t(li) < prob_.size() ? prob_[size_t(li)] : 0.0; }
   int select(double u) const;  // light index in proportion to power, from u in [0, 1)
   // Scene bounding sphere used for directional and environment power.
   Vec3 sceneCenter() const { return sphere_.center; }
@@ -63,6 +74,7 @@ class Lights {
   std::vector<std::unique_ptr<Light>> lights_;
   std::vector<double> prob_, cdf_;
   int envIndex_ = -1;  // all environment lights merge into this one
+  int volumeIndex_ = -1;
   RGB envRadiance_;
   BoundingSphere sphere_{Vec3(0.0), 1};
 };

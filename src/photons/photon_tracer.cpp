@@ -346,7 +346,7 @@ std::vector<BoundingSphere> mediaTargets(const Scene& scene) {
 PhotonTraceResult tracePhotons(const Scene& scene, const PhotonTraceSettings& s, int threads) {
   const auto t0 = std::chrono::steady_clock::now();
   PhotonTraceResult res;
-  const bool hasLights = !scene.lights->empty();
+  const bool hasLights = scene.lights->describedLights() > 0;  // the volume light emits by mediaEmitProb
   const double mediaPower = scene.media.emissionPower();
   if (!hasLights && !(mediaPower > 0)) return res;
   // The targeted passes aim the lights' emission; with no light they have nothing to emit.

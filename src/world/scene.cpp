@@ -5,6 +5,7 @@
 #include "core/error.h"
 #include "media/homogeneous.h"
 #include "media/vdb_medium.h"
+#include "world/medium_light.h"
 #include "world/validate_scene.h"
 
 namespace murk {
@@ -64,6 +65,7 @@ std::unique_ptr<Scene> buildScene(const SceneDesc& desc) {
   }
   scene->bounds = b;
   scene->lights = std::make_unique<Lights>(desc.lights, b);
+  if (auto ml = makeMediumLight(scene->media)) scene->lights->addVolumeLight(std::move(ml));
   validateRenderable(*scene);
   scene->loadSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return scene;

@@ -1,0 +1,201 @@
+// The emissive media as one Light (world/medium_light.h): the light's
+// direction sampling against its own pdf (chi-square, with a negative
+// control), its place among the lights (next-event estimation selects it,
+// photon emission does not), and images: light is additive, so a scene lit
+// by a quad light and by an emitting, scattering medium has the mean of the
+// quad-only image plus the emission-only image, which checks the selection
+// between the two and every MIS weight that involves the volume light
+// (the free-flight pick-up, the equiangular distances, guiding).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "chi2.h"
+#include "core/rng.h"
+#include "lights/light_sampler.h"
+#include "test_util.h"
+#include "world/medium_light.h"
+
+using namespace murk;
+using namespace murk::test;
+
+namespace {
+
+// An emissive, scattering 6 x 5 x 4 box of varying values beside the
+// origin, and a quad light.
+std::unique_ptr<Scene> emitterScene(const std::string& dir) {
+  initVdb();
+  auto e = openvdb::FloatGrid::create(0.0f);
+  e->setTransform(openvdb::math::Transform::createLinearTransform(0.1));
+  e->setName("density");
+  for (int x = 0; x < 6; ++x)
+    for (int y = 0; y < 5; ++y)
+      for (int z = 0; z < 4; ++z)
+        e->tree().setValue(openvdb::Coord(x + 3, y - 2, z - 2), float(1 + (x * 7 + y * 3 + z) % 5));
+  writeGrids(dir + "/e.vdb", {e});
+  const std::string json = R"({"camera": {"position": [0, 0, 5], "look_at": [0, 0, 0]},
+    "lights": [{"type": "quad", "corner": [-0.5, 2.5, -0.5], "u": [1, 0, 0], "v": [0, 0, 1], "radiance": 8}],
+    "media": [{"type": "vdb", "file": "e.vdb", "sigma_a": 2, "sigma_s": 1, "emission": {"grid": "density", "color": [1, 0.5, 0.2]}}]})";
+  return buildScene(parseSceneText(json, "test.json", dir));
+}
+
+}  // namespace
+
+TEST(MediumLight, OneMoreLightForNeeNotForPhotons) {
+  const std::string dir = tempDir();
+  auto scene = emitterScene(dir);
+  const Lights& lights = *scene->lights;
+  ASSERT_EQ(lights.size(), 2u);
+  ASSERT_EQ(lights.volumeLightIndex(), 1);
+  EXPECT_EQ(lights.describedLights(), 1u);
+  const Light& ml = lights.light(1);
+  EXPECT_TRUE(ml.isVolume());
+  EXPECT_FALSE(lights.light(0).isVolume());
+  EXPECT_DOUBLE_EQ(ml.power(lights.sceneSphere()).average(), scene->media.emissionPower());
+  // Photon emission's choice covers the quad alone (the media emit by the
+  // photon tracer's own stratum).
+  EXPECT_DOUBLE_EQ(lights.selectionProbability(0), 1.0);
+  EXPECT_DOUBLE_EQ(lights.selectionProbability(1), 0.0);
+  EXPECT_DOUBLE_EQ(lights.totalPower().average(), lights.light(0).power(lights.sceneSphere()).average());
+  // Next-event estimation selects both, the volume light with P > 0
+  // everywhere (an isotropic emitter) and more where it is near.
+  const LightSampler sampler(lights);
+  const LightSampleContext nearBox{Vec3(0.55, 0.0, 0.0), Vec3(0, 0, 0)}, nearQuad{Vec3(0, 2.3, 0), Vec3(0, 0, 0)};
+  const double pNear = sampler.pmf(nearBox, 1), pFar = sampler.pmf(nearQuad, 1);
+  EXPECT_GT(pFar, 0);
+  EXPECT_GT(pNear, pFar);
+  EXPECT_NEAR(sampler.pmf(nearBox, 0) + pNear, 1.0, 1e-12);
+  // Media without emission make no light.
+  MediaSystem none;
+  EXPECT_EQ(makeMediumLight(none), nullptr);
+}
+
+// Directions of MediumLight::sampleLine from p, binned on the sphere around
+// the box, against the integral of pdfLine over each bin; the returned pdf
+// equals pdfLine. Negative control: the same counts against a pdf made
+// wrong by 10% on half the bins must fail.
+TEST(MediumLight, SampleLineChiSquareAndPdf) {
+  const std::string dir = tempDir();
+  auto scene = emitterScene(dir);
+  auto ctx = scene->media.makeContext();
+  const Light& ml = scene->lights->light(size_t(scene->lights->volumeLightIndex()));
+  const Vec3 p(0.05, 0.02, -0.03);
+  const int nu = 8, nphi = 8, n = 100000;
+  auto bin = [&](const Vec3& w) {
+    if (w.x < 0.6) return -1;
+    const int iu = std::min(nu - 1, int((w.x - 0.6) / 0.4 * nu));
+    const double phi = std::atan2(w.z, w.y) + kPi;
+    const int ip = std::min(nphi - 1, int(phi / (2 * kPi) * nphi));
+    return iu * nphi + ip;
+  };
+  std::vector<double> counts(nu * nphi + 1, 0.0), expect(nu * nphi + 1, 0.0);
+  RNG rng(17);
+  for (int k = 0; k < n; ++k) {
+    LightSample s;
+    ASSERT_TRUE(ml.sampleLine(p, rng.uniform(), rng.uniform(), rng, *ctx, &s));
+    if (k % 1000 == 0) {
+      EXPECT_NEAR(s.pdf, ml.pdfLine(p, s.wi, *ctx), 1e-12 * s.pdf);
+    }
+    const int b = bin(s.wi);
+    counts[b < 0 ? nu * nphi : b] += 1;
+  }
+  double total = 0;
+  for (int iu = 0; iu < nu; ++iu)
+    for (int ip = 0; ip < nphi; ++ip) {
+      double sum = 0;
+      const int m = 30;
+      for (int a = 0; a < m; ++a)
+        for (int c = 0; c < m; ++c) {
+          const double u = 0.6 + 0.4 * (iu + (a + 0.5) / m) / nu;
+          const double phi = 2 * kPi * (ip + (c + 0.5) / m) / nphi - kPi;
+          const double r = std::sqrt(std::max(0.0, 1 - u * u));
+          sum += ml.pdfLine(p, Vec3(u, r * std::cos(phi), r * std::sin(phi)), *ctx);
+        }
+      const double area = (0.4 / nu) * (2 * kPi / nphi);
+      expect[iu * nphi + ip] = n * sum / (m * m) * area;
+      total += sum / (m * m) * area;
+    }
+  EXPECT_NEAR(total, 1.0, 0.01) << "the directional pdf integrates to 1 over the box's directions";
+  expect[nu * nphi] = std::max(0.0, n * (1 - total));
+  auto pValue = [&](const std::vector<double>& e) {
+    double chi2 = 0;
+    int dof = 0;
+    for (size_t i = 0; i < counts.size(); ++i) {
+      if (e[i] < 5) continue;
+      chi2 += sqr(counts[i] - e[i]) / e[i];
+      ++dof;
+    }
+    return chi2PValue(chi2, dof - 1);
+  };
+  EXPECT_GT(pValue(expect), 1e-3);
+  std::vector<double> wrong = expect;
+  for (size_t i = 0; i + 1 < wrong.size(); i += 2) wrong[i] *= 1.1;
+  EXPECT_LT(pValue(wrong), 1e-6) << "negative control";
+}
+
+namespace {
+
+// A diffuse floor under a scattering slab (HG 0.3) that emits or not, lit
+// by a quad light or not (then a black diffuse quad in its place: a quad
+// light is an opaque black body). The camera sees only the floor (under
+// and beside the slab), so every pixel is lit by next-event estimation,
+// which selects between the two lights, or by emission picked up on the
+// continuation, whose MIS weight depends on that selection.
+std::string slabScene(bool emits, bool quadLight, int seed, const std::string& extra) {
+  std::string json =
+      R"({"camera": {"position": [0, 0.2, 2.5], "look_at": [0, -0.2, 0], "fov": 20, "resolution": [12, 10]},
+    "lights": [)";
+  const std::string quad = R"("corner": [-0.4, 2.2, -0.4], "u": [0.8, 0, 0], "v": [0, 0, 0.8])";
+  if (quadLight) json += R"({"type": "quad", )" + quad + R"(, "radiance": 6})";
+  json += R"(],
+    "materials": {"floor": {"type": "diffuse", "albedo": 0.6}, "black": {"type": "diffuse", "albedo": 0}},
+    "shapes": [{"type": "quad", "corner": [-3, 0, 3], "u": [6, 0, 0], "v": [0, 0, -6], "material": "floor"})";
+  if (!quadLight) json += R"(, {"type": "quad", )" + quad + R"(, "material": "black"})";
+  json += R"(],
+    "media": [{"type": "vdb", "file": "slab.vdb", "sigma_a": 0.5, "sigma_s": 2, "phase": {"type": "hg", "g": 0.3})";
+  if (emits) json += R"(, "emission": {"grid": "density", "scale": 1.5, "color": [1, 0.7, 0.5]})";
+  json += R"(}],
+    "render": {"integrator": "path", "spp": 64, "max_depth": 6, "seed": )" +
+          std::to_string(seed) + extra + "}}";
+  return json;
+}
+
+struct SeedMean {
+  double mean[3] = {0, 0, 0}, se[3] = {0, 0, 0};
+};
+SeedMean seedMean(bool emits, bool quadLight, const std::string& dir, int seeds, const std::string& extra) {
+  double s[3] = {0, 0, 0}, s2[3] = {0, 0, 0};
+  for (int k = 0; k < seeds; ++k) {
+    const ImageStats st = imageStats(renderJson(slabScene(emits, quadLight, 100 + k, extra), dir).image);
+    for (int c = 0; c < 3; ++c) {
+      s[c] += st.mean[c];
+      s2[c] += st.mean[c] * st.mean[c];
+    }
+  }
+  SeedMean m;
+  for (int c = 0; c < 3; ++c) {
+    m.mean[c] = s[c] / seeds;
+    m.se[c] = std::sqrt(std::max(0.0, s2[c] / seeds - m.mean[c] * m.mean[c]) / (seeds - 1));
+  }
+  return m;
+}
+
+}  // namespace
+
+// With the default distances (equiangular MIS) and with guiding 0.5.
+TEST(MediumLight, MeanIsTheSumOfQuadAndEmissionMeans) {
+  const std::string dir = tempDir();
+  auto g = makeBoxGrid(16, 6, 16, 1.0, 0.08, openvdb::Vec3d(-0.64, 0.3, -0.64));
+  writeGrids(dir + "/slab.vdb", {g});
+  const int seeds = 8;
+  for (const std::string& extra : {std::string(""), std::string(R"(, "emission_guiding": 0.5)")}) {
+    const SeedMean both = seedMean(true, true, dir, seeds, extra);
+    const SeedMean q = seedMean(false, true, dir, seeds, extra), e = seedMean(true, false, dir, seeds, extra);
+    for (int c = 0; c < 3; ++c) {
+      const double se = std::sqrt(both.se[c] * both.se[c] + q.se[c] * q.se[c] + e.se[c] * e.se[c]);
+      EXPECT_NEAR(both.mean[c], q.mean[c] + e.mean[c], 4 * se + 1e-9) << "channel " << c << extra;
+      EXPECT_LT(se, 0.03 * both.mean[c]) << "too noisy to tell, channel " << c << extra;
+      EXPECT_GT(e.mean[c], 0.2 * q.mean[c]) << "the emission's share is too small to test, channel " << c;
+    }
+  }
+}

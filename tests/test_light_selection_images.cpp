@@ -24,6 +24,11 @@
 // bit-identical. The path hashes were re-pinned again (issue 12 item 4)
 // when Russian roulette moved from depth 3 to depth 5 (Mitsuba's rr_depth);
 // the photon hashes did not move.
+// All four photon hashes were re-pinned in session 8 (issue 11, branch
+// bias11): the marcher draws each step's point from the step's transmittance
+// and starts at the piece's start (integrators/march_step.h; one more random
+// number per step, the step control's key at the step's midpoint); the path
+// hashes did not move.
 // Multi-light scenes are covered by the variance benchmark
 // (bench/variance.py) and by MultiLightMeanUnchanged below.
 
@@ -78,13 +83,13 @@ struct Case {
 
 const Case kCases[] = {
     {"quad", R"({"type": "quad", "corner": [-0.5, 2.5, -0.5], "u": [1, 0, 0], "v": [0, 0, 1], "radiance": 8})",
-     0xbde40ff920708db9ULL, 0x24e6cc2231bb6ac5ULL},
+     0xbde40ff920708db9ULL, 0x31b12d56020d5fe6ULL},
     {"environment", R"({"type": "environment", "radiance": [0.4, 0.5, 0.6]})", 0x6102e8be2240fb06ULL,
-     0xad1e7775b8f7ffe8ULL},
+     0xf666d2b71fee6077ULL},
     {"point", R"({"type": "point", "position": [1, 2, 1], "intensity": 6})", 0xf4dcfaffe4306dedULL,
-     0x4a2e9e971a6d7979ULL},
+     0xe1303f4ec0a4ac8aULL},
     {"directional", R"({"type": "directional", "direction": [-0.3, -1, -0.2], "irradiance": 2})", 0x24dd148733ae8e1cULL,
-     0x757b1b54b3961abdULL},
+     0x25264e0ec6162c46ULL},
 };
 
 TEST(SingleLightImages, BitIdenticalToTheBranchPoint) {

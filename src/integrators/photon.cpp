@@ -1,6 +1,7 @@
 #include "integrators/photon.h"
 
 #include "integrators/march_rule.h"
+#include "integrators/march_step.h"
 #include "integrators/shadow.h"
 
 #include <chrono>
@@ -578,11 +579,13 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
       }
       firstStep = std::max(0.0, tGrid - seg.t0);
       firstSpan = hGrid;
-    } else if (first) {  // jittered first step
-      const double span = std::min(h, seg.t1 - seg.t0);
-      t += rng.uniform() * span;
-      first = false;
     }
+    // Media without emission start their steps at the piece's start: each
+    // step's point is drawn inside it (expPoint below), which needs no
+    // jittered grid. The jittered start this replaced (t0 + u h) left
+    // [t0, t0 + u h] out of the integral, where a ray enters a dense medium
+    // the brightest part: single scattering in a homogeneous cube of
+    // sigma_t 100 read 0.0086 against the closed form 0.118.
     while (t < seg.t1) {
       // h is the nominal step; the segment end may truncate this one step
       // without shrinking the next.
@@ -620,8 +623,36 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
       if (hw < 0 && !(hs > 1e-12 * (1 + std::abs(t)))) break;
       MarchPoint mp;
       bool halved = false;
+      // Media without emission: the step's point is drawn from its
+      // transmittance (integrators/march_step.h; one u per step, kept when
+      // the step halves).
+      const bool expPoint = !emissive && hw < 0;
+      const double uPoint = expPoint ? rng.uniform() : 0.5;
+      MarchStep step;
+      RGB pointWeight(0.0);
+      double tPoint = 0, midKey = 0;
       for (;;) {
-        mp = marchPoint(r, tm >= 0 ? tm : t + 0.5 * hs, explicitDirect, gatherRay, emissive, ts);
+        tPoint = tm >= 0 ? tm : t + 0.5 * hs;
+        if (expPoint) {
+          RGB sa, ss;
+          step.h = hs;
+          media.coefficients(r.at(t), *ts.media, &sa, &ss);
+          step.s0 = sa + ss;
+          const Vec3 xMid = r.at(t + 0.5 * hs);
+          media.coefficients(xMid, *ts.media, &sa, &ss);
+          step.sm = sa + ss;
+          // The step control's key at the midpoint, from the medium and the
+          // lights' proxy: not from the drawn point's photon estimate, or
+          // accepting a step would depend on the value drawn (halving on a
+          // bright draw read the lit layer of a dense ball 13% dark).
+          midKey = step.sm.average() +
+                   (explicitDirect ? ss.luminance() * kInv4Pi * scene_.lights->unoccludedProxy(xMid) : 0.0);
+          media.coefficients(r.at(t + hs), *ts.media, &sa, &ss);
+          step.s1 = sa + ss;
+          tPoint = t + step.sample(uPoint, &pointWeight);
+        }
+        mp = marchPoint(r, tPoint, explicitDirect, gatherRay, emissive, ts);
+        if (expPoint) mp.key = midKey;
         if (s_.radianceRule)
           mp.key = (Lrule + T * marchRuleStep(mp.S, mp.sigmaS, mp.proxy, mp.sigmaA + mp.sigmaS, hs, explicitDirect))
                        .luminance();
@@ -639,7 +670,9 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
       const double key = mp.key, proxy = mp.proxy;
       if (s_.adaptive && !emissive) h = rule.next(key, hs, halved, h);
       if (s_.radianceRule) Lrule += T * marchRuleStep(S, sigmaS, proxy, sigmaA + sigmaS, hs, explicitDirect);
-      // Exact integral of a constant source over the step: S (1 - e^{-sigma_t h}) / sigma_t.
+      // Exact integral of a constant source over the step: S (1 - e^{-sigma_t h}) / sigma_t;
+      // with the point drawn from the step's transmittance (expPoint),
+      // e^{-tau_c(s)} / p(s) and the modelled e^{-tau_c(h)}.
       const RGB sigmaT = sigmaA + sigmaS;
       const double hi = hw > 0 ? hw : hs;  // the length integrated over
       RGB stepT, w;
@@ -647,6 +680,10 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
         const double tau = sigmaT[c] * hi;
         stepT[c] = std::exp(-tau);
         w[c] = tau > 1e-8 ? (1 - stepT[c]) / sigmaT[c] : hi;
+      }
+      if (expPoint) {
+        stepT = step.transmittance();
+        w = pointWeight;
       }
       RGB Sd(0.0);
       if (explicitDirect && sigmaS.maxComponent() > 0) {

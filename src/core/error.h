@@ -24,10 +24,9 @@ template <typename... Args>
   throw Error(strCat(args...));
 }
 
-#define MURK_CHECK(cond, ...)                                                      \
-  do {                                                                             \
-    if (!(cond)) ::murk::fail("internal check failed: " #cond " at " __FILE__ ":", \
-                              __LINE__, " ", ##__VA_ARGS__);                       \
+#define MURK_CHECK(cond, ...)                                                                                     \
+  do {                                                                                                            \
+    if (!(cond)) ::murk::fail("internal check failed: " #cond " at " __FILE__ ":", __LINE__, " ", ##__VA_ARGS__); \
   } while (0)
 
 }  // namespace murk

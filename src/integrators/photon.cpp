@@ -565,6 +565,23 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
   // grid at every piece's t0, as for media without emission, made the
   // midpoint rule deterministic on every piece after the first: 11% high
   // through a thin slab at a long step, 9% on final-gather rays.)
+  // sigma_a, sigma_s at ray parameters the steps share (a step's end is the
+  // next one's start; a halved step's end was the midpoint before).
+  struct Sigma {
+    double t = kInfinity;
+    RGB sa, ss;
+  } sigmaCache[4];
+  int sigmaNext = 0;
+  auto sigmaAt = [&](double tq, RGB* sa, RGB* ss) {
+    for (const Sigma& c : sigmaCache)
+      if (c.t == tq) {
+        *sa = c.sa, *ss = c.ss;
+        return;
+      }
+    media.coefficients(r.at(tq), *ts.media, sa, ss);
+    sigmaCache[sigmaNext] = {tq, *sa, *ss};
+    sigmaNext = (sigmaNext + 1) % 4;
+  };
   double tGrid = 0, hGrid = h;
   while (it.next(&seg)) {
     double t = seg.t0;
@@ -636,19 +653,27 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
         if (expPoint) {
           RGB sa, ss;
           step.h = hs;
-          media.coefficients(r.at(t), *ts.media, &sa, &ss);
+          sigmaAt(t, &sa, &ss);
           step.s0 = sa + ss;
-          const Vec3 xMid = r.at(t + 0.5 * hs);
-          media.coefficients(xMid, *ts.media, &sa, &ss);
+          sigmaAt(t + 0.5 * hs, &sa, &ss);
           step.sm = sa + ss;
           // The step control's key at the midpoint, from the medium and the
           // lights' proxy: not from the drawn point's photon estimate, or
           // accepting a step would depend on the value drawn (halving on a
           // bright draw read the lit layer of a dense ball 13% dark).
-          midKey = step.sm.average() +
-                   (explicitDirect ? ss.luminance() * kInv4Pi * scene_.lights->unoccludedProxy(xMid) : 0.0);
-          media.coefficients(r.at(t + hs), *ts.media, &sa, &ss);
+          midKey =
+              step.sm.average() +
+              (explicitDirect ? ss.luminance() * kInv4Pi * scene_.lights->unoccludedProxy(r.at(t + 0.5 * hs)) : 0.0);
+          sigmaAt(t + hs, &sa, &ss);
           step.s1 = sa + ss;
+          // The key needs no gather: a rejected step halves before any
+          // photon lookup, and the accepted one gathers once.
+          if (!s_.radianceRule && s_.adaptive && !rule.accept(midKey, hs)) {
+            ts.stats.add(kMarchHalvings);
+            hs = rule.halve(hs);
+            halved = true;
+            continue;
+          }
           tPoint = t + step.sample(uPoint, &pointWeight);
         }
         mp = marchPoint(r, tPoint, explicitDirect, gatherRay, emissive, ts);

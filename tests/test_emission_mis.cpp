@@ -8,6 +8,7 @@
 #include "chi2.h"
 #include "core/rng.h"
 #include "media/emission_line_pdf.h"
+#include "seed_scenes.h"
 #include "test_util.h"
 
 using namespace murk;
@@ -41,21 +42,8 @@ TEST(EmissionLinePdf, DualCellWalkMatchesQuadrature) {
 }
 
 namespace {
-// An emissive 6 x 5 x 4 box of varying values beside the origin.
-std::unique_ptr<Scene> emitterScene(const std::string& dir) {
-  initVdb();
-  auto e = openvdb::FloatGrid::create(0.0f);
-  e->setTransform(openvdb::math::Transform::createLinearTransform(0.1));
-  e->setName("density");
-  for (int x = 0; x < 6; ++x)
-    for (int y = 0; y < 5; ++y)
-      for (int z = 0; z < 4; ++z)
-        e->tree().setValue(openvdb::Coord(x + 3, y - 2, z - 2), float(1 + (x * 7 + y * 3 + z) % 5));
-  writeGrids(dir + "/e.vdb", {e});
-  const std::string json = R"({"camera": {"position": [0, 0, 5], "look_at": [0, 0, 0]},
-    "media": [{"type": "vdb", "file": "e.vdb", "sigma_a": 2, "sigma_s": 1, "emission": {"grid": "density", "color": [1, 0.5, 0.2]}}]})";
-  return buildScene(parseSceneText(json, "test.json", dir));
-}
+// The emissive 6 x 5 x 4 box of test::emitterScene, without lights.
+using test::emitterScene;
 }  // namespace
 
 // Directions of sampleEmission seen from the origin, binned on the sphere

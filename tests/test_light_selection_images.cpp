@@ -41,6 +41,7 @@
 #include <cstring>
 #include <string>
 
+#include "seed_scenes.h"
 #include "test_util.h"
 
 namespace murk {
@@ -123,12 +124,9 @@ namespace {
 // above, so this checks that the selection between two lights (and its MIS
 // weights on hits of either) leaves the mean where it was. Each mean is
 // averaged over independent seeds, whose spread gives its standard error.
-struct SeedMean {
-  double mean[3] = {0, 0, 0}, se[3] = {0, 0, 0};
-};
+using test::SeedMean;
 SeedMean seedMean(const std::string& lights, const std::string& dir, int seeds, bool blackQuad = false) {
-  double s[3] = {0, 0, 0}, s2[3] = {0, 0, 0};
-  for (int k = 0; k < seeds; ++k) {
+  return test::meanOverSeeds(seeds, [&](int k) {
     std::string json = scene(lights, "path");
     if (blackQuad) {  // the quad light's surface, emitting nothing
       const std::string shapes = "\"shapes\": [";
@@ -142,18 +140,8 @@ SeedMean seedMean(const std::string& lights, const std::string& dir, int seeds, 
     const std::string from = "\"seed\": 3", to = "\"seed\": " + std::to_string(100 + k);
     json.replace(json.find(from), from.size(), to);
     json.replace(json.find("\"spp\": 4"), 8, "\"spp\": 16");
-    const test::ImageStats st = test::imageStats(test::renderJson(json, dir).image);
-    for (int c = 0; c < 3; ++c) {
-      s[c] += st.mean[c];
-      s2[c] += st.mean[c] * st.mean[c];
-    }
-  }
-  SeedMean m;
-  for (int c = 0; c < 3; ++c) {
-    m.mean[c] = s[c] / seeds;
-    m.se[c] = std::sqrt(std::max(0.0, s2[c] / seeds - m.mean[c] * m.mean[c]) / (seeds - 1));
-  }
-  return m;
+    return test::imageStats(test::renderJson(json, dir).image);
+  });
 }
 
 TEST(MultiLightImages, MeanIsTheSumOfTheSingleLightMeans) {

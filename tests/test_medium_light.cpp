@@ -13,6 +13,7 @@
 #include "chi2.h"
 #include "core/rng.h"
 #include "lights/light_sampler.h"
+#include "seed_scenes.h"
 #include "test_util.h"
 #include "world/medium_light.h"
 
@@ -21,29 +22,18 @@ using namespace murk::test;
 
 namespace {
 
-// An emissive, scattering 6 x 5 x 4 box of varying values beside the
-// origin, and a quad light.
-std::unique_ptr<Scene> emitterScene(const std::string& dir) {
-  initVdb();
-  auto e = openvdb::FloatGrid::create(0.0f);
-  e->setTransform(openvdb::math::Transform::createLinearTransform(0.1));
-  e->setName("density");
-  for (int x = 0; x < 6; ++x)
-    for (int y = 0; y < 5; ++y)
-      for (int z = 0; z < 4; ++z)
-        e->tree().setValue(openvdb::Coord(x + 3, y - 2, z - 2), float(1 + (x * 7 + y * 3 + z) % 5));
-  writeGrids(dir + "/e.vdb", {e});
-  const std::string json = R"({"camera": {"position": [0, 0, 5], "look_at": [0, 0, 0]},
-    "lights": [{"type": "quad", "corner": [-0.5, 2.5, -0.5], "u": [1, 0, 0], "v": [0, 0, 1], "radiance": 8}],
-    "media": [{"type": "vdb", "file": "e.vdb", "sigma_a": 2, "sigma_s": 1, "emission": {"grid": "density", "color": [1, 0.5, 0.2]}}]})";
-  return buildScene(parseSceneText(json, "test.json", dir));
+// The emissive box and a quad light above it.
+std::unique_ptr<Scene> emitterWithQuadLight(const std::string& dir) {
+  return test::emitterScene(
+      dir,
+      R"("lights": [{"type": "quad", "corner": [-0.5, 2.5, -0.5], "u": [1, 0, 0], "v": [0, 0, 1], "radiance": 8}],)");
 }
 
 }  // namespace
 
 TEST(MediumLight, OneMoreLightForNeeNotForPhotons) {
   const std::string dir = tempDir();
-  auto scene = emitterScene(dir);
+  auto scene = emitterWithQuadLight(dir);
   const Lights& lights = *scene->lights;
   ASSERT_EQ(lights.size(), 2u);
   ASSERT_EQ(lights.volumeLightIndex(), 1);
@@ -76,7 +66,7 @@ TEST(MediumLight, OneMoreLightForNeeNotForPhotons) {
 // wrong by 10% on half the bins must fail.
 TEST(MediumLight, SampleLineChiSquareAndPdf) {
   const std::string dir = tempDir();
-  auto scene = emitterScene(dir);
+  auto scene = emitterWithQuadLight(dir);
   auto ctx = scene->media.makeContext();
   const Light& ml = scene->lights->light(size_t(scene->lights->volumeLightIndex()));
   const Vec3 p(0.05, 0.02, -0.03);
@@ -160,24 +150,9 @@ std::string slabScene(bool emits, bool quadLight, int seed, const std::string& e
   return json;
 }
 
-struct SeedMean {
-  double mean[3] = {0, 0, 0}, se[3] = {0, 0, 0};
-};
 SeedMean seedMean(bool emits, bool quadLight, const std::string& dir, int seeds, const std::string& extra) {
-  double s[3] = {0, 0, 0}, s2[3] = {0, 0, 0};
-  for (int k = 0; k < seeds; ++k) {
-    const ImageStats st = imageStats(renderJson(slabScene(emits, quadLight, 100 + k, extra), dir).image);
-    for (int c = 0; c < 3; ++c) {
-      s[c] += st.mean[c];
-      s2[c] += st.mean[c] * st.mean[c];
-    }
-  }
-  SeedMean m;
-  for (int c = 0; c < 3; ++c) {
-    m.mean[c] = s[c] / seeds;
-    m.se[c] = std::sqrt(std::max(0.0, s2[c] / seeds - m.mean[c] * m.mean[c]) / (seeds - 1));
-  }
-  return m;
+  return meanOverSeeds(
+      seeds, [&](int k) { return imageStats(renderJson(slabScene(emits, quadLight, 100 + k, extra), dir).image); });
 }
 
 }  // namespace

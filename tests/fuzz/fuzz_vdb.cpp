@@ -56,12 +56,18 @@ struct Bytes {
 // A voxel value from a fuzzed double. Integer grids get it clamped (NaN to
 // 0): a double outside int's range cast to int is undefined behaviour in the
 // harness, not a finding in murk (UBSan float-cast-overflow stopped a run).
+// The lower end is lowest() + 1: OpenVDB 10's reader negates the background
+// (math::negative in io::readCompressedValues, Math.h:135) to recognise the
+// inactive value -background, which is signed overflow for INT_MIN, in
+// OpenVDB's own code on a grid it wrote itself (session 8's campaign; see
+// docs/status.md). It wraps to INT_MIN on the normal build.
 template <class V>
 V valueOf(double d) {
   if constexpr (std::is_integral_v<V>) {
     if (!(d == d)) return V(0);
-    const double lo = double(std::numeric_limits<V>::lowest()), hi = double(std::numeric_limits<V>::max());
-    return d <= lo ? std::numeric_limits<V>::lowest() : d >= hi ? std::numeric_limits<V>::max() : V(d);
+    constexpr V lowest = std::is_signed_v<V> ? V(std::numeric_limits<V>::lowest() + 1) : V(0);
+    const double lo = double(lowest), hi = double(std::numeric_limits<V>::max());
+    return d <= lo ? lowest : d >= hi ? std::numeric_limits<V>::max() : V(d);
   } else {
     return V(d);
   }

@@ -551,19 +551,38 @@ def build(scene_path, overrides=None, threads=2, blackbody="murk", schlick_as_hg
     """Set up bpy's scene from a murk scene. Returns an info dict."""
     scene_path = pathlib.Path(scene_path)
     S = json.load(open(scene_path))
-    for k, v in (overrides or {}).items():
-        d = S
-        parts = k.split(".")
-        for p in parts[:-1]:
-            d = d[int(p)] if isinstance(d, list) else d.setdefault(p, {})
-        d[int(parts[-1]) if isinstance(d, list) else parts[-1]] = v
+    _apply_overrides(S, overrides or {})
     base = scene_path.parent
     cache_dir = pathlib.Path(cache_dir) if cache_dir else HERE / "out" / "grids"
     bpy.ops.wm.read_factory_settings(use_empty=True)
     sc = bpy.context.scene
     info = {"scene": str(scene_path), "blender": bpy.app.version_string, "notes": []}
+    M = _render_settings(sc, S, threads, light_tree, step_rate, max_steps, info)
+    _camera(sc, S, info)
+    wt, wout = _world(sc, S)
+    _lights(sc, S)
+    _shapes(S, info)
+    _media(sc, S, base, wt, wout, info, blackbody=blackbody, schlick_as_hg=schlick_as_hg,
+           pad_grids=pad_grids, cache_dir=cache_dir)
+    info["settings"] = {"light_tree": light_tree, "volume_step_rate": step_rate, "volume_max_steps": max_steps,
+                        "bounces": M - 1, "filter": "box 1 px", "clamp": 0, "denoise": False, "adaptive": False}
+    return info
 
-    # ---- render settings
+
+def _apply_overrides(S, overrides):
+    """--set style overrides, "a.b.0.c": value, into the scene dict."""
+    for k, v in overrides.items():
+        d = S
+        parts = k.split(".")
+        for p in parts[:-1]:
+            d = d[int(p)] if isinstance(d, list) else d.setdefault(p, {})
+        d[int(parts[-1]) if isinstance(d, list) else parts[-1]] = v
+
+
+def _render_settings(sc, S, threads, light_tree, step_rate, max_steps, info):
+    """Cycles on the CPU, unbiased (no clamping, denoising, adaptive
+    sampling), box filter, linear EXR; bounces from render.max_depth.
+    Returns max_depth."""
     sc.render.engine = "CYCLES"
     cy = sc.cycles
     cy.device = "CPU"
@@ -600,8 +619,11 @@ def build(scene_path, overrides=None, threads=2, blackbody="murk", schlick_as_hg
         setattr(cy, k, M - 1)
     cy.transparent_max_bounces = 1024
     info["bounces"] = M - 1
+    return M
 
-    # ---- camera
+
+def _camera(sc, S, info):
+    """The perspective camera (vertical fov) and the shutter for velocity blur."""
     C = S["camera"]
     W, H = C.get("resolution", [640, 480])
     sc.render.resolution_x, sc.render.resolution_y, sc.render.resolution_percentage = int(W), int(H), 100
@@ -634,7 +656,10 @@ def build(scene_path, overrides=None, threads=2, blackbody="murk", schlick_as_hg
     else:
         sc.render.use_motion_blur = False
 
-    # ---- world (environment lights, unbounded homogeneous media)
+
+def _world(sc, S):
+    """The world shader: environment lights summed into one background.
+    Returns the world's node tree and output (unbounded media attach there)."""
     world = bpy.data.worlds.new("world")
     sc.world = world
     world.use_nodes = True
@@ -651,8 +676,10 @@ def build(scene_path, overrides=None, threads=2, blackbody="murk", schlick_as_hg
     bg.inputs["Strength"].default_value = 1.0
     _link(wt, bg.outputs[0], wout.inputs["Surface"])
     world.cycles.sampling_method = "AUTOMATIC" if env.max() > 0 else "NONE"
+    return wt, wout
 
-    # ---- lights
+
+def _lights(sc, S):
     for i, l in enumerate(S.get("lights", [])):
         t = l["type"]
         if t == "environment":
@@ -690,7 +717,8 @@ def build(scene_path, overrides=None, threads=2, blackbody="murk", schlick_as_hg
         else:
             raise Unsupported(f"lights[{i}]: type {t!r}")
 
-    # ---- shapes
+
+def _shapes(S, info):
     mats = {}
     for name, d in S.get("materials", {}).items():
         mats[name] = _surface_material(name, d)
@@ -713,7 +741,10 @@ def build(scene_path, overrides=None, threads=2, blackbody="murk", schlick_as_hg
         else:
             raise Unsupported(f"shapes[{i}]: type {t!r}")
 
-    # ---- media
+
+def _media(sc, S, base, wt, wout, info, blackbody, schlick_as_hg, pad_grids, cache_dir):
+    """Homogeneous boxes as meshes, unbounded homogeneous media on the world,
+    VDB media as volume objects (grids padded, emission and velocity)."""
     info["media"] = []
     for i, med in enumerate(S.get("media", [])):
         name = f"media[{i}]"
@@ -777,10 +808,6 @@ def build(scene_path, overrides=None, threads=2, blackbody="murk", schlick_as_hg
                                   "velocity": med.get("velocity")})
         else:
             raise Unsupported(f"{name}: type {t!r}")
-    info["settings"] = {"light_tree": light_tree, "volume_step_rate": step_rate, "volume_max_steps": max_steps,
-                        "bounces": M - 1, "filter": "box 1 px", "clamp": 0, "denoise": False, "adaptive": False}
-    return info
-
 
 def read_exr(path):
     import OpenImageIO as oiio

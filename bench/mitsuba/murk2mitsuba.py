@@ -311,17 +311,28 @@ def to_mitsuba(scene_path, spp=None, seed=0, channel=None, rr_depth=None):
     M_depth = int(render.get("max_depth", 64))
     if spp is None:
         spp = int(render.get("spp", 16))
-
-    cam = scene["camera"]
-    W, H = cam.get("resolution", [640, 480])
-    pos = _vec3(cam["position"], "camera.position")
+    W, H = scene["camera"].get("resolution", [640, 480])
     out = {"type": "scene"}
     if rr_depth is None:
         # Mitsuba's roulette caps survival at 0.95: heavy-tailed near albedo 1
         rr_depth = M_depth + 2 if max_albedo(scene) > 0.9 else 5
     out["integrator"] = {"type": "volpath", "max_depth": M_depth + 1, "rr_depth": int(rr_depth)}
+    sensor = _sensor(scene["camera"], spp, seed, T)
+    camera_medium = _media(scene, base, channel, tf, out, sensor_position=sensor.pop("_position"))
+    if camera_medium is not None:
+        sensor["medium"] = camera_medium
+    out["sensor"] = sensor
+    _shapes(scene, _bsdfs(scene), tf, out)
+    _lights(scene, tf, out)
+    return out, {"width": W, "height": H, "spp": spp, "max_depth": M_depth, "rr_depth": rr_depth}
 
-    sensor = {
+
+def _sensor(cam, spp, seed, T):
+    """The perspective sensor (vertical fov, box filter); its position under
+    the private key _position for the camera-in-medium test."""
+    W, H = cam.get("resolution", [640, 480])
+    pos = _vec3(cam["position"], "camera.position")
+    return {
         "type": "perspective",
         "fov": float(cam.get("fov", 40)),
         "fov_axis": "y",
@@ -330,10 +341,14 @@ def to_mitsuba(scene_path, spp=None, seed=0, channel=None, rr_depth=None):
         "film": {"type": "hdrfilm", "width": int(W), "height": int(H),
                  "rfilter": {"type": "box"}, "pixel_format": "rgb"},
         "sampler": {"type": "independent", "sample_count": int(spp), "seed": int(seed)},
+        "_position": pos,
     }
 
-    # ---- media
-    media_boxes = []   # (name, world aabb min, max) for overlap/camera checks
+
+def _media(scene, base, channel, tf, out, sensor_position):
+    """Adds each medium's box to out; returns the medium the camera sits in
+    (or None). Refuses what Mitsuba cannot express (overlapping media)."""
+    media_boxes = []   # (name, world aabb min, max, medium) for overlap/camera checks
     global_medium = None
     for i, m in enumerate(scene.get("media", [])):
         name = f"media[{i}]"
@@ -349,47 +364,20 @@ def to_mitsuba(scene_path, spp=None, seed=0, channel=None, rr_depth=None):
         phase = _phase(m.get("phase"), name + ".phase")
         mid = f"medium{i}"
         if m["type"] == "homogeneous":
-            extra = set(m) - {"type", "min", "max", "sigma_a", "sigma_s", "phase"}
-            if extra:
-                raise Unsupported(f"{name}: unknown keys {sorted(extra)}")
-            med = {"type": "homogeneous", "sigma_t": _rgb(st_c), "albedo": _rgb(alb_c),
-                   "phase": phase, "sample_emitters": True}
-            if ("min" in m) != ("max" in m):
-                raise Unsupported(f"{name}: give both min and max, or neither")
-            if "min" not in m:
+            med, box = _homogeneous(scene, m, name, st_c, alb_c, phase)
+            if box is None:
                 if global_medium is not None:
                     raise Unsupported("two unbounded media")
-                global_medium = (mid, med)
+                global_medium = med
                 continue
-            bmin, bmax = np.array(_vec3(m["min"], "min")), np.array(_vec3(m["max"], "max"))
-            bmin, bmax = _clear_faces(scene, bmin, bmax, name)
+            bmin, bmax = box
             out[f"{mid}_box"] = {"type": "cube", "to_world": tf(_box_to_world(bmin, bmax)),
                                  "bsdf": {"type": "null"}, "interior": med}
             media_boxes.append((mid, bmin, bmax, med))
         elif m["type"] == "vdb":
-            extra = set(m) - {"type", "file", "grid", "sigma_a", "sigma_s", "density_scale",
-                              "phase", "transform"}
-            if extra:
-                raise Unsupported(f"{name}: unknown keys {sorted(extra)}")
-            path = os.path.join(base, m["file"])
-            dens, lo, hi, I2W = _load_vdb(path, m.get("grid", "density"))
-            Mscene = murk_transform(m.get("transform"), name + ".transform")
-            world_from_index = Mscene @ I2W
-            box_lo = lo - GRID_MARGIN
-            box_hi = hi + GRID_MARGIN
-            ds = float(m.get("density_scale", 1.0))
-            # Mitsuba VolumeGrid wants [z, y, x, channels]
-            data = np.ascontiguousarray(dens.transpose(2, 1, 0)[..., None] * ds, dtype=np.float32)
-            # sigma_t = grid * scale; grey pass or grey extinction -> scalar scale
-            grid = {"type": "gridvolume", "data": mi.TensorXf(data), "filter_type": "trilinear",
-                    "wrap_mode": "clamp",
-                    "to_world": tf(world_from_index @ _unit_to_box(box_lo, box_hi))}
-            med = {"type": "heterogeneous", "sigma_t": grid, "scale": float(st_c[0]),
-                   "albedo": _rgb(alb_c), "phase": phase, "sample_emitters": True}
-            out[f"{mid}_box"] = {"type": "cube",
-                                 "to_world": tf(world_from_index @ _box_to_world(box_lo, box_hi)),
+            med, world_from_box, (wmin, wmax) = _vdb_medium(m, name, base, st_c, alb_c, phase, tf)
+            out[f"{mid}_box"] = {"type": "cube", "to_world": tf(world_from_box),
                                  "bsdf": {"type": "null"}, "interior": med}
-            wmin, wmax = _world_aabb(world_from_index, box_lo, box_hi)
             media_boxes.append((mid, wmin, wmax, med))
         else:
             raise Unsupported(f"{name}: medium type {m.get('type')!r}")
@@ -404,16 +392,58 @@ def to_mitsuba(scene_path, spp=None, seed=0, channel=None, rr_depth=None):
                 raise Unsupported(f"media {media_boxes[a][0]} and {media_boxes[b][0]} overlap; "
                                   "Mitsuba cannot add media coefficients")
     if global_medium is not None:
-        sensor["medium"] = global_medium[1]
-    else:
-        for _mid, bmin, bmax, med in media_boxes:
-            if np.all(np.array(pos) > bmin) and np.all(np.array(pos) < bmax):
-                # a second instance with the same parameters: equivalent to sharing it
-                sensor["medium"] = med
-    out["sensor"] = sensor
+        return global_medium
+    camera_medium = None
+    for _mid, bmin, bmax, med in media_boxes:
+        if np.all(np.array(sensor_position) > bmin) and np.all(np.array(sensor_position) < bmax):
+            # a second instance with the same parameters: equivalent to sharing it
+            camera_medium = med
+    return camera_medium
 
-    # ---- materials
-    bsdfs = {}
+
+def _homogeneous(scene, m, name, st_c, alb_c, phase):
+    """(medium dict, (min, max) of its box, or None for all of space)."""
+    extra = set(m) - {"type", "min", "max", "sigma_a", "sigma_s", "phase"}
+    if extra:
+        raise Unsupported(f"{name}: unknown keys {sorted(extra)}")
+    med = {"type": "homogeneous", "sigma_t": _rgb(st_c), "albedo": _rgb(alb_c),
+           "phase": phase, "sample_emitters": True}
+    if ("min" in m) != ("max" in m):
+        raise Unsupported(f"{name}: give both min and max, or neither")
+    if "min" not in m:
+        return med, None
+    bmin, bmax = np.array(_vec3(m["min"], "min")), np.array(_vec3(m["max"], "max"))
+    return med, _clear_faces(scene, bmin, bmax, name)
+
+
+def _vdb_medium(m, name, base, st_c, alb_c, phase, tf):
+    """(medium dict, world-from-cube matrix of its box, its world AABB)."""
+    import mitsuba as mi
+    extra = set(m) - {"type", "file", "grid", "sigma_a", "sigma_s", "density_scale",
+                      "phase", "transform"}
+    if extra:
+        raise Unsupported(f"{name}: unknown keys {sorted(extra)}")
+    path = os.path.join(base, m["file"])
+    dens, lo, hi, I2W = _load_vdb(path, m.get("grid", "density"))
+    Mscene = murk_transform(m.get("transform"), name + ".transform")
+    world_from_index = Mscene @ I2W
+    box_lo = lo - GRID_MARGIN
+    box_hi = hi + GRID_MARGIN
+    ds = float(m.get("density_scale", 1.0))
+    # Mitsuba VolumeGrid wants [z, y, x, channels]
+    data = np.ascontiguousarray(dens.transpose(2, 1, 0)[..., None] * ds, dtype=np.float32)
+    # sigma_t = grid * scale; grey pass or grey extinction -> scalar scale
+    grid = {"type": "gridvolume", "data": mi.TensorXf(data), "filter_type": "trilinear",
+            "wrap_mode": "clamp",
+            "to_world": tf(world_from_index @ _unit_to_box(box_lo, box_hi))}
+    med = {"type": "heterogeneous", "sigma_t": grid, "scale": float(st_c[0]),
+           "albedo": _rgb(alb_c), "phase": phase, "sample_emitters": True}
+    return med, world_from_index @ _box_to_world(box_lo, box_hi), _world_aabb(world_from_index, box_lo, box_hi)
+
+
+def _bsdfs(scene):
+    """Material name -> Mitsuba BSDF dict, and the default under None."""
+    bsdfs = {None: {"type": "twosided", "bsdf": {"type": "diffuse", "reflectance": _rgb(0.5)}}}
     for mname, mat in scene.get("materials", {}).items():
         t = mat.get("type")
         if t == "diffuse":
@@ -427,12 +457,13 @@ def to_mitsuba(scene_path, spp=None, seed=0, channel=None, rr_depth=None):
                             "ext_ior": 1.0}
         else:
             raise Unsupported(f"materials.{mname}: type {t!r}")
-    default_bsdf = {"type": "twosided", "bsdf": {"type": "diffuse", "reflectance": _rgb(0.5)}}
+    return bsdfs
 
-    # ---- shapes
+
+def _shapes(scene, bsdfs, tf, out):
     for i, s in enumerate(scene.get("shapes", [])):
         name = f"shapes[{i}]"
-        bsdf = bsdfs[s["material"]] if "material" in s else default_bsdf
+        bsdf = bsdfs[s["material"]] if "material" in s else bsdfs[None]
         t = s.get("type")
         if t == "sphere":
             sh = {"type": "sphere", "center": _vec3(s["center"], name), "radius": float(s["radius"])}
@@ -446,7 +477,10 @@ def to_mitsuba(scene_path, spp=None, seed=0, channel=None, rr_depth=None):
         sh["bsdf"] = bsdf
         out[f"shape{i}"] = sh
 
-    # ---- lights
+
+def _lights(scene, tf, out):
+    """Point, directional and quad lights one entry each; the environments
+    summed into one constant emitter."""
     env = np.zeros(3)
     have_env = False
     for i, L in enumerate(scene.get("lights", [])):
@@ -471,7 +505,6 @@ def to_mitsuba(scene_path, spp=None, seed=0, channel=None, rr_depth=None):
             raise Unsupported(f"{name}: light type {t!r}")
     if have_env:
         out["env"] = {"type": "constant", "radiance": _rgb(env.tolist())}
-    return out, {"width": W, "height": H, "spp": spp, "max_depth": M_depth, "rr_depth": rr_depth}
 
 
 def _quad_matrix(c, u, v):

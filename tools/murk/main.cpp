@@ -426,19 +426,26 @@ bool keepExisting(const std::string& out) {
   return false;
 }
 
-int cmdRender(const std::vector<std::string>& args) {
-  for (const auto& a : args)
-    if (a == "--scheduler") return forwardToCluster(args);
-  if (const int rc = forwardUsdRender(args); rc >= 0) return rc;
+// The render command's options, parsed and checked before any work.
+struct RenderArgs {
   RenderJob job;
-  std::vector<std::string> overrides;
+  std::vector<std::string> overrides;  // --set and the shorthands (--spp, --seed, --time, ...)
   std::string frameSpec;
-  bool skipExisting = false, sppGiven = false, timeGiven = false;
+  bool skipExisting = false;
+};
+
+// Returns false when --help was printed.
+bool parseRenderArgs(const std::vector<std::string>& args, RenderArgs* r) {
+  RenderJob& job = r->job;
+  std::vector<std::string>& overrides = r->overrides;
+  std::string& frameSpec = r->frameSpec;
+  bool& skipExisting = r->skipExisting;
+  bool sppGiven = false, timeGiven = false;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     if (a == "-h" || a == "--help") {
       std::fputs(kRenderHelp, stdout);
-      return 0;
+      return false;
     } else if (a == "-o" || a == "--output")
       job.output = needValue(args, i);
     else if (a == "--preview")
@@ -507,15 +514,12 @@ int cmdRender(const std::vector<std::string>& args) {
       fail(job.statsJson, ": output folder \"", dir.string(), "\" does not exist");
   }
 
-  const SceneDesc desc = loadSceneFile(job.scenePath, overrides);
-  if (frameSpec.empty()) {
-    if (skipExisting && keepExisting(job.output)) {
-      logLine(strCat("skipping ", job.output, ": it exists"));
-      return 0;
-    }
-    renderFrame(desc, job, job.output, job.preview, job.statsJson);
-    return 0;
-  }
+  return true;
+}
+
+// --frames: every frame rendered in turn; a bad frame is reported and the
+// others still render.
+int renderSequence(const SceneDesc& desc, const RenderJob& job, const std::string& frameSpec, bool skipExisting) {
   std::vector<int> frames;
   try {
     frames = parseFrameList(frameSpec);
@@ -528,7 +532,6 @@ int cmdRender(const std::vector<std::string>& args) {
   if (frames.size() > 1 && !job.statsJson.empty() && !hasFramePattern(job.statsJson))
     throw UsageError("--frames with more than one frame needs a frame pattern (#### or %04d) in --stats-json, got \"" +
                      job.statsJson + "\"");
-  // Render every frame; a bad frame is reported and the others still render.
   std::vector<std::string> failed;
   int rendered = 0, skipped = 0;
   for (int f : frames) {
@@ -558,6 +561,23 @@ int cmdRender(const std::vector<std::string>& args) {
     std::fprintf(stderr, "murk: %d frame%s rendered, %d skipped, %zu failed%s%s\n", rendered, rendered == 1 ? "" : "s",
                  skipped, failed.size(), failed.empty() ? "" : ": ", list.c_str());
   return failed.empty() ? 0 : kExitError;
+}
+
+int cmdRender(const std::vector<std::string>& args) {
+  for (const auto& a : args)
+    if (a == "--scheduler") return forwardToCluster(args);
+  if (const int rc = forwardUsdRender(args); rc >= 0) return rc;
+  RenderArgs r;
+  if (!parseRenderArgs(args, &r)) return 0;
+  const RenderJob& job = r.job;
+  const SceneDesc desc = loadSceneFile(job.scenePath, r.overrides);
+  if (!r.frameSpec.empty()) return renderSequence(desc, job, r.frameSpec, r.skipExisting);
+  if (r.skipExisting && keepExisting(job.output)) {
+    logLine(strCat("skipping ", job.output, ": it exists"));
+    return 0;
+  }
+  renderFrame(desc, job, job.output, job.preview, job.statsJson);
+  return 0;
 }
 
 int cmdInfo(const std::vector<std::string>& args) {
@@ -713,30 +733,41 @@ int cmdCompare(const std::vector<std::string>& args) {
   return 0;
 }
 
-int cmdGenFireball(const std::vector<std::string>& args) {
-  std::string path;
-  FireballParams p;
+// gen-fireball and gen-cloud: OUT.vdb [--resolution N] [--seed S], a grid
+// 2 units wide. Returns false when --help was printed.
+template <class Params>
+bool parseGenArgs(const std::vector<std::string>& args, const char* command, const char* help, int maxResolution,
+                  std::string* path, Params* p) {
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     if (a == "-h" || a == "--help") {
-      std::fputs(
-          "usage: murk gen-fireball OUT.vdb [--resolution N] [--seed S]\n\nWrites a deterministic fireball "
-          "about 2 wide at the origin: float grids density, temperature (0..1), flame (0..1) and a vec3 grid "
-          "vel (units/s). Default resolution 96.\n",
-          stdout);
-      return 0;
+      std::fputs(help, stdout);
+      return false;
     } else if (a == "--resolution") {
-      p.resolution = int(parseInt(a, needValue(args, i)));
-      if (p.resolution < 4 || p.resolution > 1024) throw UsageError("--resolution must be in [4, 1024]");
-      p.voxelSize = 2.0 / p.resolution;
+      p->resolution = int(parseInt(a, needValue(args, i)));
+      if (p->resolution < 4 || p->resolution > maxResolution)
+        throw UsageError(strCat("--resolution must be in [4, ", maxResolution, "]"));
+      p->voxelSize = 2.0 / p->resolution;
     } else if (a == "--seed")
-      p.seed = uint64_t(parseInt(a, needValue(args, i)));
+      p->seed = uint64_t(parseInt(a, needValue(args, i)));
     else if (!a.empty() && a[0] == '-')
       throw UsageError("unknown option " + a);
     else
-      path = a;
+      *path = a;
   }
-  if (path.empty()) throw UsageError("murk gen-fireball: no output file given");
+  if (path->empty()) throw UsageError(strCat("murk ", command, ": no output file given"));
+  return true;
+}
+
+constexpr const char* kGenFireballHelp =
+    "usage: murk gen-fireball OUT.vdb [--resolution N] [--seed S]\n\nWrites a deterministic fireball "
+    "about 2 wide at the origin: float grids density, temperature (0..1), flame (0..1) and a vec3 grid "
+    "vel (units/s). Default resolution 96.\n";
+
+int cmdGenFireball(const std::vector<std::string>& args) {
+  std::string path;
+  FireballParams p;
+  if (!parseGenArgs(args, "gen-fireball", kGenFireballHelp, 1024, &path, &p)) return 0;
   const uint64_t active = writeFireballVdb(path, p);
   logLine(strCat("wrote ", path, ": ", active, " active density voxels"));
   return 0;
@@ -745,23 +776,7 @@ int cmdGenFireball(const std::vector<std::string>& args) {
 int cmdGenCloud(const std::vector<std::string>& args) {
   std::string path;
   CloudParams p;
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a == "-h" || a == "--help") {
-      std::fputs(kGenHelp, stdout);
-      return 0;
-    } else if (a == "--resolution") {
-      p.resolution = int(parseInt(a, needValue(args, i)));
-      if (p.resolution < 4 || p.resolution > 2048) throw UsageError("--resolution must be in [4, 2048]");
-      p.voxelSize = 2.0 / p.resolution;
-    } else if (a == "--seed")
-      p.seed = uint64_t(parseInt(a, needValue(args, i)));
-    else if (!a.empty() && a[0] == '-')
-      throw UsageError("unknown option " + a);
-    else
-      path = a;
-  }
-  if (path.empty()) throw UsageError("murk gen-cloud: no output file given");
+  if (!parseGenArgs(args, "gen-cloud", kGenHelp, 2048, &path, &p)) return 0;
   const uint64_t active = writeCloudVdb(path, p);
   logLine(strCat("wrote ", path, ": ", active, " active voxels"));
   return 0;

@@ -56,6 +56,12 @@ ASAN_DEFAULT=detect_leaks=1:abort_on_error=1
 export ASAN_OPTIONS="${ASAN_OPTIONS:-$ASAN_DEFAULT}"
 export LSAN_OPTIONS="${LSAN_OPTIONS:-suppressions=$ROOT/tests/fuzz/lsan.supp:print_suppressions=0}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
+# VDB units that widen a motion-blur majorant up to its bound
+# (limits::kMaxDilatedMajorantCells) take 0.5-1 s on the normal build and
+# 10-20x that under ASan + coverage at nice 19 on a loaded machine: 60 s,
+# so that a timeout is a hang, not starvation (session 9's first run).
+TIMEOUT=20
+[[ "$TARGET" == vdb ]] && TIMEOUT=60
 exec nice -n 19 "$BIN" "$BUILD/corpus/$TARGET" "${DICT[@]}" \
   -artifact_prefix="$BUILD/artifacts/$TARGET/" -max_total_time="$SECONDS_TO_RUN" \
-  -timeout=20 -rss_limit_mb=4096 -max_len=65536 -print_final_stats=1 "$@"
+  -timeout="$TIMEOUT" -rss_limit_mb=4096 -max_len=65536 -print_final_stats=1 "$@"

@@ -131,6 +131,39 @@ TEST(VdbLoad, ErrorsNameFileGridAndVoxel) {
   EXPECT_NE(e.find("missing.vdb"), std::string::npos) << e;
 }
 
+// The scene parser refuses negative coefficients and scales; loadVdbMedium
+// refuses them again, before reading, naming the key (fuzzing, session 9:
+// a negative density_scale on an emissive medium gave negative majorants).
+TEST(VdbLoad, NegativeCoefficientsAndScalesAreRefused) {
+  const std::string dir = tempDir();
+  auto g = makeBoxGrid(4, 4, 4, 1.0, 0.1, openvdb::Vec3d(0));
+  writeGrids(dir + "/box.vdb", {g});
+  auto message = [&](MediumDesc d) -> std::string {
+    try {
+      loadVdbMedium(d, "scene.json");
+    } catch (const Error& e) {
+      return e.what();
+    }
+    return "";
+  };
+  const MediumDesc ok = vdbDesc(dir + "/box.vdb", RGB(0.5), RGB(1.0));
+  EXPECT_EQ(message(ok), "");
+  MediumDesc d = ok;
+  d.densityScale = -9;
+  EXPECT_NE(message(d).find("media[0].density_scale"), std::string::npos) << message(d);
+  d = ok;
+  d.sigmaS = RGB(1.0, -1.0, 1.0);
+  EXPECT_NE(message(d).find("media[0].sigma_s"), std::string::npos) << message(d);
+  d = ok;
+  d.sigmaA = RGB(std::nan(""));
+  EXPECT_NE(message(d).find("media[0].sigma_a"), std::string::npos) << message(d);
+  d = ok;
+  d.emission.enabled = true;
+  d.emission.grid = "density";
+  d.emission.scale = -1;
+  EXPECT_NE(message(d).find("media[0].emission.scale"), std::string::npos) << message(d);
+}
+
 TEST(VdbLoad, InactiveVoxelsReadAsBackground) {
   const std::string dir = tempDir();
   auto g = makeBoxGrid(8, 8, 8, 1.0, 1.0, openvdb::Vec3d(0));

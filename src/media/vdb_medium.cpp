@@ -1077,6 +1077,20 @@ openvdb::Vec3fGrid::Ptr toCheckedVec3f(const VecGridT& g, const std::string& whe
 
 std::unique_ptr<Medium> loadVdbMedium(const MediumDesc& desc, const std::string& context, double maxAbsTime) {
   const std::string where = strCat(context, ": ", desc.jsonPath, ": \"", desc.file, "\" grid \"", desc.grid, "\"");
+  // The scene parser refuses these too; checked again here because the
+  // emissive majorant cells are encoded by sign (a negative scale turned
+  // them into negative majorants: fuzzing, session 9).
+  auto nonNegative = [&](const std::string& key, double v) {
+    if (!(v >= 0) || !std::isfinite(v))
+      fail(context, ": ", desc.jsonPath, ".", key, ": expected a finite number >= 0, got ", v);
+  };
+  for (int c = 0; c < 3; ++c) {
+    nonNegative("sigma_a", desc.sigmaA[c]);
+    nonNegative("sigma_s", desc.sigmaS[c]);
+    if (desc.emission.enabled) nonNegative("emission.color", desc.emission.color[c]);
+  }
+  nonNegative("density_scale", desc.densityScale);
+  if (desc.emission.enabled) nonNegative("emission.scale", desc.emission.scale);
   double maxDensity = 0;
   openvdb::FloatGrid::Ptr density =
       readScalarGrid(desc.file, desc.grid, "density", context, desc.jsonPath, desc.jsonPath, &maxDensity);

@@ -215,6 +215,13 @@ int structured(const uint8_t* data, size_t size) {
     d.velocity.grid = "vel";
     d.velocity.scale = b.number();
   }
+  // Only descriptions the scene parser accepts (coefficients, scales >= 0):
+  // loadVdbMedium checks them again (negative ones are a unit test in
+  // test_vdb_medium.cpp), but its grids, transforms and majorants are what
+  // this target is for (session 9: a negative density_scale made the
+  // emissive majorant cells, encoded by sign, negative).
+  if (!(d.densityScale >= 0) || !(d.sigmaA[0] >= 0) || !(d.sigmaS[0] >= 0)) return 0;
+  if (d.emission.enabled && !(d.emission.scale >= 0)) return 0;
   {
     openvdb::io::File f(path);
     f.setCompression(openvdb::io::COMPRESS_NONE);

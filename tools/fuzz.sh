@@ -56,12 +56,16 @@ ASAN_DEFAULT=detect_leaks=1:abort_on_error=1
 export ASAN_OPTIONS="${ASAN_OPTIONS:-$ASAN_DEFAULT}"
 export LSAN_OPTIONS="${LSAN_OPTIONS:-suppressions=$ROOT/tests/fuzz/lsan.supp:print_suppressions=0}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
-# VDB units that widen a motion-blur majorant up to its bound
-# (limits::kMaxDilatedMajorantCells) take 0.5-1 s on the normal build and
-# 10-20x that under ASan + coverage at nice 19 on a loaded machine: 60 s,
-# so that a timeout is a hang, not starvation (session 9's first run).
+# The timeout is wall time. VDB units that build large majorants (a
+# motion-blur dilation up to limits::kMaxDilatedMajorantCells, a grid of
+# far-apart tiles) take 0.5 s CPU on the normal build and 20-100x that
+# under ASan + coverage; at nice 19 on a loaded machine the fuzzer gets a
+# few percent of a core, so a 20 s or 60 s timeout caught starvation, not
+# hangs (session 9: three stops, each unit under 0.6 s CPU on the normal
+# build). MURK_FUZZ_NICE (default 19) and MURK_FUZZ_TIMEOUT set both.
 TIMEOUT=20
-[[ "$TARGET" == vdb ]] && TIMEOUT=60
-exec nice -n 19 "$BIN" "$BUILD/corpus/$TARGET" "${DICT[@]}" \
+[[ "$TARGET" == vdb ]] && TIMEOUT=300
+TIMEOUT="${MURK_FUZZ_TIMEOUT:-$TIMEOUT}"
+exec nice -n "${MURK_FUZZ_NICE:-19}" "$BIN" "$BUILD/corpus/$TARGET" "${DICT[@]}" \
   -artifact_prefix="$BUILD/artifacts/$TARGET/" -max_total_time="$SECONDS_TO_RUN" \
   -timeout="$TIMEOUT" -rss_limit_mb=4096 -max_len=65536 -print_final_stats=1 "$@"

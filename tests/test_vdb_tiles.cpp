@@ -196,6 +196,27 @@ TEST(VdbTiles, HugeTileMajorantCostsItsBoundary) {
   EXPECT_NEAR(covered, 4.097, 1e-6);  // the index clip: voxels -1 .. 4096
 }
 
+// Tiles cost the leaves along their cell boxes' faces, not their volume,
+// but that is 12,481 leaves for a 4096^3 tile: a 2 KB file of 100 of them
+// would take ~3 GB (48 took 1.5 GB). Refused before the work, naming the grid.
+TEST(VdbTiles, ManyHugeTilesAreRefusedBeforeTheWork) {
+  const std::string dir = tempDir();
+  initVdb();
+  auto g = openvdb::FloatGrid::create(0.0f);
+  g->setName("density");
+  for (int i = 0; i < 100; ++i) g->tree().addTile(3, openvdb::Coord(i * 8192, 0, 0), 1.0f, true);
+  g->setTransform(openvdb::math::Transform::createLinearTransform(1e-4));
+  writeGrids(dir + "/tiles100.vdb", {g});
+  try {
+    loadVdbMedium(vdbDesc(dir + "/tiles100.vdb"), "s.json");
+    ADD_FAILURE() << "expected an error";
+  } catch (const Error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("tiles100.vdb"), std::string::npos) << m;
+    EXPECT_NE(m.find("100 active tiles"), std::string::npos) << m;
+  }
+}
+
 // A velocity along all three axes: the dilation is ceil(max displacement /
 // 8) cells on every axis (5 here, the line sweep's windows overlapping and
 // leaving gaps between the scattered voxels), still the brute-force filter.

@@ -32,6 +32,9 @@ constexpr uint64_t kMaxEmissiveVoxels = uint64_t(1) << 28;
 // Majorant cells (8^3 voxels) after widening by the displacement over the
 // shutter, estimated as min(box, active cells x (2 d + 1)^3).
 constexpr double kMaxDilatedMajorantCells = double(uint64_t(1) << 25);
+// Leaf nodes (8^3 majorant cells, ~2 KB each) along the faces of a grid's
+// active tiles' cell boxes: ~2 GB; a 4096^3 tile needs 12,481 (~27 MB).
+constexpr double kMaxMajorantTileLeaves = double(uint64_t(1) << 20);
 constexpr double kMaxOpticalDepth = 1e7;
 // Ray-march steps across a medium's bounding box diagonal.
 constexpr double kMaxMarchSteps = 1e6;

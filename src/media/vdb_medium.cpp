@@ -486,7 +486,42 @@ class VdbMedium final : public Medium {
   }
   // Largest value per coarse cell, over the voxels a trilinear sample in
   // the cell can see.
-  static openvdb::FloatGrid::Ptr cellMaxima(const openvdb::FloatGrid& g) { return maxOverBoxes(g, cellBox); }
+  // Cell maxima of g, refused before the work when g's active tiles would
+  // make them large: a tile's cell box is filled as tiles inside and voxel
+  // leaves along its faces, so a 4096^3 tile costs ~30 MB however few bytes
+  // it takes in the file (a 1 KB file of 32 such tiles took 1 GB).
+  static openvdb::FloatGrid::Ptr cellMaxima(const openvdb::FloatGrid& g, const std::string& what) {
+    double leaves = 0, tiles = 0;
+    auto it = g.tree().cbeginValueOn();
+    it.setMaxDepth(openvdb::FloatTree::ValueOnCIter::LEAF_DEPTH - 1);  // tiles only, not voxels
+    for (; it; ++it)
+      if (*it > 0 && it.isTileValue()) {
+        leaves += boundaryLeaves(cellBox(it.getBoundingBox()));
+        tiles += 1;
+      }
+    if (leaves > limits::kMaxMajorantTileLeaves)
+      fail(what, ": its ", tiles, " active tiles would make a majorant of about ", leaves, " leaf nodes of 8^3 cells (",
+           leaves *
+               double(openvdb::FloatTree::LeafNodeType::SIZE * sizeof(float) +
+                      sizeof(openvdb::FloatTree::LeafNodeType)) /
+               double(1 << 30),
+           " GiB), more than ", limits::kMaxMajorantTileLeaves,
+           "; store the grid's constant regions as voxels or fewer, larger tiles");
+    return maxOverBoxes(g, cellBox);
+  }
+  // Leaf nodes (8^3 cells) that a fill of box b allocates: those it covers
+  // only in part (an upper bound where boxes overlap).
+  static double boundaryLeaves(const openvdb::CoordBBox& b) {
+    double all = 1, inside = 1;
+    for (int a = 0; a < 3; ++a) {
+      const int64_t lo = b.min()[a], hi = b.max()[a];
+      const int64_t l0 = lo >> 3, l1 = hi >> 3;                    // leaves it touches
+      const int64_t i0 = (lo + 7) >> 3, i1 = ((hi + 1) >> 3) - 1;  // leaves it covers whole
+      all *= double(l1 - l0 + 1);
+      inside *= double(std::max<int64_t>(0, i1 - i0 + 1));
+    }
+    return all - inside;
+  }
   // Max filter over +-r cells along each axis in turn (separable). Tiles
   // are filled as boxes widened by r (maxOverBoxes); voxels are swept line
   // by line (dilateVoxelsAlong), so a pass costs the cells it writes, not
@@ -555,7 +590,7 @@ class VdbMedium final : public Medium {
   void buildMajorant() {
     openvdb::CoordBBox ibox;
     const bool hasDensity = density_->tree().evalActiveVoxelBoundingBox(ibox) && density_->activeVoxelCount() > 0;
-    majorant_ = cellMaxima(*density_);  // largest density per coarse cell
+    majorant_ = cellMaxima(*density_, name_);  // largest density per coarse cell
     openvdb::CoordBBox ebox;
     const bool hasEmission = emissive_ && x_.emission->tree().evalActiveVoxelBoundingBox(ebox);
     empty_ = !hasDensity && !hasEmission;
@@ -601,11 +636,14 @@ class VdbMedium final : public Medium {
     // Emission bound per cell: max eps component <= max G * scale * max b(T')
     // over the cell's temperature range [0, max T] (T >= 0, background 0).
     if (emissive_) {
-      auto gmax = cellMaxima(*x_.emission);
+      auto gmax = cellMaxima(*x_.emission, strCat(name_, ": emission grid \"", x_.emission->getName(), "\""));
       // Cell by cell below (the temperature bound varies inside a tile);
       // bounded, as the emissive voxels are (checked before this).
       gmax->tree().voxelizeActiveTiles();
-      openvdb::FloatGrid::Ptr tmax = x_.blackbody ? cellMaxima(*x_.temperature) : nullptr;
+      openvdb::FloatGrid::Ptr tmax =
+          x_.blackbody
+              ? cellMaxima(*x_.temperature, strCat(name_, ": temperature grid \"", x_.temperature->getName(), "\""))
+              : nullptr;
       // Where a cell emits, its majorant extinction is at least a floor of
       // kEmissiveCollisionsPerVoxel tentative collisions per voxel edge, so
       // tracking samples emission where sigma_t is 0 (any floor > 0 is

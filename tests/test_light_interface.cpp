@@ -10,6 +10,7 @@
 
 #include "core/rng.h"
 #include "lights/lights.h"
+#include "media/media.h"
 
 namespace murk {
 namespace {
@@ -89,6 +90,8 @@ TEST(LightInterface, AimedEmissionIsUnbiasedForTheFluxThroughATarget) {
   const std::vector<BoundingSphere> targets = {{Vec3(0.3, -0.4, 0.2), 0.35}};
   for (const LightDesc& d : {quad(), env(), point(), directional()}) {
     const Lights lights({d}, box(2));
+    MediaSystem noMedia;  // the lights here read no media
+    auto mctx = noMedia.makeContext();
     const int n = 400000;
     // Plain emission: flux times "reaches the target".
     RNG rng(7);
@@ -96,7 +99,8 @@ TEST(LightInterface, AimedEmissionIsUnbiasedForTheFluxThroughATarget) {
     for (int i = 0; i < n; ++i) {
       PhotonRay pr;
       double f = 0;
-      if (lights.emitPhoton(rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), &pr) &&
+      if (lights.emitPhoton(rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), rng, *mctx,
+                            &pr) &&
           hits(targets[0], pr.ray))
         f = pr.flux.g;
       s1 += f;
@@ -128,12 +132,14 @@ TEST(LightInterface, AimedEmissionIsUnbiasedForTheFluxThroughATarget) {
 TEST(LightInterfaceNegative, AimedFluxWithoutPdfIsBiased) {
   const std::vector<BoundingSphere> targets = {{Vec3(0.3, -0.4, 0.2), 0.35}};
   const Lights lights({point()}, box(2));
+  MediaSystem noMedia;  // the lights here read no media
+  auto mctx = noMedia.makeContext();
   RNG rng(9);
   const int n = 200000;
   double plain = 0, wrong = 0;
   for (int i = 0; i < n; ++i) {
     PhotonRay pr;
-    if (lights.emitPhoton(rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), &pr) &&
+    if (lights.emitPhoton(rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), rng, *mctx, &pr) &&
         hits(targets[0], pr.ray))
       plain += pr.flux.g;
     PhotonRay pa;

@@ -1,7 +1,7 @@
 // The emissive media as one Light (world/medium_light.h): the light's
 // direction sampling against its own pdf (chi-square, with a negative
-// control), its place among the lights (next-event estimation selects it,
-// photon emission does not), and images: light is additive, so a scene lit
+// control), its place among the lights (next-event estimation and photon
+// emission select it, aimed emission does not), and images: light is additive, so a scene lit
 // by a quad light and by an emitting, scattering medium has the mean of the
 // quad-only image plus the emission-only image, which checks the selection
 // between the two and every MIS weight that involves the volume light
@@ -31,7 +31,7 @@ std::unique_ptr<Scene> emitterWithQuadLight(const std::string& dir) {
 
 }  // namespace
 
-TEST(MediumLight, OneMoreLightForNeeNotForPhotons) {
+TEST(MediumLight, OneMoreLightForNeeAndPhotons) {
   const std::string dir = tempDir();
   auto scene = emitterWithQuadLight(dir);
   const Lights& lights = *scene->lights;
@@ -41,12 +41,23 @@ TEST(MediumLight, OneMoreLightForNeeNotForPhotons) {
   const Light& ml = lights.light(1);
   EXPECT_TRUE(ml.isVolume());
   EXPECT_FALSE(lights.light(0).isVolume());
-  EXPECT_DOUBLE_EQ(ml.power(lights.sceneSphere()).average(), scene->media.emissionPower());
-  // Photon emission's choice covers the quad alone (the media emit by the
-  // photon tracer's own stratum).
+  const double Pv = ml.power(lights.sceneSphere()).average(),
+               Pq = lights.light(0).power(lights.sceneSphere()).average();
+  EXPECT_DOUBLE_EQ(Pv, scene->media.emissionPower());
+  // Photon emission chooses both by power; the point-sampled choice (the
+  // photon integrator's direct estimate) and aimed emission only the quad.
+  EXPECT_NEAR(lights.emissionProbability(1), Pv / (Pv + Pq), 1e-12);
+  EXPECT_NEAR(lights.emissionProbability(0) + lights.emissionProbability(1), 1.0, 1e-12);
   EXPECT_DOUBLE_EQ(lights.selectionProbability(0), 1.0);
   EXPECT_DOUBLE_EQ(lights.selectionProbability(1), 0.0);
-  EXPECT_DOUBLE_EQ(lights.totalPower().average(), lights.light(0).power(lights.sceneSphere()).average());
+  EXPECT_TRUE(lights.canAim());
+  EXPECT_FALSE(ml.canAim());
+  EXPECT_DOUBLE_EQ(lights.aimProbability(0), 1.0);
+  EXPECT_DOUBLE_EQ(lights.aimProbability(1), 0.0);
+  EXPECT_NEAR(lights.totalPower().average(), Pv + Pq, 1e-9 * (Pv + Pq));
+  // Its photons carry scattered light only; the quad's all light.
+  EXPECT_TRUE(ml.photonsScatteredOnly());
+  EXPECT_FALSE(lights.light(0).photonsScatteredOnly());
   // Next-event estimation selects both, the volume light with P > 0
   // everywhere (an isotropic emitter) and more where it is near.
   const LightSampler sampler(lights);

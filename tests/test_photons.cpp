@@ -40,6 +40,8 @@ TEST(PhotonEmission, EmittedPowerEqualsLightPower) {
   b.expand(Vec3(-2, -2, -2));
   b.expand(Vec3(2, 2, 2));
   const Lights L(lights, b);
+  MediaSystem noMedia;  // the lights here read no media
+  auto mctx = noMedia.makeContext();
   const double R = L.sceneRadius();
   const RGB expect = RGB(2, 3, 4) * (4 * kPi) + RGB(5) * (kPi * 2) + RGB(1.5) * (kPi * R * R) +
                      RGB(0.2, 0.1, 0.05) * (4 * kPi * kPi * R * R);
@@ -49,7 +51,8 @@ TEST(PhotonEmission, EmittedPowerEqualsLightPower) {
   int quadFront = 0, quadTotal = 0;
   for (int i = 0; i < n; ++i) {
     PhotonRay pr;
-    ASSERT_TRUE(L.emitPhoton(rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), &pr));
+    ASSERT_TRUE(
+        L.emitPhoton(rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), rng, *mctx, &pr));
     sum += pr.flux;
     if (L.desc(pr.light).type == LightDesc::Type::Quad) {
       ++quadTotal;

@@ -28,7 +28,7 @@ class DirectionalLight final : public Light {
     const double disk = kPi * scene.radius * scene.radius;
     return irradiance_ * disk;
   }
-  bool emit(double u1, double u2, double, double, const BoundingSphere& scene, double sel,
+  bool emit(double u1, double u2, double, double, RNG&, MediaContext&, const BoundingSphere& scene, double sel,
             PhotonRay* out) const override {
     out->flux = power(scene) / sel;
     out->ray = rayFromSceneDisk(direction_, scene, u1, u2);

@@ -30,7 +30,7 @@ class EnvironmentLight final : public Light {
     return radiance_ * (4 * kPi * disk);
   }
   // Uniform directions, each from the disk of the bounding sphere.
-  bool emit(double u1, double u2, double u3, double u4, const BoundingSphere& scene, double sel,
+  bool emit(double u1, double u2, double u3, double u4, RNG&, MediaContext&, const BoundingSphere& scene, double sel,
             PhotonRay* out) const override {
     out->flux = power(scene) / sel;
     out->ray = rayFromSceneDisk(sampleUniformSphere(u3, u4), scene, u1, u2);

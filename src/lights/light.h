@@ -81,18 +81,39 @@ class Light {
   virtual RGB Le(const Vec3& d) const = 0;
 
   // Emitted power per channel (W); lights at infinity over the disk of the
-  // scene's bounding sphere.
+  // scene's bounding sphere; a volume light its emissive-voxel sampler's
+  // bound (the same in every channel).
   virtual RGB power(const BoundingSphere& scene) const = 0;
-  // A photon (u1..u4 in [0, 1)) with flux power / sel (point: uniform
-  // directions; quad: uniform area, cosine directions; at infinity: a disk
-  // covering the scene's bounding sphere, just outside it).
-  virtual bool emit(double u1, double u2, double u3, double u4, const BoundingSphere& scene, double sel,
-                    PhotonRay* out) const = 0;
+  // A photon (u1..u4 in [0, 1)) with flux power / sel in expectation (point:
+  // uniform directions; quad: uniform area, cosine directions; at infinity:
+  // a disk covering the scene's bounding sphere, just outside it; a volume
+  // light: a point x of the emissive-voxel sampler with flux
+  // 4 pi eps(x) / (pdf(x) sel), uniform directions). Lights that need more
+  // random numbers than u1..u4 (a volume light: three more) draw them from
+  // rng, after u1..u4; the others leave rng alone. ctx: the media's
+  // per-thread lookups (a volume light reads eps(x) through it).
+  virtual bool emit(double u1, double u2, double u3, double u4, RNG& rng, MediaContext& ctx,
+                    const BoundingSphere& scene, double sel, PhotonRay* out) const = 0;
+  // Whether emitTowards is defined for this light. Point, quad, directional
+  // and environment lights aim; a volume light does not (false): its photons
+  // start inside the media, so aiming them at the media (the photon
+  // tracer's media pass) would change nothing but their stratum, and aiming
+  // them at specular shapes (a cone from the sampled point) is not
+  // implemented. Callers must not call emitTowards when this is false
+  // (Lights::emitTowards chooses among the lights that aim).
+  virtual bool canAim() const { return true; }
   // Aimed emission: directions (or, at infinity, positions) drawn towards
   // one of the target spheres chosen uniformly; flux divides by sel times
-  // that pdf. The support is exactly the rays that meet a target.
+  // that pdf. The support is exactly the rays that meet a target. Only for
+  // lights with canAim().
   virtual bool emitTowards(const std::vector<BoundingSphere>& targets, const BoundingSphere& scene, double sel,
                            RNG& rng, PhotonRay* out) const = 0;
+  // Whether the integrators already see this light's emission along every
+  // ray they march or gather (an emissive medium: the camera's marcher and
+  // final-gather rays pick up eps directly), so that its photons must carry
+  // scattered light only (the photon tracer routes their first event as
+  // indirect light).
+  virtual bool photonsScatteredOnly() const { return false; }
 
   // Importance for next-event selection at ctx (LightSampler): > 0 wherever
   // the light can light ctx.
@@ -109,8 +130,7 @@ class Light {
   // surface, transmittance included (MediaSystem::emissionAlong), which
   // the caller estimates. Both need the media's per-thread lookups. The
   // point-sampling functions above do nothing for such a light (sampleLi
-  // false, pdfLi and Le 0), and photon emission (Lights::emitPhoton) leaves
-  // it to the photon tracer's own emission stratum.
+  // false, pdfLi and Le 0); it emits photons like any other light (emit).
   virtual bool isVolume() const { return false; }
   // s->pdf = P_N(p, wi) (no selection); s->Li = 1, s->dist infinite. False
   // when no direction could be drawn.

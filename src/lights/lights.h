@@ -1,5 +1,5 @@
 // The scene's lights (light.h, one class per type) as one collection: the
-// power-proportional choice that photon emission uses, and the lookups
+// power-proportional choices that photon emission uses, and the lookups
 // integrators make by light index (a quad light hit, the environment).
 #pragma once
 
@@ -22,14 +22,15 @@ class Lights {
   size_t size() const { return lights_.size(); }  // with the volume lights
   // Appends a light spread through a volume (Light::isVolume; the emissive
   // media, world/medium_light.h) after the described lights. Next-event
-  // estimation selects it like any other light (LightSampler); the
-  // power-proportional photon choice (select, emitPhoton, emitTowards,
-  // selectionProbability, totalPower, unoccludedProxy) covers the described
-  // lights only.
+  // estimation selects it like any other light (LightSampler) and photon
+  // emission by its power like any other light (emitPhoton,
+  // emissionProbability, totalPower); the power choice of point-sampled
+  // lights (select, sample, selectionProbability: the photon integrator's
+  // direct estimate) and unoccludedProxy cover the described lights only.
   void addVolumeLight(std::unique_ptr<Light> l);
   // The volume light's index (-1 without one).
   int volumeLightIndex() const { return volumeIndex_; }
-  // The described lights (photon emission's choice); the volume light follows them.
+  // The described lights (select's choice); the volume light follows them.
   size_t describedLights() const { return prob_.size(); }
   const Light& light(size_t i) const { return *lights_[i]; }
   // The description light i was built from (environment lights merged).
@@ -53,27 +54,45 @@ class Lights {
   int environmentIndex() const { return envIndex_; }  // -1 without one
   RGB environmentRadiance() const { return envRadiance_; }
   double environmentPdf() const;  // solid angle, with selection
+  // The power choice among the described lights (point-sampled: the photon
+  // integrator's direct estimate).
   double selectionProbability(int li) const { return size_t(li) < prob_.size() ? prob_[size_t(li)] : 0.0; }
-  int select(double u) const;  // light index in proportion to power, from u in [0, 1)
+  int select(double u) const;  // described light index in proportion to power, from u in [0, 1)
   // Scene bounding sphere used for directional and environment power.
   Vec3 sceneCenter() const { return sphere_.center; }
   double sceneRadius() const { return sphere_.radius; }
   const BoundingSphere& sceneSphere() const { return sphere_; }
-  // Samples a photon in proportion to the lights' power (Light::emit).
-  bool emitPhoton(double uSel, double u1, double u2, double u3, double u4, PhotonRay* out) const;
-  // A photon aimed at the targets (Light::emitTowards), the light chosen by power.
+  // Photon emission's choice: every light, the volume light too, in
+  // proportion to Light::power (the average over channels); without a
+  // volume light the same as selectionProbability.
+  double emissionProbability(int li) const { return size_t(li) < emitProb_.size() ? emitProb_[size_t(li)] : 0.0; }
+  // A photon from light li chosen by emissionProbability from uSel
+  // (Light::emit with u1..u4, rng and ctx; out->light = li).
+  bool emitPhoton(double uSel, double u1, double u2, double u3, double u4, RNG& rng, MediaContext& ctx,
+                  PhotonRay* out) const;
+  // Whether any light aims (Light::canAim).
+  bool canAim() const { return !aimCdf_.empty(); }
+  // A photon aimed at the targets (Light::emitTowards) from one of the
+  // lights that aim, chosen in proportion to power among them
+  // (aimProbability); false when none aims.
   bool emitTowards(const std::vector<BoundingSphere>& targets, RNG& rng, PhotonRay* out) const;
+  double aimProbability(int li) const { return size_t(li) < aimProb_.size() ? aimProb_[size_t(li)] : 0.0; }
   // Sum of Light::unoccludedProxy: lets step control see the 1/r^2 falloff
   // near lights without the noise of shadow rays.
   double unoccludedProxy(const Vec3& x) const;
-  // Total emitted power, per channel (W), as emitPhoton distributes it.
+  // Total emitted power, per channel (W), as emitPhoton distributes it (the
+  // volume light's included).
   RGB totalPower() const;
 
  private:
+  void buildEmission();  // emitProb_ and aimProb_ over lights_
+
   std::vector<LightDesc> descs_;
   std::vector<std::unique_ptr<Light>> lights_;
-  std::vector<double> prob_, cdf_;
-  int envIndex_ = -1;  // all environment lights merge into this one
+  std::vector<double> prob_, cdf_;          // described lights by power (select)
+  std::vector<double> emitProb_, emitCdf_;  // every light by power (emitPhoton)
+  std::vector<double> aimProb_, aimCdf_;    // the lights that aim, by power (emitTowards)
+  int envIndex_ = -1;                       // all environment lights merge into this one
   int volumeIndex_ = -1;
   RGB envRadiance_;
   BoundingSphere sphere_{Vec3(0.0), 1};

@@ -33,7 +33,7 @@ class PointLight final : public Light {
   RGB Le(const Vec3&) const override { return RGB(0.0); }
 
   RGB power(const BoundingSphere&) const override { return intensity_ * (4 * kPi); }
-  bool emit(double u1, double u2, double, double, const BoundingSphere& scene, double sel,
+  bool emit(double u1, double u2, double, double, RNG&, MediaContext&, const BoundingSphere& scene, double sel,
             PhotonRay* out) const override {
     out->flux = power(scene) / sel;
     out->ray = Ray{position_, sampleUniformSphere(u1, u2)};

@@ -56,7 +56,7 @@ class QuadLight final : public Light {
   RGB Le(const Vec3& d) const override { return dot(cross(u_, v_), d) < 0 ? radiance_ : RGB(0.0); }
 
   RGB power(const BoundingSphere&) const override { return radiance_ * (kPi * length(cross(u_, v_))); }
-  bool emit(double u1, double u2, double u3, double u4, const BoundingSphere& scene, double sel,
+  bool emit(double u1, double u2, double u3, double u4, RNG&, MediaContext&, const BoundingSphere& scene, double sel,
             PhotonRay* out) const override {
     out->flux = power(scene) / sel;
     const Vec3 n = normalize(cross(u_, v_));

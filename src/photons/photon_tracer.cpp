@@ -42,7 +42,7 @@ Photon surfacePhoton(const SurfaceHit& hit, const RGB& flux, const Vec3& d) {
 }
 
 // Does the ray (from its origin on) meet any of the spheres? Exactly the
-// support of emitTargetedPhoton's pdf.
+// support of aimed emission's pdf (Light::emitTowards).
 bool hitsAny(const std::vector<BoundingSphere>& targets, const Ray& r) {
   for (const BoundingSphere& t : targets) {
     const Vec3 c = t.center - r.o;
@@ -53,17 +53,10 @@ bool hitsAny(const std::vector<BoundingSphere>& targets, const Ray& r) {
   return false;
 }
 
-// The seed report's caustic photons, "shot to specular objects
-// intentionally": directions (or, for lights at infinity, positions) are
-// drawn towards the bounding spheres of the specular shapes (or of the
-// media), and the flux divides by that pdf, so the maps fill without waste.
-bool emitTargetedPhoton(const Scene& scene, const std::vector<BoundingSphere>& targets, RNG& rng, PhotonRay* out) {
-  return scene.lights->emitTowards(targets, rng, out);
-}
-
 // One pass of photon tracing. Emission is split into disjoint strata, each
 // its own estimator with its own emission count: the media pass takes the
-// emissions whose first ray meets a medium's bounding sphere, the main pass
+// emissions of the lights that aim (Light::canAim; not the emissive media)
+// whose first ray meets a medium's bounding sphere, the main pass
 // everything else (it drops the media pass's emissions at once), and the
 // caustic pass owns the caustic maps for all emissions.
 struct Pass {
@@ -72,9 +65,6 @@ struct Pass {
   const std::vector<BoundingSphere>* exclude = nullptr;  // main: the media pass's stratum
   std::array<bool, kNumMaps> store{};                    // maps this pass contributes to
   std::array<bool, kNumMaps> driver{};                   // the pass ends when these are full (or at the cap)
-  // Main pass, format 1.1: probability that an emission leaves an emissive
-  // medium rather than a light (the media's share of the emitted power).
-  double mediaEmitProb = 0;
 };
 
 // The state of one photon path between the steps of tracePath.
@@ -85,37 +75,26 @@ struct PhotonPath {
   Ray ray;
   int hero = 0;
   int depth = 0;
-  bool fromMedium = false;  // emitted by an emissive medium
+  bool scatteredOnly = false;  // from a light whose emission is seen directly (Light::photonsScatteredOnly)
   // Whether a diffuse or volume event came before (the map routing), and
   // whether a specular bounce came before the first of them.
   bool diffuseOrVolume = false, specular = false;
 };
 
-// Emission: a photon from an emissive medium (main pass, with probability
-// mediaEmitProb), aimed at the pass's targets, or from the lights by power.
-// False: nothing is emitted (or the main pass drops the media pass's emission).
-bool emitPhotonRay(const Scene& scene, const Pass& pass, RNG& rng, MediaContext& mctx, PhotonRay* pr,
-                   bool* fromMedium) {
-  *fromMedium = false;
-  if (pass.mediaEmitProb > 0 && rng.uniform() < pass.mediaEmitProb) {
-    // Emissive media emit photons too: a point x from the medium's sampler
-    // with flux 4 pi eps(x) / pdf(x), isotropic direction (flux already per
-    // 4 pi sr), divided by the probability of choosing the media.
-    const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform(), u4 = rng.uniform();
-    Vec3 x;
-    if (!scene.media.sampleEmittedPhoton(u0, u1, u2, u3, u4, mctx, &x, &pr->flux)) return false;
-    pr->flux *= 1.0 / pass.mediaEmitProb;
-    pr->ray = Ray{x, sampleUniformSphere(rng.uniform(), rng.uniform())};
-    pr->light = -1;
-    *fromMedium = true;
-  } else if (pass.targets) {
-    if (!emitTargetedPhoton(scene, *pass.targets, rng, pr)) return false;
-  } else {
-    const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform(), u4 = rng.uniform();
-    if (!scene.lights->emitPhoton(u0, u1, u2, u3, u4, pr)) return false;
-    if (pass.exclude && hitsAny(*pass.exclude, pr->ray)) return false;  // the media pass's emission
-    if (pass.mediaEmitProb > 0) pr->flux *= 1.0 / (1 - pass.mediaEmitProb);
-  }
+// Emission: every light, the emissive media's volume light too, chosen by
+// power (Lights::emitPhoton); the targeted passes aim the lights that aim
+// (Lights::emitTowards: the seed report's caustic photons, "shot to specular
+// objects intentionally", directions or, for lights at infinity, positions
+// drawn towards the bounding spheres of the specular shapes or of the
+// media, the flux divided by that pdf, so the maps fill without waste).
+// False: nothing is emitted (or the main pass drops the media pass's
+// emission: one of a light that aims whose ray meets a target).
+bool emitPhotonRay(const Scene& scene, const Pass& pass, RNG& rng, MediaContext& mctx, PhotonRay* pr) {
+  if (pass.targets) return scene.lights->emitTowards(*pass.targets, rng, pr);
+  const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform(), u4 = rng.uniform();
+  if (!scene.lights->emitPhoton(u0, u1, u2, u3, u4, rng, mctx, pr)) return false;
+  if (pass.exclude && scene.lights->light(size_t(pr->light)).canAim() && hitsAny(*pass.exclude, pr->ray))
+    return false;  // the media pass's emission
   return true;
 }
 
@@ -145,7 +124,7 @@ bool scatterPhotonInMedium(const Scene& scene, const PhotonTraceSettings& s, con
   if (!path.diffuseOrVolume && path.specular) {
     if (wantVolCaustic) out.push_back({kVolumeCaustic, makePhoton(p, vflux, ray.d, ss.luminance())});
   } else if (!path.diffuseOrVolume) {
-    if ((s.volumeDirectInGlobal || path.fromMedium) && wantVolume)
+    if ((s.volumeDirectInGlobal || path.scatteredOnly) && wantVolume)
       out.push_back({kVolume, makePhoton(p, vflux, ray.d, ss.luminance())});
     else if (wantVolDirect)
       out.push_back({kVolumeDirect, makePhoton(p, vflux, ray.d, ss.luminance())});
@@ -216,18 +195,20 @@ void tracePath(const Scene& scene, const PhotonTraceSettings& s, const Pass& pas
     scene.media.setTime(mctx, open);
   PhotonRay pr;
   PhotonPath path;
-  if (!emitPhotonRay(scene, pass, rng, mctx, &pr, &path.fromMedium)) return;
+  if (!emitPhotonRay(scene, pass, rng, mctx, &pr)) return;
+  path.scatteredOnly = scene.lights->light(size_t(pr.light)).photonsScatteredOnly();
   path.hero = int(rng.uniformInt(3));
   path.flux = path.emittedFlux = pr.flux;
   path.ray = pr.ray;
   // Light leaving an emissive medium is seen by the camera's marcher (and by
-  // final-gather rays) directly, so a medium's photons store only scattered
-  // light: their first volume event goes to the global volume map (which the
-  // marcher reads as in-scattering; the explicit direct estimate sees only
-  // the lights), and their first surface hit to the direct map where final
-  // gathering reads it at gather hits, or, without final gathering (no
-  // direct map), to the indirect map the camera hit reads.
-  path.diffuseOrVolume = path.fromMedium && s.budget[kDirect] == 0;
+  // final-gather rays) directly, so its photons (Light::photonsScatteredOnly)
+  // store only scattered light: their first volume event goes to the global
+  // volume map (which the marcher reads as in-scattering; the explicit
+  // direct estimate sees only the described lights), and their first
+  // surface hit to the direct map where final gathering reads it at gather
+  // hits, or, without final gathering (no direct map), to the indirect map
+  // the camera hit reads.
+  path.diffuseOrVolume = path.scatteredOnly && s.budget[kDirect] == 0;
   for (;;) {
     SurfaceHit hit;
     const bool hitSurface = scene.geometry->intersect(path.ray, kInfinity, &hit);
@@ -346,23 +327,18 @@ std::vector<BoundingSphere> mediaTargets(const Scene& scene) {
 PhotonTraceResult tracePhotons(const Scene& scene, const PhotonTraceSettings& s, int threads) {
   const auto t0 = std::chrono::steady_clock::now();
   PhotonTraceResult res;
-  const bool hasLights = scene.lights->describedLights() > 0;  // the volume light emits by mediaEmitProb
-  const double mediaPower = scene.media.emissionPower();
-  if (!hasLights && !(mediaPower > 0)) return res;
-  // The targeted passes aim the lights' emission; with no light they have nothing to emit.
+  if (scene.lights->empty()) return res;
+  // The targeted passes aim the lights that aim (not the emissive media's volume light).
+  const bool aim = scene.lights->canAim();
   const std::vector<BoundingSphere> specular =
-      s.targetCaustics && hasLights ? scene.specularShapeBounds() : std::vector<BoundingSphere>{};
+      s.targetCaustics && aim ? scene.specularShapeBounds() : std::vector<BoundingSphere>{};
   const bool volumeMaps = s.budget[kVolume] > 0 || s.budget[kVolumeDirect] > 0;
   const std::vector<BoundingSphere> media =
-      s.targetMedia && volumeMaps && hasLights ? mediaTargets(scene) : std::vector<BoundingSphere>{};
+      s.targetMedia && volumeMaps && aim ? mediaTargets(scene) : std::vector<BoundingSphere>{};
   const bool surfaceMaps = s.budget[kDirect] > 0 || s.budget[kIndirect] > 0;
 
   Pass main, mediaPass, caustic;
   for (int k = 0; k < kNumMaps; ++k) main.store[k] = main.driver[k] = s.budget[k] > 0;
-  if (mediaPower > 0) {
-    const double lightPower = hasLights ? scene.lights->totalPower().luminance() : 0.0;
-    main.mediaEmitProb = mediaPower / (mediaPower + lightPower);
-  }
   if (!specular.empty()) {  // the caustic pass owns the caustic maps
     caustic.kind = Pass::kCaustic;
     caustic.targets = &specular;

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "core/sampling.h"
 #include "media/media.h"
 
 namespace murk {
@@ -48,12 +49,31 @@ class MediumLight final : public Light {
   }
 
   RGB power(const BoundingSphere&) const override { return RGB(media_.emissionPower()); }
-  // Photons from the media are the photon tracer's own emission stratum
-  // (photons/photon_tracer.cpp), which needs the media's per-thread lookups.
-  bool emit(double, double, double, double, const BoundingSphere&, double, PhotonRay*) const override { return false; }
+  // A photon: a medium chosen by its power, a point x of its emissive-voxel
+  // sampler (u1 the medium, u2..u4 and one more the voxel and the point in
+  // its trilinear tent) with flux 4 pi eps(x) / pdf(x), divided by the
+  // choice and sel, and a uniform direction (the flux is already per 4 pi
+  // sr: isotropic emission).
+  bool emit(double u1, double u2, double u3, double u4, RNG& rng, MediaContext& ctx, const BoundingSphere&, double sel,
+            PhotonRay* out) const override {
+    const double u5 = rng.uniform();
+    Vec3 x;
+    RGB flux;
+    if (!media_.sampleEmittedPhoton(u1, u2, u3, u4, u5, ctx, &x, &flux)) return false;
+    // v before u: the order GCC gave the photon tracer's former
+    // sampleUniformSphere(rng.uniform(), rng.uniform()).
+    const double v = rng.uniform(), u = rng.uniform();
+    out->ray = Ray{x, sampleUniformSphere(u, v)};
+    out->flux = flux / sel;
+    return true;
+  }
+  // Light::canAim: no aimed emission.
+  bool canAim() const override { return false; }
   bool emitTowards(const std::vector<BoundingSphere>&, const BoundingSphere&, double, RNG&, PhotonRay*) const override {
     return false;
   }
+  // The camera's marcher and final-gather rays pick up the emission itself.
+  bool photonsScatteredOnly() const override { return true; }
 
   double importance(const LightSampleContext& ctx) const override { return bounds_.importance(ctx); }
   double unoccludedProxy(const Vec3&) const override { return 0; }

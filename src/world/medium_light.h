@@ -10,7 +10,11 @@
 // line (media/emission_line_pdf.h). Importance: an isotropic emitter of
 // power P inside the bounding sphere of the emitting voxels, phi = P / 4 pi
 // (the irradiance bound of a point light of intensity P / 4 pi; pbrt-v4's
-// LightBounds with theta_o = pi, theta_e = pi / 2).
+// LightBounds with theta_o = pi, theta_e = pi / 2). Photons: a point of the
+// photon sampler (MediaSystem::sampleEmittedPhoton: a medium by power, a
+// voxel by its weight, a point in its trilinear tent) with flux
+// 4 pi eps(x) / pdf(x), an isotropic direction, carrying scattered light
+// only (Light::photonsScatteredOnly); no aimed emission (Light::canAim).
 #pragma once
 
 #include <memory>

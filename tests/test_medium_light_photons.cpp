@@ -11,7 +11,9 @@
 //     colour / max colour;
 //   - positions are distributed as eps / integral eps over world-space
 //     bins (chi-square, with a negative control), directions uniformly
-//     over the sphere (chi-square).
+//     over the sphere (chi-square);
+//   - in the photon tracer, a scene lit by a quad light and an emitting
+//     slab renders in `photon` as in `path`.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -172,4 +174,48 @@ TEST(MediumLightPhotons, PositionsFollowEpsAndDirectionsAreUniform) {
       },
       [](const Vec3&) { return kInv4Pi; }, opt);
   EXPECT_TRUE(d.passes(1e-3)) << "directions: p " << d.pValue << " " << d.message;
+}
+
+namespace {
+
+// A floor under a 2 x 0.2 x 2 emitting slab, a scattering smoke box beside
+// it, and (or not) a quad light above the smoke: the camera sees floor,
+// smoke and slab. With both, the photon tracer splits its emissions between
+// the quad and the slab's volume light by power, so a wrong flux for
+// either (the selection not divided out, the volume light's photons stored
+// as direct light) moves the photon image away from the path tracer's.
+std::string slabSmokeQuadScene(const std::string& integrator, bool quad, int spp) {
+  std::string json = R"({"camera": {"position": [0, 0.5, 2.5], "look_at": [0, 0, 0], "fov": 40, "resolution": [16, 12]},
+    "materials": {"floor": {"type": "diffuse", "albedo": 0.8}},
+    "shapes": [{"type": "quad", "corner": [-5, 0, 5], "u": [10, 0, 0], "v": [0, 0, -10], "material": "floor"}],)";
+  if (quad)
+    json +=
+        R"("lights": [{"type": "quad", "corner": [0.9, 2.5, -0.6], "u": [1.2, 0, 0], "v": [0, 0, 1.2], "radiance": 4}],)";
+  json += R"("media": [{"type": "vdb", "file": "slab.vdb", "sigma_a": 0, "sigma_s": 0,
+                 "emission": {"grid": "density", "scale": 3, "color": [1, 0.5, 0.25]}},
+                {"type": "vdb", "file": "smoke.vdb", "sigma_a": 0.5, "sigma_s": 4}],
+    "render": {"integrator": ")" +
+          integrator + R"(", "spp": )" + std::to_string(spp) +
+          R"(, "max_depth": 4, "march": {"mode": "fixed", "step": 0.01}}})";
+  return json;
+}
+
+}  // namespace
+
+// Measured: without the quad the path image mean is 0.1164, with it 0.1794
+// (the slab 65%, the quad 35%); photon 0.1788 (-0.3%). Without the volume
+// light's 1 / sel (its share is ~0.6) the photon mean is 0.139 (-22%),
+// with its photons stored as direct light (not photonsScatteredOnly) 0.076.
+TEST(MediumLightPhotons, QuadAndEmittingSlabPhotonMatchesPath) {
+  const std::string dir = tempDir();
+  writeGrids(dir + "/slab.vdb", {makeBoxGrid(40, 4, 40, 1.0, 0.05, openvdb::Vec3d(-0.975, 1.0, -0.975))});
+  writeGrids(dir + "/smoke.vdb", {makeBoxGrid(12, 16, 12, 1.0, 0.05, openvdb::Vec3d(1.2, 0.1, -0.3))});
+  const ImageStats p = imageStats(renderJson(slabSmokeQuadScene("path", true, 256), dir).image);
+  const ImageStats q = imageStats(renderJson(slabSmokeQuadScene("photon", true, 4), dir).image);
+  for (int c = 0; c < 3; ++c)
+    // Fixed, as EmissionPhotons.SlabAndSmokePhotonMatchesPath: the images'
+    // stderr is mostly the variation over pixels, not noise.
+    EXPECT_NEAR(q.mean[c] / p.mean[c], 1.0, 0.04) << "channel " << c;
+  std::printf("slab + smoke + quad: path mean %.5f (stderr %.5f), photon mean %.5f\n", p.mean[0], p.stderr_[0],
+              q.mean[0]);
 }

@@ -29,6 +29,20 @@ seen directly) under 5% of the pixel's value, in the reference. Over the mask
 
 Both sets of renders run in this process through the murk Python module
 (the build's python/ folder on the path, as tools/bootstrap.sh sets up).
+
+The same statistics for Blender Cycles (the peer of docs/checking-against-cycles.md),
+on the same scene, resolution, samples and mask:
+
+    bench/peers/.venv-cycles/bin/python bench/fireflies.py --peer cycles --ref murk-ref.npz \
+        [--cycles-ref-spp 4096] [--renders 256] [--json out.json]
+
+It needs murk's cached reference (--ref, written by a murk run) for the mask
+(alpha and the emission pass are murk's); each pixel's mean is Cycles' own,
+from a Cycles render of --cycles-ref-spp samples (Cycles' volume marching is
+biased by its step, so its mean is not murk's). The scene is converted by
+bench/cycles/murk2cycles.py's build(); CPU per sample is the difference of a
+1-spp and the reference render's process CPU time (sync and BVH excluded).
+No per-pass split for Cycles.
 """
 import argparse
 import json
@@ -57,6 +71,158 @@ def render(murk, scene, seed, spp, threads):
     return beauty, np.asarray(r.alpha, dtype=np.float64), parts
 
 
+def statistics(x, mu, spp, ratio_bound, pass_x=None):
+    """x: (renders, pixels) samples, mu: (pixels,) each pixel's mean; pass_x: {pass: (renders, pixels)}."""
+    renders = x.shape[0]
+    ratio = x / mu[None, :]
+    out = ratio > ratio_bound
+    m2 = (x * x).sum()
+    per_pixel_var = x.var(axis=0, ddof=1) * spp
+    img_means = x.mean(axis=1)
+    res = {
+        "outlier_fraction": float(out.mean()),
+        "outlier_m2_share": float((x[out] ** 2).sum() / m2),
+        "max_ratio": float(ratio.max()),
+        "var_x_spp_mean": float(per_pixel_var.mean()),
+        "var_x_spp_median": float(np.median(per_pixel_var)),
+        # relative to each pixel's mean squared: comparable between renderers whose means differ
+        "rel_var_x_spp_mean": float((per_pixel_var / mu ** 2).mean()),
+        "mask_mean": float(x.mean()),
+        "mask_mean_se": float(img_means.std(ddof=1) / np.sqrt(renders)),
+        "ref_mask_mean": float(mu.mean()),
+    }
+    if pass_x is not None:
+        P = pass_x
+        res["m2_share_by_pass"] = {k: float((P[k] * x).sum() / m2) for k in P}
+        res["outlier_m2_share_by_pass"] = {k: float((P[k][out] * x[out]).sum() / m2) for k in P}
+        res["outliers_by_main_pass"] = {}
+        if out.any():
+            keys = list(P)
+            main_pass = np.stack([P[k][out] for k in keys]).argmax(axis=0)
+            res["outliers_by_main_pass"] = {keys[j]: int((main_pass == j).sum()) for j in range(len(keys))
+                                            if (main_pass == j).any()}
+    return res
+
+
+def print_statistics(res, a, label):
+    print(f"{label} {a.scene} {a.res[0]}x{a.res[1]}, {a.renders} renders x {a.spp} spp, sets {a.set}")
+    print(f"  mask (alpha > 0.3, emission pass < 5%): {res['mask_pixels']} pixels")
+    print(f"  samples above {a.ratio:g}x the pixel mean: {100 * res['outlier_fraction']:.3f}%, "
+          f"{100 * res['outlier_m2_share']:.1f}% of the second moment, largest {res['max_ratio']:.1f}x")
+    print(f"  per-pixel variance x spp: mean {res['var_x_spp_mean']:.5f}, median {res['var_x_spp_median']:.2e}; "
+          f"relative to mean^2: {res['rel_var_x_spp_mean']:.3f}")
+    print(f"  mask mean {res['mask_mean']:.5f} +- {res['mask_mean_se']:.5f} (reference {res['ref_mask_mean']:.5f})")
+    print(f"  image mean {res['image_mean']:.5f} +- {res['image_mean_se']:.5f}")
+    print(f"  CPU {res['cpu_s']:.2f} s, {res['cpu_us_per_sample']:.1f} us per sample; "
+          f"variance x CPU per sample {res['var_x_spp_x_cpu']:.5f}")
+    if "m2_share_by_pass" in res:
+        print("  second moment by pass (all / outliers): " + ", ".join(
+            f"{k} {100 * res['m2_share_by_pass'][k]:.1f}/{100 * res['outlier_m2_share_by_pass'][k]:.1f}%"
+            for k in PASSES if res['m2_share_by_pass'][k] != 0))
+        print(f"  outliers by the pass carrying most: {res['outliers_by_main_pass']}")
+
+
+class _vec3_copy_shim:
+    """murk2cycles._padded_vdb calls Vec3SGrid.copyFromArray(..., tolerance=0.0), which bpy 4.5's
+    openvdb module refuses for a vec3 grid (it wants a Vec3 tolerance), so the fireball's velocity
+    grid cannot be converted. Until the converter passes (0, 0, 0) (reported to the coordinator;
+    fireflies.py does not edit it), build() runs with openvdb.Vec3SGrid and openvdb.write wrapped
+    to do just that."""
+
+    def __enter__(self):
+        import openvdb
+        self.mod, self.grid, self.write = openvdb, openvdb.Vec3SGrid, openvdb.write
+        real_grid, real_write = self.grid, self.write
+
+        class Grid:
+            def __init__(self):
+                object.__setattr__(self, "_g", real_grid())
+
+            def copyFromArray(self, a, ijk=(0, 0, 0), tolerance=0.0):
+                t = float(tolerance) if np.isscalar(tolerance) else tolerance
+                self._g.copyFromArray(a, ijk=ijk, tolerance=(t, t, t) if np.isscalar(t) else t)
+
+            def __getattr__(self, k):
+                return getattr(self._g, k)
+
+            def __setattr__(self, k, v):
+                setattr(self._g, k, v)
+
+        def write(path, grids):
+            return real_write(path, grids=[g._g if isinstance(g, Grid) else g for g in grids])
+
+        openvdb.Vec3SGrid, openvdb.write = Grid, write
+        return self
+
+    def __exit__(self, *exc):
+        self.mod.Vec3SGrid, self.mod.write = self.grid, self.write
+        return False
+
+
+def run_cycles(a):
+    """The same statistics for Cycles (run under bench/peers/.venv-cycles/bin/python)."""
+    sys.path.insert(0, str(ROOT / "bench" / "cycles"))
+    import murk2cycles as m2c
+    import tempfile
+    ov = {"camera.resolution": list(a.res)}
+    for s in a.set:
+        k, v = s.split("=", 1)
+        try:
+            ov[k] = json.loads(v)
+        except json.JSONDecodeError:
+            ov[k] = v
+    with _vec3_copy_shim():
+        info = m2c.build(a.scene, ov, threads=a.threads if a.threads > 0 else 2)
+    tmp = pathlib.Path(tempfile.mkdtemp(prefix="fireflies-cycles-"))
+
+    def one(spp, seed):
+        r = m2c.render(tmp / "img.exr", spp, seed)
+        return m2c.read_exr(tmp / "img.exr").mean(axis=2), r["cpu"]
+
+    one(1, 999999)  # sync the scene (persistent data), not counted
+    cyc_ref_path = pathlib.Path(a.cycles_ref) if a.cycles_ref else None
+    if cyc_ref_path and cyc_ref_path.exists():
+        cz = np.load(cyc_ref_path)
+        ref, cpu_ref = cz["mean"], float(cz["cpu"])
+    else:
+        ref, cpu_ref = one(a.cycles_ref_spp, a.ref_seed)
+        if cyc_ref_path:
+            np.savez(cyc_ref_path, mean=ref, cpu=cpu_ref, spp=a.cycles_ref_spp)
+    if not (a.ref and pathlib.Path(a.ref).exists()):
+        sys.exit("fireflies.py --peer cycles: needs --ref, murk's cached reference npz (the mask)")
+    z = np.load(a.ref)
+    ref_alpha, ref_em, ref_murk = z["alpha"], z["emission"], z["mean"]
+    mask = (ref_alpha > 0.3) & (ref_em < 0.05 * ref_murk) & (ref_murk > 0)
+    if ref.shape != mask.shape:
+        sys.exit(f"fireflies.py: Cycles image {ref.shape} is not murk's reference {mask.shape}")
+    mask &= ref > 0
+    xs, whole, cpu1 = [], [], []
+    for i in range(a.renders):
+        b, c = one(a.spp, a.seed0 + i)
+        xs.append(b[mask])
+        whole.append(b.mean())
+        cpu1.append(c)
+    x = np.array(xs)
+    res = statistics(x, ref[mask], a.spp, a.ratio)
+    n_pix = a.res[0] * a.res[1]
+    # per sample: the reference render's CPU less one render's fixed cost (the 1-spp renders' median)
+    fixed = float(np.median(cpu1))  # a 1-spp render is nearly all fixed cost
+    per_sample = (cpu_ref - fixed) / ((a.cycles_ref_spp - a.spp) * n_pix)
+    res.update({
+        "renderer": "cycles " + info["blender"], "settings": info["settings"], "scene": a.scene, "res": a.res,
+        "renders": a.renders, "spp": a.spp, "sets": a.set, "mask_pixels": int(mask.sum()),
+        "ref_spp": a.cycles_ref_spp, "murk_ref_mask_mean": float(ref_murk[mask].mean()),
+        "image_mean": float(np.mean(whole)), "image_mean_se": float(np.std(whole, ddof=1) / np.sqrt(a.renders)),
+        "cpu_s": float(np.sum(cpu1)), "cpu_fixed_per_render_s": fixed,
+        "cpu_us_per_sample": 1e6 * per_sample,
+    })
+    res["var_x_spp_x_cpu"] = res["var_x_spp_mean"] * res["cpu_us_per_sample"]
+    print_statistics(res, a, "cycles")
+    print(f"  (murk's reference over the same mask: {res['murk_ref_mask_mean']:.5f}; "
+          f"CPU per sample from the {a.cycles_ref_spp}-spp render less the fixed {fixed:.2f} s of a 1-spp one)")
+    return res
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scene", default=str(ROOT / "scenes" / "fireball.json"))
@@ -70,8 +236,16 @@ def main(argv=None):
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--ratio", type=float, default=16.0)
     ap.add_argument("--set", action="append", default=[], help="dotted.key=VALUE, as murk render --set")
+    ap.add_argument("--peer", choices=("murk", "cycles"), default="murk")
+    ap.add_argument("--cycles-ref-spp", type=int, default=4096)
+    ap.add_argument("--cycles-ref", help="cache Cycles' reference (npz) here; reused when it exists")
     ap.add_argument("--json", help="write the numbers here")
     a = ap.parse_args(argv)
+    if a.peer == "cycles":
+        res = run_cycles(a)
+        if a.json:
+            pathlib.Path(a.json).write_text(json.dumps(res, indent=1))
+        return res
     try:
         import murk
     except ImportError as e:
@@ -101,51 +275,17 @@ def main(argv=None):
             pass_vals[k].append(parts[k][mask] if k in parts else np.zeros(n_mask))
     cpu = cpu_user() - t0
     x = np.array(xs)  # (N, pixels)
-    P = {k: np.array(v) for k, v in pass_vals.items()}
-    mu = ref[mask][None, :]
-    ratio = x / mu
-    out = ratio > a.ratio
-    m2 = (x * x).sum()
-    per_pixel_var = x.var(axis=0, ddof=1) * a.spp
-    img_means = x.mean(axis=1)
-    res = {
-        "scene": a.scene, "res": a.res, "renders": a.renders, "spp": a.spp, "sets": a.set,
+    res = statistics(x, ref[mask], a.spp, a.ratio, {k: np.array(v) for k, v in pass_vals.items()})
+    res.update({
+        "renderer": "murk", "scene": a.scene, "res": a.res, "renders": a.renders, "spp": a.spp, "sets": a.set,
         "mask_pixels": n_mask, "ref_spp": a.ref_spp,
-        "outlier_fraction": float(out.mean()),
-        "outlier_m2_share": float((x[out] ** 2).sum() / m2),
-        "max_ratio": float(ratio.max()),
-        "var_x_spp_mean": float(per_pixel_var.mean()),
-        "var_x_spp_median": float(np.median(per_pixel_var)),
-        "mask_mean": float(x.mean()),
-        "mask_mean_se": float(img_means.std(ddof=1) / np.sqrt(a.renders)),
-        "ref_mask_mean": float(ref[mask].mean()),
         "image_mean": float(np.mean(whole)),
         "image_mean_se": float(np.std(whole, ddof=1) / np.sqrt(a.renders)),
-        "cpu_user_s": cpu,
+        "cpu_s": cpu,
         "cpu_us_per_sample": 1e6 * cpu / (a.renders * a.spp * a.res[0] * a.res[1]),
-        "m2_share_by_pass": {k: float((P[k] * x).sum() / m2) for k in PASSES},
-        "outlier_m2_share_by_pass": {k: float((P[k][out] * x[out]).sum() / m2) for k in PASSES},
-        "outliers_by_main_pass": {},
-    }
-    if out.any():
-        stack = np.stack([P[k][out] for k in PASSES])
-        main_pass = stack.argmax(axis=0)
-        res["outliers_by_main_pass"] = {PASSES[j]: int((main_pass == j).sum()) for j in range(len(PASSES))
-                                        if (main_pass == j).any()}
+    })
     res["var_x_spp_x_cpu"] = res["var_x_spp_mean"] * res["cpu_us_per_sample"]
-    print(f"{a.scene} {a.res[0]}x{a.res[1]}, {a.renders} renders x {a.spp} spp, sets {a.set}")
-    print(f"  mask (alpha > 0.3, emission pass < 5%): {n_mask} pixels")
-    print(f"  samples above {a.ratio:g}x the pixel mean: {100 * res['outlier_fraction']:.3f}%, "
-          f"{100 * res['outlier_m2_share']:.1f}% of the second moment, largest {res['max_ratio']:.1f}x")
-    print(f"  per-pixel variance x spp: mean {res['var_x_spp_mean']:.5f}, median {res['var_x_spp_median']:.2e}")
-    print(f"  mask mean {res['mask_mean']:.5f} +- {res['mask_mean_se']:.5f} (reference {res['ref_mask_mean']:.5f})")
-    print(f"  image mean {res['image_mean']:.5f} +- {res['image_mean_se']:.5f}")
-    print(f"  user CPU {cpu:.2f} s, {res['cpu_us_per_sample']:.1f} us per sample; "
-          f"variance x CPU per sample {res['var_x_spp_x_cpu']:.5f}")
-    print("  second moment by pass (all / outliers): " + ", ".join(
-        f"{k} {100 * res['m2_share_by_pass'][k]:.1f}/{100 * res['outlier_m2_share_by_pass'][k]:.1f}%"
-        for k in PASSES if res['m2_share_by_pass'][k] != 0))
-    print(f"  outliers by the pass carrying most: {res['outliers_by_main_pass']}")
+    print_statistics(res, a, "murk")
     if a.json:
         pathlib.Path(a.json).write_text(json.dumps(res, indent=1))
     return res

@@ -21,6 +21,7 @@ PathIntegrator::PathIntegrator(const Scene& scene)
       volumeLight_(scene.lights->volumeLightIndex()),
       emissionDistanceMis_(scene.settings().emissionDistance == "mis" && scene.anyMediumScatters()),
       guide_(volumeLight_ >= 0 ? scene.settings().emissionGuiding : 0.0),
+      rouletteWeight_(scene.settings().rouletteWeight.value_or(volumeLight_ >= 0 ? kEmissiveRouletteWeight : 1.0)),
       lightSampler_(*scene.lights),
       visibility_(scene) {}
 
@@ -31,6 +32,8 @@ std::map<std::string, std::string> PathIntegrator::effectiveSettings() const {
     char buf[32];
     std::snprintf(buf, sizeof buf, "%g", guide_);
     m["emission_guiding"] = buf;
+    std::snprintf(buf, sizeof buf, "%g", rouletteWeight_);
+    m["roulette_weight"] = buf;
   }
   return m;
 }
@@ -175,14 +178,23 @@ RGB PathIntegrator::directSurface(const Vec3& p, const Vec3& wo, const Vec3& ns,
 // indirectly lit, dark regions most (per-sample variance in the darkest
 // tenth of cornell-smoke 1.30x Mitsuba's, 0.92x from depth 5, for 1.22x the
 // time per sample; docs/performance.md).
+//
+// Survivors are raised to the throughput w (render.roulette_weight; paths
+// above it are not rouletted): survival probability m / w, weight w / m, so
+// the expectation is unchanged for any w in (0, 1]. w = 1 is the classic
+// rule. With emissive media it is kEmissiveRouletteWeight: a path whose
+// throughput had decayed to m < 1 came back at weight 1 and picked up the
+// fire's emission (radiance ~1 where the smoke around it is ~0.03), which
+// made 41 of the fireball's 56 outliers in 256 x 1 spp (all at depth >= 5,
+// all with max(beta) exactly 1; docs/performance.md "Fire-lit smoke").
 constexpr int kRouletteDepth = 5;
-static bool russianRoulette(int depth, RGB& beta, double etaScale, RNG& rng) {
+static bool russianRoulette(int depth, RGB& beta, double etaScale, double w, RNG& rng) {
   if (beta.isBlack()) return false;
   if (depth < kRouletteDepth) return true;
   const double m = beta.maxComponent() * etaScale;
-  if (m >= 1) return true;
-  if (rng.uniform() >= m) return false;
-  beta *= 1.0 / m;
+  if (m >= w) return true;
+  if (rng.uniform() >= m / w) return false;
+  beta *= w / m;
   return true;
 }
 
@@ -245,7 +257,7 @@ RadianceSample PathIntegrator::Li(const Ray& cameraRay, PathSamples& samples, RN
       break;
     }
     if (!surfaceInteraction(st, hit, samples, rng, ts)) break;
-    if (!russianRoulette(st.depth, st.beta, st.etaScale, rng)) break;
+    if (!russianRoulette(st.depth, st.beta, st.etaScale, rouletteWeight_, rng)) break;
   }
   return st.out;
 }
@@ -336,7 +348,7 @@ bool PathIntegrator::samplePhaseContinuation(PathState& st, const Vec3& p, const
   st.prevPdfEm = pdfEm;
   st.prev = {p, Vec3(0, 0, 0)};
   st.ray = Ray{p, wi};
-  return russianRoulette(st.depth, st.beta, st.etaScale, rng);
+  return russianRoulette(st.depth, st.beta, st.etaScale, rouletteWeight_, rng);
 }
 
 void PathIntegrator::emitterHit(PathState& st, bool hitSurface, const SurfaceHit& hit) const {

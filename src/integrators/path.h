@@ -110,6 +110,10 @@ class PathIntegrator final : public Integrator {
   // The guided branch: a direction from o by the volume light's
   // sampleLine, with its pdf P_N (false if none could be drawn).
   bool sampleEmissionDirection(const Vec3& o, Vec3* wi, double* pN, RNG& rng, ThreadState& ts) const;
+  // The throughput Russian roulette raises survivors to (render.roulette_weight;
+  // path.cpp): 1, or with emissive media kEmissiveRouletteWeight.
+  double rouletteWeight_;
+  static constexpr double kEmissiveRouletteWeight = 0.1;
   LightSampler lightSampler_;
   LightVisibility visibility_;  // occlusion-aware selection factors (inactive: phi = 1)
 };

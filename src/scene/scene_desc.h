@@ -121,6 +121,10 @@ struct RenderDesc {
   // medium or diffuse vertex continues towards a point of the emission
   // (a one-sample mixture with phase / BSDF sampling); 0 turns it off.
   double emissionGuiding = 0.25;
+  // Extension: render.roulette_weight (path): the throughput that Russian
+  // roulette raises its survivors to (paths above it are not rouletted);
+  // unset: 1, or kEmissiveRouletteWeight when media emit (PathIntegrator).
+  std::optional<double> rouletteWeight;
   // Extension: render.adaptive. Pixels whose mean is still uncertain get
   // more samples, in doubling rounds from spp up to adaptiveMaxSpp.
   bool adaptive = false;

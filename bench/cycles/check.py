@@ -107,21 +107,21 @@ def slab_closed_form(scene, h, nz, sigma_t, eps_rgb):
 # ---------------------------------------------------------------- renderers
 
 class Murk:
+    """murk render through the package's murk.runs (the package built beside the binary:
+    bench/peers/murkpkg.py), at nice 19 as before."""
+
     def __init__(self, binary, threads):
-        self.bin, self.threads = str(binary), threads
-        if not os.access(self.bin, os.X_OK):
-            sys.exit(f"check.py: murk binary {self.bin} not found; build it or pass --murk")
+        sys.path.insert(0, str(ROOT / "bench" / "peers"))
+        import murkpkg
+        self.runs, self.threads = murkpkg.runs_for(binary), threads
 
     def render(self, scene, out, spp, seed, integrator, sets=()):
-        args = [self.bin, "render", str(scene), "-o", str(out), "--spp", str(spp), "--seed", str(seed),
-                "--threads", str(self.threads), "--set", f"render.integrator={integrator}", "-q"]
-        for s in sets:
-            args += ["--set", s]
-        t0 = time.perf_counter()
-        p = subprocess.run(["nice", "-n", "19"] + args, capture_output=True, text=True)
-        if p.returncode != 0:
-            raise RuntimeError(f"murk failed: {p.stderr[-800:]}")
-        return mc.read_exr(out), time.perf_counter() - t0
+        overrides = [f"render.spp={spp}", f"render.seed={seed}", f"render.integrator={integrator}", *sets]
+        try:
+            rec = self.runs.render(scene, out, overrides, threads=self.threads, nice=19)
+        except self.runs.RunError as e:
+            raise RuntimeError(str(e)) from e
+        return mc.read_exr(out), rec["wall_s"]
 
 
 def cycles_render(scene_path, out, spp, seed, **kw):

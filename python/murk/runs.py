@@ -146,15 +146,17 @@ def set_args(overrides: Dict[str, Any]) -> List[str]:
 # Rendering
 
 def render(scene: os.PathLike, output: os.PathLike, overrides: Sequence[str], *, threads: int = 2,
-           timeout: float = 3600.0) -> Dict[str, Any]:
+           timeout: float = 3600.0, nice: int = 0) -> Dict[str, Any]:
     """Runs ``murk render SCENE -o OUTPUT --set ...`` and measures it.
 
     Returns wall_s, cpu_s (user + system), peak_rss_mb (this child's maximum resident set), load_1min and
     the EXR header's statistics (:func:`exr_stats`: every ``murk:stats:*`` as ``stat:NAME``, plus NaN
     samples dropped, tracking steps per free flight, rays per sample, load and preprocess time).
-    Raises RunError with murk's message when the render fails.
+    Raises RunError with murk's message when the render fails. ``nice`` > 0 runs it under ``nice -n``.
     """
     cmd = [murk_bin(), "render", str(scene), "-o", str(output), "--threads", str(threads), "-q"]
+    if nice > 0:
+        cmd = ["nice", "-n", str(int(nice))] + cmd
     for s in overrides:
         cmd += ["--set", s]
     # Errors go to stderr (the statistics are read from the EXR header); a

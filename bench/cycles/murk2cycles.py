@@ -425,7 +425,8 @@ def _padded_vdb(path, scalar_grids, other_grids, cache_dir, xform=None):
         ng = openvdb.Vec3SGrid()
         ng.name = name
         ng.transform = baked(g)
-        ng.copyFromArray(a, ijk=tuple(int(v) for v in lo), tolerance=0.0)
+        # a vec3 tolerance: bpy 4.5's openvdb refuses a plain number for a Vec3SGrid
+        ng.copyFromArray(a, ijk=tuple(int(v) for v in lo), tolerance=(0.0, 0.0, 0.0))
         grids.append(ng)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(".tmp.vdb")

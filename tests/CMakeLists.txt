@@ -4,7 +4,7 @@ include(GoogleTest)
 # One executable per file keeps rebuilds small and lets ctest run them in parallel.
 # gtest filter (patterns joined by ':') of the tests labelled slow: those
 # over ~1 s on 2 busy cores (renders, photon-map brute-force checks).
-set(MURK_SLOW_TESTS "Adaptive.EdgePixels*:Progressive.Furnace*:Progressive.SmallCloud*:Determinism.*:Furnace.*:IrradianceCache.*:MarchStep.PointDrawn*:MarchStep.DenseCube*:Passes.*:PhotonCaustics.*"
+set(MURK_SLOW_TESTS "Adaptive.EdgePixels*:Progressive.Furnace*:Progressive.SmallCloud*:Determinism.*:Furnace.*:IrradianceCache.*:IrradianceCacheBias.*:KernelSupport.HalfSpace*:MarchStep.PointDrawn*:MarchStep.DenseCube*:Passes.*:PhotonCaustics.*"
   ":PhotonMap.*BruteForce:PhotonMap.HugeExtent*:PhotonMediaPass.*:PhotonIntegrator.*:RadianceCache.*"
   ":RayMarcher.*:Scenes/Stability.*:SingleLightImages.*:ViewCache.*:MultiLightImages.*:LightVisibility.TwoLight*:Slab.*:StabilityTrend.*:Scenes/PhotonConsistency.*:Surfaces.*"
   ":MotionBlur.*:MotionBlurPhoton.*:EmissionBalance.*:EmissionPhotons.Slab*:EmissionRender.HeterogeneousGrid*"

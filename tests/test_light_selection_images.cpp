@@ -29,6 +29,14 @@
 // and starts at the piece's start (integrators/march_step.h; one more random
 // number per step, the step control's key at the step's midpoint); the path
 // hashes did not move.
+// All four photon hashes were re-pinned in session 9 (issue 11, branch
+// cache11): the surface irradiance cache's points are a random thinning of
+// the map, estimated from the other photons with a narrower kernel and
+// interpolated within 0.6 r, and where no point answers the exact gather
+// reads the other photons only (photons/irradiance_cache.cpp), and the
+// volume kernel's support fraction is measured at 32 antipodal points and
+// weighted as the caps weigh photons (photons/kernel_support.h); the path
+// hashes did not move.
 // Multi-light scenes are covered by the variance benchmark
 // (bench/variance.py) and by MultiLightMeanUnchanged below.
 
@@ -84,13 +92,13 @@ struct Case {
 
 const Case kCases[] = {
     {"quad", R"({"type": "quad", "corner": [-0.5, 2.5, -0.5], "u": [1, 0, 0], "v": [0, 0, 1], "radiance": 8})",
-     0xbde40ff920708db9ULL, 0x31b12d56020d5fe6ULL},
+     0xbde40ff920708db9ULL, 0xed5f70657eaf6ac4ULL},
     {"environment", R"({"type": "environment", "radiance": [0.4, 0.5, 0.6]})", 0x6102e8be2240fb06ULL,
-     0xf666d2b71fee6077ULL},
+     0x5b2df7e41a243116ULL},
     {"point", R"({"type": "point", "position": [1, 2, 1], "intensity": 6})", 0xf4dcfaffe4306dedULL,
-     0xe1303f4ec0a4ac8aULL},
+     0x0000ff710a88aacaULL},
     {"directional", R"({"type": "directional", "direction": [-0.3, -1, -0.2], "irradiance": 2})", 0x24dd148733ae8e1cULL,
-     0x25264e0ec6162c46ULL},
+     0xc36e55cd2862c31aULL},
 };
 
 TEST(SingleLightImages, BitIdenticalToTheBranchPoint) {

@@ -593,22 +593,26 @@ TEST(IrradianceCache, KeepsSidesApartAndMatchesTheExactEstimate) {
   map.build(photons, 0.05);
   SurfaceIrradianceCache cache;
   cache.build(map, 64, 0.3);
-  EXPECT_NEAR(double(cache.points()), n / 4.0, 1.0);
+  EXPECT_NEAR(double(cache.points()), n / 4.0, 4 * std::sqrt(n * 3.0 / 16));  // a thinning of 1 in 4
   RGB E;
   double sumTop = 0, sumBottom = 0;
   int top = 0, bottom = 0;
   const int queries = 400;
   for (int q = 0; q < queries; ++q) {
     const Vec3 x(rng.uniform() * 1.2 - 0.6, rng.uniform() * 1.2 - 0.6, 0);
-    ASSERT_TRUE(cache.eval(x, Vec3(0, 0, 1), &E));
-    sumTop += E.g, ++top;
-    // The 8 nearest points can all face up (the caller then gathers exactly).
+    // A lookup interpolates the points within kSupport r of x, r the 16th
+    // nearest point's distance (k / 4, both sides, as the exact gather's
+    // radius spans both sides' photons), and only those facing its side: none
+    // faces up with probability ~(1 - 0.36 * 2/3)^15 = 1.6%, none down
+    // ~(1 - 0.36 / 3)^15 = 15% (the caller then gathers exactly).
+    if (cache.eval(x, Vec3(0, 0, 1), &E)) sumTop += E.g, ++top;
     if (cache.eval(x, Vec3(0, 0, -1), &E)) {
       EXPECT_LT(E.g, 0.5 * Etop) << "a lookup from below must not see the top";
       sumBottom += E.g, ++bottom;
     }
   }
-  EXPECT_GT(bottom, queries * 9 / 10);
+  EXPECT_GT(top, queries * 95 / 100);
+  EXPECT_GT(bottom, queries * 3 / 4);
   // Each estimate has ~1/sqrt(64) noise; the mean over 400 lookups is tight.
   EXPECT_NEAR(sumTop / top, Etop, 0.03 * Etop);
   EXPECT_NEAR(sumBottom / bottom, Ebottom, 0.03 * Ebottom);

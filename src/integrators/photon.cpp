@@ -138,8 +138,8 @@ void PhotonIntegrator::preprocess(int threads, bool progress) {
   // volume caustic map in beam mode, without the support correction, as its
   // exact gathers).
   tbb::enumerable_thread_specific<std::unique_ptr<MediaContext>> contexts([&] { return scene_.media.makeContext(); });
-  const VolumeRadianceCache::SupportFn support = [&](const Vec3& x, double r) {
-    return supportFraction(x, r, *contexts.local());
+  const VolumeRadianceCache::SupportFn support = [&](const Vec3& x, double r, double floor) {
+    return kernelSupport(x, r, floor, *contexts.local());
   };
   // With volume_direct = "photons" the global map holds single scattering,
   // whose direction dependence (anisotropic phase functions) and shadow
@@ -217,8 +217,8 @@ void PhotonIntegrator::buildViewCaches() {
   views_ = {};
   if (!s_.cache) return;
   tbb::enumerable_thread_specific<std::unique_ptr<MediaContext>> contexts([&] { return scene_.media.makeContext(); });
-  const ViewRadianceCache::SupportFn support = [&](const Vec3& x, double r) {
-    return supportFraction(x, r, *contexts.local());
+  const ViewRadianceCache::SupportFn support = [&](const Vec3& x, double r, double floor) {
+    return kernelSupport(x, r, floor, *contexts.local());
   };
   ViewRadianceCache::Settings vs;
   vs.eye = scene_.camera->position();
@@ -307,32 +307,29 @@ void PhotonIntegrator::statistics(Statistics& out) const {
 // Photons exist only where the medium scatters, so near its edge part of
 // the gather ball can hold none whatever the light there: dividing by the
 // whole ball darkens the edge (the visible layer of a cloud). The estimate
-// divides by the scattering part of the ball instead, measured at fixed
-// points (a stratified set of kSupportPoints in the unit ball).
-namespace {
-constexpr int kSupportPoints = 32;
-const std::array<Vec3, kSupportPoints>& unitBallPoints() {
-  static const std::array<Vec3, kSupportPoints> pts = [] {
-    std::array<Vec3, kSupportPoints> p;
-    for (int i = 0; i < kSupportPoints; ++i) {
-      // Spherical Fibonacci directions, radii stratified in volume.
-      const double z = 1 - (2 * i + 1.0) / kSupportPoints, phi = i * 2.399963229728653;
-      const double s = std::sqrt(std::max(0.0, 1 - z * z)), rad = std::cbrt((i + 0.5) / kSupportPoints);
-      p[size_t(i)] = Vec3(rad * s * std::cos(phi), rad * s * std::sin(phi), rad * z);
-    }
-    return p;
-  }();
-  return pts;
-}
-}  // namespace
+// divides by the support's measure in the ball and weighs photons by the
+// boundary fit (photons/kernel_support.h), measured at the fixed points of
+// KernelSupport::unitBallPoints: a point's weight is 0 where the medium does
+// not scatter and min(1, sigma_s / floor) below the weight caps' floor.
+// The boundary fit is off: in the furnace (a box of medium under a uniform
+// sky, 4000 photons a pass, kernels large against the box) it failed
+// Progressive.FurnaceConverges: isotropic exact-gather error 0.298 / 0.190 /
+// 0.129 at 1 / 4 / 16 passes (x0.434, the rate allows 0.425; without the
+// fit 0.311 / 0.190 / 0.122, x0.39), and with the caches HG 0.9's mean at 16
+// passes was 1.047 (1.012 without): the 128-point moment quadrature leaves
+// a fixed-pattern error at every boundary that does not fall at the
+// variance rate. On the soft-edged bias_check scenes it moved nothing
+// (docs/status.md, issue 11, session 9). The support's weight follows the
+// caps either way (photons/kernel_support.h).
+constexpr bool kBoundaryFit = false;
 
-double PhotonIntegrator::supportFraction(const Vec3& x, double r, MediaContext& ctx) const {
-  int inside = 0;
+KernelSupport PhotonIntegrator::kernelSupport(const Vec3& x, double r, double floor, MediaContext& ctx) const {
+  constexpr int kN = KernelSupport::kPoints;
   // Motion blur: the maps hold photons from the whole shutter, so the
-  // support is the ball's space-time fraction inside the medium, point i
-  // seen at the stratified time (13 i mod N + 1/2) / N of the shutter (13
-  // coprime to N: the points run outwards, their times do not; the lookups'
-  // own time is put back after).
+  // support is the ball's space-time fraction inside the medium, point j of
+  // a set of N seen at the stratified time (13 j mod N + 1/2) / N of the
+  // shutter (13 coprime to N: the points run outwards, their times do not;
+  // the lookups' own time is put back after).
   const double open = scene_.camera->shutterOpen(), close = scene_.camera->shutterClose();
   const bool blur = open != close;
   double time = 0;
@@ -342,15 +339,18 @@ double PhotonIntegrator::supportFraction(const Vec3& x, double r, MediaContext& 
         time = st->time;
         break;
       }
-  int i = 0;
-  for (const Vec3& u : unitBallPoints()) {
-    if (blur) scene_.media.setTime(ctx, open + (close - open) * ((13 * i++ % kSupportPoints + 0.5) / kSupportPoints));
+  const KernelSupport sup = KernelSupport::at(x, r, kBoundaryFit, [&](int i, const Vec3& y) {
+    if (blur) {  // the first look's points, then the fit's, each set stratified over the shutter
+      const int n = i < kN ? kN : KernelSupport::kFitPoints, j = i < kN ? i : i - kN;
+      scene_.media.setTime(ctx, open + (close - open) * ((13 * j % n + 0.5) / n));
+    }
     RGB sa, ss;
-    scene_.media.coefficients(x + u * r, ctx, &sa, &ss);
-    inside += ss.maxComponent() > 0;
-  }
+    scene_.media.coefficients(y, ctx, &sa, &ss);
+    const double s = ss.maxComponent() > 0 ? ss.luminance() : 0.0;
+    return KernelSupport::weight(s, floor);
+  });
   if (blur) scene_.media.setTime(ctx, time);
-  return std::max(1, inside) / double(kSupportPoints);
+  return sup;
 }
 
 // When the k-th photon sets the radius it sits on the kernel's boundary, and
@@ -408,22 +408,32 @@ RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, con
   if (!found) return RGB(0.0);
   const Neighbors& nb = *found;
   thread_local std::vector<float> scratch, caps;
-  volumeWeightCaps(map, nb, scratch, &caps);
+  double floor = 0;
+  volumeWeightCaps(map, nb, scratch, &caps, &floor);
+  const KernelSupport sup =
+      kind == kVolumeCaustic ? KernelSupport() : kernelSupport(x, std::sqrt(r2), floor, *ts.media);
   RGB sum(0.0);
   for (size_t i = 0; i < nb.size(); ++i) {
     const Photon& p = map[nb.index[i]];
-    sum += p.flux() * (caps[i] * ph.eval(dot(p.direction(), -d)));
+    sum += p.flux() * (caps[i] * sup.factor(p.position() - x) * ph.eval(dot(p.direction(), -d)));
   }
-  const double frac = kind == kVolumeCaustic ? 1.0 : supportFraction(x, std::sqrt(r2), *ts.media);
-  return sigmaS * sum * PhotonKernel::ball(kernelScale(nb.size()), r2, frac);
+  for (int c = 0; c < 3; ++c) sum[c] = std::max(0.0, sum[c]);  // the boundary fit's negative factors, by noise
+  return sigmaS * sum * PhotonKernel::ball(kernelScale(nb.size()), r2, sup.measure);
 }
 
 RGB PhotonIntegrator::surfaceEstimate(int kind, const Vec3& x, const Vec3& ng, const Vec3& wo, const RGB& albedo,
                                       ThreadState& ts) const {
   const double side = dot(wo, ng);
   RGB E;
-  if (!irradiance_[kind].empty() && irradiance_[kind].eval(x, side < 0 ? -ng : ng, &E)) {
-    ts.stats.add(kCacheLookups);
+  if (!irradiance_[kind].empty()) {
+    if (irradiance_[kind].eval(x, side < 0 ? -ng : ng, &E)) {
+      ts.stats.add(kCacheLookups);
+      return albedo * E * kInvPi;
+    }
+    // The exact gather without the cache's points (photons/irradiance_cache.cpp, gatherRest).
+    size_t found = 0;
+    E = irradiance_[kind].gatherRest(x, ng, side, pass_ > 0 ? passRadius(kind, x) : 0.0, &found);
+    ts.stats.sample(kPhotonsPerLookup, found);
     return albedo * E * kInvPi;
   }
   const PhotonMap& map = maps_[kind];

@@ -100,7 +100,9 @@ class PhotonIntegrator final : public Integrator {
   // The view-direction caches of the volume maps (photons/view_cache.h) for
   // this pass's maps at this pass's radius.
   void buildViewCaches();
-  double supportFraction(const Vec3& x, double r, MediaContext& ctx) const;
+  // The volume kernel's support in the ball (x, r) (photons/kernel_support.h)
+  // for the weight caps' floor.
+  KernelSupport kernelSupport(const Vec3& x, double r, double floor, MediaContext& ctx) const;
   RGB finalGather(const Vec3& p, const Vec3& ns, const Vec3& ng, const Vec3& wo, const Material& m, RNG& rng,
                   ThreadState& ts) const;
   // The ray marcher's pieces (march): the medium, the photon source and the

@@ -34,15 +34,17 @@ struct VolumeRadianceCache::Impl {
   std::vector<Record> records;
 };
 
-void volumeWeightCaps(const PhotonMap& map, const Neighbors& nb, std::vector<float>& scratch,
-                      std::vector<float>* caps) {
+void volumeWeightCaps(const PhotonMap& map, const Neighbors& nb, std::vector<float>& scratch, std::vector<float>* caps,
+                      double* floorOut) {
   const size_t n = nb.size();
   scratch.resize(n);
   for (size_t i = 0; i < n; ++i) scratch[i] = map[nb.index[i]].sigma;
   caps->assign(n, 1.0f);
+  if (floorOut) *floorOut = 0;
   if (n == 0) return;
   std::nth_element(scratch.begin(), scratch.begin() + n / 2, scratch.end());
   const double floor = scratch[n / 2] / kVolumeWeightRatio;
+  if (floorOut) *floorOut = floor;
   for (size_t i = 0; i < n; ++i) {
     const double s = map[nb.index[i]].sigma;
     if (s < floor) (*caps)[i] = float(s / floor);
@@ -99,7 +101,8 @@ void VolumeRadianceCache::build(const PhotonMap& map, int k, double maxRadius, d
     thread_local std::vector<float> scratch, caps;
     const Vec3 x(coords[i].x() * h, coords[i].y() * h, coords[i].z() * h);
     map.knn(x, k, maxRadius, &nb);
-    volumeWeightCaps(map, nb, scratch, &caps);
+    double floor = 0;
+    volumeWeightCaps(map, nb, scratch, &caps, &floor);
     Record& r = impl_->records[i];
     double f0[3] = {0, 0, 0}, f1[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
     r.fine = false;
@@ -109,16 +112,20 @@ void VolumeRadianceCache::build(const PhotonMap& map, int k, double maxRadius, d
       r.radius = float(std::sqrt(r2));
       r.fine = 9 * r2 < h * h;
       // Same kernel as PhotonIntegrator::volumeEstimate (photons/kernel.h).
-      const double frac = support ? support(x, std::sqrt(r2)) : 1.0;
-      const double scale = PhotonKernel::ball(PhotonKernel::boundaryFactor(nb.size(), k), r2, frac);
+      const KernelSupport sup = support ? support(x, std::sqrt(r2), floor) : KernelSupport();
+      const double scale = PhotonKernel::ball(PhotonKernel::boundaryFactor(nb.size(), k), r2, sup.measure);
       for (size_t j = 0; j < nb.size(); ++j) {
         const Photon& p = map[nb.index[j]];
+        const double fj = caps[j] * sup.factor(p.position() - x);
         for (int c = 0; c < 3; ++c) {
-          const double w = double(p.power[c]) * caps[j];
+          const double w = double(p.power[c]) * fj;
           f0[c] += w;
           for (int a = 0; a < 3; ++a) f1[c][a] += w * p.dir[a];
         }
       }
+      // The boundary fit's negative factors can take a channel below 0 by noise.
+      for (int c = 0; c < 3; ++c)
+        if (!(f0[c] > 0)) f0[c] = 0, std::fill(f1[c], f1[c] + 3, 0.0);
       if (!(r2 > 0))
         std::fill(f0, f0 + 3, 0.0), std::fill(&f1[0][0], &f1[0][0] + 9, 0.0);
       else {

@@ -29,6 +29,7 @@
 
 #include "core/math.h"
 #include "media/phase.h"
+#include "photons/kernel_support.h"
 
 namespace murk {
 
@@ -45,9 +46,11 @@ struct Neighbors;
 // changes; only across a steep density step does the kernel lose the tail
 // (ratio 10 darkened the cloud by 2%, 100 by 0.5%, within seed noise).
 constexpr double kVolumeWeightRatio = 100;
-// Per found photon, the factor min(1, ratio sigma_p / median sigma); `scratch`
-// is a buffer the caller owns.
-void volumeWeightCaps(const PhotonMap& map, const Neighbors& nb, std::vector<float>& scratch, std::vector<float>* caps);
+// Per found photon, the factor min(1, sigma_p / floor), floor = median sigma /
+// ratio (returned in *floor when given; 0 without photons); `scratch` is a
+// buffer the caller owns.
+void volumeWeightCaps(const PhotonMap& map, const Neighbors& nb, std::vector<float>& scratch, std::vector<float>* caps,
+                      double* floor = nullptr);
 
 class VolumeRadianceCache {
  public:
@@ -56,9 +59,10 @@ class VolumeRadianceCache {
   VolumeRadianceCache(VolumeRadianceCache&&) noexcept;
   VolumeRadianceCache& operator=(VolumeRadianceCache&&) noexcept;
 
-  // Fraction of the ball (x, r) where the medium scatters; called from
-  // worker threads. The estimate divides by that part of the kernel volume.
-  using SupportFn = std::function<double(const Vec3& x, double r)>;
+  // The kernel's support in the ball (x, r) given the weight caps' floor
+  // (photons/kernel_support.h); called from worker threads. The estimate
+  // weighs each photon by its factor and divides by its measure.
+  using SupportFn = std::function<KernelSupport(const Vec3& x, double r, double floor)>;
 
   // Lattice spacing h; points within two cells of any photon get the k-NN
   // estimate (k photons within maxRadius; (k-1)/k when the k-th sets r).

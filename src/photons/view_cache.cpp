@@ -112,18 +112,23 @@ void ViewRadianceCache::build(const PhotonMap& map, const Settings& s, const Rad
       return;
     }
     if (nb.size() == 0 || !(r2 > 0)) return;
-    volumeWeightCaps(map, nb, scratch, &caps);
-    const double frac = support ? support(q, std::sqrt(r2)) : 1.0;
-    const double scale = PhotonKernel::ball(PhotonKernel::boundaryFactor(nb.size(), s.k, fixed), r2, frac);
+    double floor = 0;
+    volumeWeightCaps(map, nb, scratch, &caps, &floor);
+    const KernelSupport sup = support ? support(q, std::sqrt(r2), floor) : KernelSupport();
+    const double scale = PhotonKernel::ball(PhotonKernel::boundaryFactor(nb.size(), s.k, fixed), r2, sup.measure);
+    // Each photon's boundary factor (photons/kernel_support.h), once for every slot.
+    thread_local std::vector<double> factor;
+    factor.resize(nb.size());
+    for (size_t j = 0; j < nb.size(); ++j) factor[j] = caps[j] * sup.factor(map[nb.index[j]].position() - q);
     float* out = &impl_->values[i * S * 3];
     for (size_t sl = 0; sl < S; ++sl) {
       double sum[3] = {0, 0, 0};
       for (size_t j = 0; j < nb.size(); ++j) {
         const Photon& p = map[nb.index[j]];
-        const double w = caps[j] * phases_[sl].eval(dot(p.direction(), wo));
+        const double w = factor[j] * phases_[sl].eval(dot(p.direction(), wo));
         for (int c = 0; c < 3; ++c) sum[c] += double(p.power[c]) * w;
       }
-      for (int c = 0; c < 3; ++c) out[sl * 3 + size_t(c)] = float(sum[c] * scale);
+      for (int c = 0; c < 3; ++c) out[sl * 3 + size_t(c)] = float(std::max(0.0, sum[c] * scale));
     }
   });
   points_ = coords.size();

@@ -34,6 +34,7 @@
 
 #include "core/math.h"
 #include "media/phase.h"
+#include "photons/kernel_support.h"
 
 namespace murk {
 
@@ -46,9 +47,9 @@ class ViewRadianceCache {
   ViewRadianceCache(ViewRadianceCache&&) noexcept;
   ViewRadianceCache& operator=(ViewRadianceCache&&) noexcept;
 
-  // Fraction of the ball (x, r) where the medium scatters (as
-  // VolumeRadianceCache::SupportFn); null = 1.
-  using SupportFn = std::function<double(const Vec3& x, double r)>;
+  // The kernel's support in the ball (x, r) given the weight caps' floor
+  // (as VolumeRadianceCache::SupportFn); null = the whole ball.
+  using SupportFn = std::function<KernelSupport(const Vec3& x, double r, double floor)>;
   // The pass's fixed kernel radius r_i(x) > 0 (progressive passes after the
   // first); null = k-NN (k photons within maxRadius, (k-1)/k boundary
   // factor), as the first pass gathers. Both called from worker threads.

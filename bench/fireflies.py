@@ -164,13 +164,7 @@ def run_cycles(a):
     sys.path.insert(0, str(ROOT / "bench" / "cycles"))
     import murk2cycles as m2c
     import tempfile
-    ov = {"camera.resolution": list(a.res)}
-    for s in a.set:
-        k, v = s.split("=", 1)
-        try:
-            ov[k] = json.loads(v)
-        except json.JSONDecodeError:
-            ov[k] = v
+    ov = {"camera.resolution": list(a.res), **m2c.parse_sets(a.set)}
     with _vec3_copy_shim():
         info = m2c.build(a.scene, ov, threads=a.threads if a.threads > 0 else 2)
     tmp = pathlib.Path(tempfile.mkdtemp(prefix="fireflies-cycles-"))

@@ -1,6 +1,7 @@
 // Scenes and seed statistics shared by the emission and light-selection
 // tests (test_emission_mis.cpp, test_medium_light.cpp,
-// test_light_selection_images.cpp).
+// test_light_selection_images.cpp, test_emission_distance.cpp,
+// test_emission_roulette.cpp).
 #pragma once
 
 #include <algorithm>
@@ -12,6 +13,21 @@
 #include "test_util.h"
 
 namespace murk::test {
+
+// A ball of radius 0.1 (voxel 0.025, value 1) centred at `centre`, as "density".
+inline void writeEmitterBall(const std::string& path, const Vec3& centre) {
+  initVdb();
+  auto g = openvdb::FloatGrid::create(0.0f);
+  auto xf = openvdb::math::Transform::createLinearTransform(0.025);
+  xf->postTranslate(openvdb::Vec3d(centre.x, centre.y, centre.z));
+  g->setTransform(xf);
+  g->setName("density");
+  for (int x = -4; x <= 4; ++x)
+    for (int y = -4; y <= 4; ++y)
+      for (int z = -4; z <= 4; ++z)
+        if (x * x + y * y + z * z <= 16) g->tree().setValue(openvdb::Coord(x, y, z), 1.0f);
+  writeGrids(path, {g});
+}
 
 // An emissive, scattering 6 x 5 x 4 box of varying values beside the
 // origin; `lights` is the scene's "lights" entry (JSON, with its key and a

@@ -21,6 +21,7 @@
 
 #include "chi2.h"
 #include "integrators/emission_distance.h"
+#include "seed_scenes.h"
 #include "test_util.h"
 
 using namespace murk;
@@ -96,21 +97,6 @@ TEST(EquiangularSampler, NegativeControls) {
 }
 
 namespace {
-
-// A ball of radius 0.1 (voxel 0.025, value 1) centred at `centre`, as "density".
-void writeEmitterBall(const std::string& path, const Vec3& centre) {
-  initVdb();
-  auto g = openvdb::FloatGrid::create(0.0f);
-  auto xf = openvdb::math::Transform::createLinearTransform(0.025);
-  xf->postTranslate(openvdb::Vec3d(centre.x, centre.y, centre.z));
-  g->setTransform(xf);
-  g->setName("density");
-  for (int x = -4; x <= 4; ++x)
-    for (int y = -4; y <= 4; ++y)
-      for (int z = -4; z <= 4; ++z)
-        if (x * x + y * y + z * z <= 16) g->tree().setValue(openvdb::Coord(x, y, z), 1.0f);
-  writeGrids(path, {g});
-}
 
 constexpr double kSlabZ = 0.6, kSigmaS = 0.8, kSigmaA = 0.2, kEmitScale = 40;
 

@@ -27,27 +27,13 @@
 #include <vector>
 
 #include "media/fireball.h"
+#include "seed_scenes.h"
 #include "test_util.h"
 
 using namespace murk;
 using namespace murk::test;
 
 namespace {
-
-// A ball of radius 0.1 (voxel 0.025, value 1) centred at `centre`, as "density".
-void writeEmitterBall(const std::string& path, const Vec3& centre) {
-  initVdb();
-  auto g = openvdb::FloatGrid::create(0.0f);
-  auto xf = openvdb::math::Transform::createLinearTransform(0.025);
-  xf->postTranslate(openvdb::Vec3d(centre.x, centre.y, centre.z));
-  g->setTransform(xf);
-  g->setName("density");
-  for (int x = -4; x <= 4; ++x)
-    for (int y = -4; y <= 4; ++y)
-      for (int z = -4; z <= 4; ++z)
-        if (x * x + y * y + z * z <= 16) g->tree().setValue(openvdb::Coord(x, y, z), 1.0f);
-  writeGrids(path, {g});
-}
 
 // The box [-1, 1]^3 (sigma_s 1, sigma_a 1: albedo 0.5, so that a path's throughput is about 0.03 at depth 5, where
 // roulette starts) holding the emitting ball at (0.5, 0, 0); the camera on the line x = -0.6 with a tiny field of view,

@@ -810,6 +810,18 @@ def _media(sc, S, base, wt, wout, info, blackbody, schlick_as_hg, pad_grids, cac
         else:
             raise Unsupported(f"{name}: type {t!r}")
 
+def parse_sets(sets):
+    """--set KEY=VALUE strings -> overrides for build(): VALUE as JSON, else as a string."""
+    ov = {}
+    for s in sets:
+        k, v = s.split("=", 1)
+        try:
+            ov[k] = json.loads(v)
+        except json.JSONDecodeError:
+            ov[k] = v
+    return ov
+
+
 def read_exr(path):
     import OpenImageIO as oiio
     buf = oiio.ImageBuf(str(path))
@@ -848,13 +860,7 @@ def main():
     ap.add_argument("--warmup", action="store_true", help="a 1-spp render first (syncs the scene), not reported")
     ap.add_argument("--npy", action="store_true", help="also write OUT.npy (RGB, float64, row 0 at the top)")
     a = ap.parse_args()
-    ov = {}
-    for s in a.set:
-        k, v = s.split("=", 1)
-        try:
-            ov[k] = json.loads(v)
-        except json.JSONDecodeError:
-            ov[k] = v
+    ov = parse_sets(a.set)
     t0 = time.perf_counter()
     info = build(a.scene, ov, a.threads, a.blackbody, a.schlick_as_hg, a.step_rate, a.max_steps, not a.no_light_tree)
     info["build_s"] = time.perf_counter() - t0

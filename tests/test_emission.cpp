@@ -86,13 +86,20 @@ TEST(Blackbody, TableMatchesSpectrumAndPhysicalScaling) {
   EXPECT_TRUE(bb.eval(0, false).isBlack());
   EXPECT_TRUE(bb.eval(-100, true).isBlack());
   EXPECT_TRUE(bb.eval(std::nan(""), false).isBlack());
+  // Outside the main table too (tables there: the spectrum per call made a
+  // medium with a temperature grid in 0..1 take 85 s to build).
+  for (double T = 1; T < 2e9; T *= 1.91) {
+    const RGB e = blackbodyExact(T), t = bb.eval(T, false);
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(t[c], e[c], 1e-4 * std::max(1.0, e[c])) << "T " << T;
+  }
   EXPECT_GT(bb.eval(5, false).r, 4);  // very cold: the deep red limit, still luminance 1
   EXPECT_NEAR(bb.eval(5, false).luminance(), 1.0, 1e-9);
 }
 
 TEST(Blackbody, MaxComponentBoundIsAnUpperBound) {
   const Blackbody& bb = Blackbody::instance();
-  const double ranges[][2] = {{0, 500}, {900, 1100}, {1000, 7000}, {5000, 5001}, {40000, 3e5}, {0, 1e6}};
+  const double ranges[][2] = {{0, 500}, {900, 1100}, {1000, 7000}, {5000, 5001}, {40000, 3e5},
+                              {0, 1e6}, {10, 60},    {35, 90},     {2e5, 3e7},   {1e8, 5e9}};
   for (const auto& rg : ranges)
     for (bool phys : {false, true}) {
       const double bound = bb.maxComponentBound(rg[0], rg[1], phys);

@@ -1,5 +1,6 @@
 #include "media/blackbody.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace murk {
@@ -66,6 +67,35 @@ RGB blackbodyExact(double kelvin, bool physical) {
   return physical ? c * physicalScale(kelvin) : c;
 }
 
+namespace {
+
+std::vector<RGB> logTable(double t0, double t1, int n) {
+  std::vector<RGB> t(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) t[size_t(i)] = blackbodyExact(t0 * std::pow(t1 / t0, double(i) / (n - 1)), false);
+  return t;
+}
+
+RGB lerpLog(const std::vector<RGB>& t, double t0, double t1, double kelvin) {
+  const int n = int(t.size());
+  const double u = std::log(kelvin / t0) / std::log(t1 / t0) * (n - 1);
+  const int i = std::min(n - 2, std::max(0, int(u)));
+  const double f = std::min(1.0, std::max(0.0, u - i));
+  return t[size_t(i)] * (1 - f) + t[size_t(i + 1)] * f;
+}
+
+// The largest component of the interpolant of t over [a, b] (within [t0, t1]).
+double tableMax(const std::vector<RGB>& t, double t0, double t1, double a, double b) {
+  if (!(a <= b)) return 0;
+  const int n = int(t.size());
+  double m = std::max(lerpLog(t, t0, t1, a).maxComponent(), lerpLog(t, t0, t1, b).maxComponent());
+  const double k = (n - 1) / std::log(t1 / t0);
+  const int i0 = int(std::ceil(std::log(a / t0) * k)), i1 = int(std::floor(std::log(b / t0) * k));
+  for (int i = std::max(0, i0); i <= std::min(n - 1, i1); ++i) m = std::max(m, t[size_t(i)].maxComponent());
+  return m;
+}
+
+}  // namespace
+
 const Blackbody& Blackbody::instance() {
   static const Blackbody b;
   return b;
@@ -77,8 +107,10 @@ Blackbody::Blackbody() {
     const double T = kTableMin * std::pow(kTableMax / kTableMin, double(i) / (kTableSize - 1));
     table_[i] = blackbodyExact(T, false);
   }
-  below_ = blackbodyExact(30.0, false);
+  below_ = blackbodyExact(kLowMin, false);
   spectrumColour(1.0, true, &aboveInf_);
+  low_ = logTable(kLowMin, kTableMin, kLowSize);
+  high_ = logTable(kTableMax, kHighMax, kHighSize);
 }
 
 double Blackbody::tableCoord(double kelvin) const {
@@ -88,8 +120,10 @@ double Blackbody::tableCoord(double kelvin) const {
 RGB Blackbody::eval(double kelvin, bool physical) const {
   if (!(kelvin > 0)) return RGB(0.0);
   RGB c;
-  if (kelvin < kTableMin || kelvin > kTableMax) {
-    c = blackbodyExact(kelvin, false);
+  if (kelvin < kTableMin) {
+    c = kelvin <= kLowMin ? below_ : lerpLog(low_, kLowMin, kTableMin, kelvin);
+  } else if (kelvin > kTableMax) {
+    c = kelvin >= kHighMax ? aboveInf_ : lerpLog(high_, kTableMax, kHighMax, kelvin);
   } else {
     const double u = tableCoord(kelvin);
     const int i = std::min(kTableSize - 2, std::max(0, int(u)));
@@ -104,10 +138,16 @@ double Blackbody::maxComponentBound(double lo, double hi, bool physical) const {
   lo = std::max(lo, 0.0);
   double m = 0;
   // Below the table: colours between the T -> 0 limit and the table's first entry.
-  if (lo < kTableMin) m = std::max({m, below_.maxComponent(), table_[0].maxComponent()});
-  // Above: between the last entry and the Rayleigh-Jeans limit (each
-  // component is monotone there).
-  if (hi > kTableMax) m = std::max({m, table_.back().maxComponent(), aboveInf_.maxComponent()});
+  // Outside the main table: the low / high table's entries over the range
+  // (and the interpolant at its ends), and the limits beyond them.
+  if (lo < kTableMin) {
+    if (lo <= kLowMin) m = std::max(m, below_.maxComponent());
+    m = std::max(m, tableMax(low_, kLowMin, kTableMin, std::max(lo, kLowMin), std::min(hi, kTableMin)));
+  }
+  if (hi > kTableMax) {
+    if (hi >= kHighMax) m = std::max(m, aboveInf_.maxComponent());
+    m = std::max(m, tableMax(high_, kTableMax, kHighMax, std::max(lo, kTableMax), std::min(hi, kHighMax)));
+  }
   const double a = std::max(lo, kTableMin), b = std::min(hi, kTableMax);
   if (a <= b) {
     m = std::max({m, eval(a, false).maxComponent(), eval(b, false).maxComponent()});

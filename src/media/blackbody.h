@@ -16,7 +16,13 @@ namespace murk {
 // is checked against; slow, use Blackbody::eval for rendering.
 RGB blackbodyExact(double kelvin, bool physical = false);
 
-// b(T) tabulated over log T (linear interpolation), exact outside the table.
+// b(T) tabulated over log T (linear interpolation): the main table over
+// [kTableMin, kTableMax], finer ones below (down to kLowMin, under which the
+// colour is its T -> 0 limit to double precision) and above (up to
+// kHighMax, over which it is the Rayleigh-Jeans limit to ~2e-5); each
+// within 1e-4 of blackbodyExact. (Outside the main table eval computed the
+// spectrum per call: a temperature grid left in 0..1 made a medium's
+// construction take 85 s of CPU, fuzzing in session 9.)
 // Thread-safe after construction; one shared instance.
 class Blackbody {
  public:
@@ -28,12 +34,15 @@ class Blackbody {
 
   static constexpr double kTableMin = 100, kTableMax = 100000;
   static constexpr int kTableSize = 2048;
+  static constexpr double kLowMin = 30, kHighMax = 1e9;
+  static constexpr int kLowSize = 256, kHighSize = 1024;
 
  private:
   Blackbody();
   double tableCoord(double kelvin) const;  // continuous index
   std::vector<RGB> table_;                 // normalised colours (not physical)
-  RGB below_, aboveInf_;                   // colour at the table's low end; limit T -> infinity
+  std::vector<RGB> low_, high_;            // over [kLowMin, kTableMin] and [kTableMax, kHighMax]
+  RGB below_, aboveInf_;                   // limit T -> 0 (the colour at kLowMin); limit T -> infinity
 };
 
 }  // namespace murk

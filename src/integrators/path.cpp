@@ -34,6 +34,7 @@ std::map<std::string, std::string> PathIntegrator::effectiveSettings() const {
     m["emission_guiding"] = buf;
     std::snprintf(buf, sizeof buf, "%g", rouletteWeight_);
     m["roulette_weight"] = buf;
+    m["emission_sampler"] = scene_.settings().emissionSampler;
   }
   return m;
 }

@@ -96,6 +96,7 @@ struct VdbExtras {
   Affine worldToVelocityIndex;  // scene world -> velocity grid index
   Affine velocityToIndex;       // file velocity -> density index space (linear)
   double maxAbsTime = 0;        // max(|open|, |close|) of the camera shutter
+  bool escapeSampler = false;   // render.emission_sampler "escape": visibility in the voxel weights
 };
 
 namespace {
@@ -120,9 +121,11 @@ class VdbMedium final : public Medium {
     if (emissive_) buildEmissionSampler();
   }
 
-  // NEE towards emission: voxel i is chosen with probability w_i / W, w_i
-  // the largest channel of eps at the voxel (G_i scale b(T'_i) or G_i scale
-  // color), then a point uniformly in its dual cell [i - 1/2, i + 1/2]^3.
+  // NEE towards emission: voxel i is chosen with probability w_i / W, w_i =
+  // e_i V_i: e_i the largest channel of eps at the voxel (G_i scale b(T'_i)
+  // or G_i scale color), V_i its escape visibility (escapeFactors; 1 with
+  // render.emission_sampler "emission" or a box over kMaxDensePdfVoxels),
+  // then a point uniformly in its dual cell [i - 1/2, i + 1/2]^3.
   // Points near the grid's edge where eps > 0 but no voxel was chosen have
   // pdf 0; there the free-flight pick-up takes the full MIS weight.
   double emissionPower() const override { return emissionPower_; }
@@ -163,7 +166,8 @@ class VdbMedium final : public Medium {
                                   [&](int x, int y, int z) { return double(acc.getValue(openvdb::Coord(x, y, z))); }) /
            voxelVolume_;
   }
-  // Photon emission: voxel i with probability w_i / W (as for NEE), then a
+  // Photon emission: voxel i with probability w_i / W (as for NEE, escape
+  // factor included: fewer photons start in a core they would not leave), then a
   // point x = i + t with t drawn from the trilinear tent B(t) = prod
   // (1 - |t_a|) on [-1, 1]^3. eps(x) is the trilinear interpolation sum_i
   // G_i B(x - i) (times the colour or blackbody), so the density
@@ -751,6 +755,8 @@ class VdbMedium final : public Medium {
       emitVoxels_.clear();
       return;
     }
+    // The light's power (light selection, photon counts) is the raw one;
+    // only the sampling weights below take the escape factor.
     emissionPower_ = 4 * kPi * W * voxelVolume_;  // isotropic emission: 4 pi eps per unit volume
     emitCdf_.resize(w.size());
     pdfGrid_ = openvdb::FloatGrid::create(0.0f);
@@ -764,6 +770,19 @@ class VdbMedium final : public Medium {
         emitLo_[a] = std::min(emitLo_[a], c[a]);
         emitHi_[a] = std::max(emitHi_[a], c[a]);
       }
+    const uint64_t boxVoxels = uint64_t(emitHi_[0] - emitLo_[0] + 1) * uint64_t(emitHi_[1] - emitLo_[1] + 1) *
+                               uint64_t(emitHi_[2] - emitLo_[2] + 1);
+    if (x_.escapeSampler && sigmaTMax_ > 0 && boxVoxels <= kMaxDensePdfVoxels) {
+      const std::vector<float> V = escapeFactors();
+      const size_t nx = size_t(emitHi_[0] - emitLo_[0] + 1), ny = size_t(emitHi_[1] - emitLo_[1] + 1);
+      W = 0;
+      for (size_t i = 0; i < w.size(); ++i) {
+        const auto& c = emitVoxels_[i];
+        w[i] *=
+            double(V[(size_t(c[2] - emitLo_[2]) * ny + size_t(c[1] - emitLo_[1])) * nx + size_t(c[0] - emitLo_[0])]);
+        W += w[i];
+      }
+    }
     double cum = 0;
     for (size_t i = 0; i < w.size(); ++i) {
       cum += w[i] / W;
@@ -771,8 +790,6 @@ class VdbMedium final : public Medium {
       pacc.setValue(openvdb::Coord(emitVoxels_[i][0], emitVoxels_[i][1], emitVoxels_[i][2]), float(w[i] / W));
     }
     emitCdf_.back() = 1.0;
-    const uint64_t boxVoxels = uint64_t(emitHi_[0] - emitLo_[0] + 1) * uint64_t(emitHi_[1] - emitLo_[1] + 1) *
-                               uint64_t(emitHi_[2] - emitLo_[2] + 1);
     if (boxVoxels <= kMaxDensePdfVoxels) {
       densePdf_.assign(boxVoxels, 0.0f);
       const size_t nx = size_t(emitHi_[0] - emitLo_[0] + 1), ny = size_t(emitHi_[1] - emitLo_[1] + 1);
@@ -783,6 +800,54 @@ class VdbMedium final : public Medium {
       }
     }
   }
+
+  // Escape visibility of the voxels of the emission's index box (x
+  // fastest): V_i = max(kEscapeFloor, 1/6 sum over the six axis directions
+  // of exp(-tau)), tau the optical depth sigma_t,max sum rho ds from voxel
+  // i's centre to the box's face (rho at voxel centres, the voxel's own half
+  // included: a midpoint rule), by prefix sums along each axis line,
+  // O(6 x box voxels). The medium's own extinction hides the core of a
+  // dense fire: NEE aimed there returns little light after the transmittance,
+  // while the voxels an outside point sees (the edge) are what matter; the
+  // weights w_i = e_i V_i draw towards those, and the floor keeps a core
+  // seen through a thin spot from being starved. At the density's time 0
+  // (moving media too: only the sampling weights change, so any V > 0 is
+  // unbiased).
+  std::vector<float> escapeFactors() const {
+    const int n[3] = {emitHi_[0] - emitLo_[0] + 1, emitHi_[1] - emitLo_[1] + 1, emitHi_[2] - emitLo_[2] + 1};
+    const size_t total = size_t(n[0]) * size_t(n[1]) * size_t(n[2]);
+    std::vector<float> rho(total), V(total, 0.0f);
+    auto dacc = density_->getConstAccessor();
+    size_t k = 0;
+    for (int z = 0; z < n[2]; ++z)
+      for (int y = 0; y < n[1]; ++y)
+        for (int x = 0; x < n[0]; ++x)
+          rho[k++] = dacc.getValue(openvdb::Coord(emitLo_[0] + x, emitLo_[1] + y, emitLo_[2] + z));
+    const size_t stride[3] = {1, size_t(n[0]), size_t(n[0]) * size_t(n[1])};
+    std::vector<double> line;
+    for (int a = 0; a < 3; ++a) {
+      // Extinction per index step along axis a: sigma_t,max times the world length of the step.
+      const double sig =
+          sigmaTMax_ * std::sqrt(sqr(indexToWorld_.m[0][a]) + sqr(indexToWorld_.m[1][a]) + sqr(indexToWorld_.m[2][a]));
+      const int u = (a + 1) % 3, v = (a + 2) % 3;
+      line.resize(size_t(n[a]) + 1);
+      for (int iv = 0; iv < n[v]; ++iv)
+        for (int iu = 0; iu < n[u]; ++iu) {
+          const size_t base = size_t(iu) * stride[u] + size_t(iv) * stride[v];
+          line[0] = 0;
+          for (int j = 0; j < n[a]; ++j) line[j + 1] = line[j] + double(rho[base + size_t(j) * stride[a]]);
+          for (int j = 0; j < n[a]; ++j) {
+            const size_t i = base + size_t(j) * stride[a];
+            const double half = 0.5 * double(rho[i]);
+            const double tauLo = sig * (line[j] + half), tauHi = sig * (line[n[a]] - line[j + 1] + half);
+            V[i] += float((std::exp(-tauLo) + std::exp(-tauHi)) / 6);
+          }
+        }
+    }
+    for (float& x : V) x = std::max(x, float(kEscapeFloor));
+    return V;
+  }
+  static constexpr double kEscapeFloor = 0.05;
 
   std::vector<std::array<int, 3>> emitVoxels_;
   std::vector<double> emitCdf_;
@@ -1113,7 +1178,8 @@ openvdb::Vec3fGrid::Ptr toCheckedVec3f(const VecGridT& g, const std::string& whe
 
 }  // namespace
 
-std::unique_ptr<Medium> loadVdbMedium(const MediumDesc& desc, const std::string& context, double maxAbsTime) {
+std::unique_ptr<Medium> loadVdbMedium(const MediumDesc& desc, const std::string& context, double maxAbsTime,
+                                      bool escapeSampler) {
   const std::string where = strCat(context, ": ", desc.jsonPath, ": \"", desc.file, "\" grid \"", desc.grid, "\"");
   // The scene parser refuses these too; checked again here because the
   // emissive majorant cells are encoded by sign (a negative scale turned
@@ -1143,6 +1209,7 @@ std::unique_ptr<Medium> loadVdbMedium(const MediumDesc& desc, const std::string&
 
   VdbExtras x;
   x.maxAbsTime = maxAbsTime;
+  x.escapeSampler = escapeSampler;
   // Emission and temperature grids are sampled in the density grid's index
   // space, so they must share its transform.
   auto sameSpace = [&](const openvdb::FloatGrid::Ptr& g, const std::string& keyPath, const std::string& name) {

@@ -20,8 +20,11 @@ PhaseFunction makePhase(const PhaseDesc& d);
 // messages (the path as written in the scene).
 // Format 1.1: also the emission, temperature and velocity grids the desc
 // names; maxAbsTime = max(|open|, |close|) of the shutter dilates the
-// majorant for motion blur.
-std::unique_ptr<Medium> loadVdbMedium(const MediumDesc& desc, const std::string& context, double maxAbsTime = 0);
+// majorant for motion blur. escapeSampler (render.emission_sampler
+// "escape"): the emissive-voxel sampler's weights take the voxels' escape
+// visibility through the medium's own extinction (else the raw emission).
+std::unique_ptr<Medium> loadVdbMedium(const MediumDesc& desc, const std::string& context, double maxAbsTime = 0,
+                                      bool escapeSampler = false);
 
 struct VdbGridInfo {
   std::string name, type, gridClass;

@@ -125,6 +125,10 @@ struct RenderDesc {
   // roulette raises its survivors to (paths above it are not rouletted);
   // unset: 1, or kEmissiveRouletteWeight when media emit (PathIntegrator).
   std::optional<double> rouletteWeight;
+  // Extension: render.emission_sampler: "emission" weights the
+  // emissive-voxel sampler by emission alone, "escape" by emission times
+  // each voxel's escape visibility through the medium (media/vdb_medium.cpp).
+  std::string emissionSampler = "emission";  // "emission" | "escape"
   // Extension: render.adaptive. Pixels whose mean is still uncertain get
   // more samples, in doubling rounds from spp up to adaptiveMaxSpp.
   bool adaptive = false;

@@ -833,6 +833,7 @@ RenderDesc parseRender(const Value& v) {
   if (auto x = o.optional("emission_distance")) r.emissionDistance = x->oneOf({"mis", "free_flight"});
   if (auto x = o.optional("emission_guiding")) r.emissionGuiding = x->number(Range{0, 1, false, true});
   if (auto x = o.optional("roulette_weight")) r.rouletteWeight = x->number(Range{0, 1, true, false});
+  if (auto x = o.optional("emission_sampler")) r.emissionSampler = x->oneOf({"emission", "escape"});
   if (auto x = o.optional("progressive")) {
     Object pr = x->object();
     if (auto n = pr.optional("passes")) r.progressivePasses = n->intIn(1);

@@ -25,7 +25,8 @@ std::unique_ptr<Scene> buildScene(const SceneDesc& desc) {
   for (const MediumDesc& m : desc.media) {
     if (m.type == MediumDesc::Type::Vdb) {
       scene->media.add(loadVdbMedium(m, desc.sourceName,
-                                     std::max(std::abs(desc.camera.shutterOpen), std::abs(desc.camera.shutterClose))));
+                                     std::max(std::abs(desc.camera.shutterOpen), std::abs(desc.camera.shutterClose)),
+                                     desc.render.emissionSampler == "escape"));
     } else {
       BBox box;
       if (m.bounded) {

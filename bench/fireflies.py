@@ -122,51 +122,13 @@ def print_statistics(res, a, label):
         print(f"  outliers by the pass carrying most: {res['outliers_by_main_pass']}")
 
 
-class _vec3_copy_shim:
-    """murk2cycles._padded_vdb calls Vec3SGrid.copyFromArray(..., tolerance=0.0), which bpy 4.5's
-    openvdb module refuses for a vec3 grid (it wants a Vec3 tolerance), so the fireball's velocity
-    grid cannot be converted. Until the converter passes (0, 0, 0) (reported to the coordinator;
-    fireflies.py does not edit it), build() runs with openvdb.Vec3SGrid and openvdb.write wrapped
-    to do just that."""
-
-    def __enter__(self):
-        import openvdb
-        self.mod, self.grid, self.write = openvdb, openvdb.Vec3SGrid, openvdb.write
-        real_grid, real_write = self.grid, self.write
-
-        class Grid:
-            def __init__(self):
-                object.__setattr__(self, "_g", real_grid())
-
-            def copyFromArray(self, a, ijk=(0, 0, 0), tolerance=0.0):
-                t = float(tolerance) if np.isscalar(tolerance) else tolerance
-                self._g.copyFromArray(a, ijk=ijk, tolerance=(t, t, t) if np.isscalar(t) else t)
-
-            def __getattr__(self, k):
-                return getattr(self._g, k)
-
-            def __setattr__(self, k, v):
-                setattr(self._g, k, v)
-
-        def write(path, grids):
-            return real_write(path, grids=[g._g if isinstance(g, Grid) else g for g in grids])
-
-        openvdb.Vec3SGrid, openvdb.write = Grid, write
-        return self
-
-    def __exit__(self, *exc):
-        self.mod.Vec3SGrid, self.mod.write = self.grid, self.write
-        return False
-
-
 def run_cycles(a):
     """The same statistics for Cycles (run under bench/peers/.venv-cycles/bin/python)."""
     sys.path.insert(0, str(ROOT / "bench" / "cycles"))
     import murk2cycles as m2c
     import tempfile
     ov = {"camera.resolution": list(a.res), **m2c.parse_sets(a.set)}
-    with _vec3_copy_shim():
-        info = m2c.build(a.scene, ov, threads=a.threads if a.threads > 0 else 2)
+    info = m2c.build(a.scene, ov, threads=a.threads if a.threads > 0 else 2)
     tmp = pathlib.Path(tempfile.mkdtemp(prefix="fireflies-cycles-"))
 
     def one(spp, seed):

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <limits>
 #include <vector>
 
 #include "core/error.h"
@@ -215,6 +216,35 @@ TEST(VdbTiles, ManyHugeTilesAreRefusedBeforeTheWork) {
     EXPECT_NE(m.find("tiles100.vdb"), std::string::npos) << m;
     EXPECT_NE(m.find("100 active tiles"), std::string::npos) << m;
   }
+}
+
+// A voxel near INT_MIN made the majorant's box arithmetic (min - 1) overflow
+// int (UBSan, fuzzing session 10): index coordinates past +-2^28 are refused
+// up front, naming the grid and the box; one at the limit still loads.
+TEST(VdbTiles, IndexCoordinatesPastTheLimitAreRefused) {
+  const std::string dir = tempDir();
+  initVdb();
+  auto grid = [&](const std::string& file, int x) {
+    auto g = openvdb::FloatGrid::create(0.0f);
+    g->setName("density");
+    g->tree().setValue(openvdb::Coord(x, 0, 0), 1.0f);
+    g->tree().setValue(openvdb::Coord(0, 0, 0), 1.0f);
+    g->setTransform(openvdb::math::Transform::createLinearTransform(1e-4));
+    writeGrids(dir + "/" + file, {g});
+    return dir + "/" + file;
+  };
+  const std::string far = grid("far.vdb", std::numeric_limits<int>::min());
+  try {
+    loadVdbMedium(vdbDesc(far), "s.json");
+    ADD_FAILURE() << "expected an error";
+  } catch (const Error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("far.vdb"), std::string::npos) << m;
+    EXPECT_NE(m.find("grid \"density\""), std::string::npos) << m;
+    EXPECT_NE(m.find("-2147483648"), std::string::npos) << m;
+    EXPECT_NE(m.find("268435456"), std::string::npos) << m;
+  }
+  EXPECT_NO_THROW(loadVdbMedium(vdbDesc(grid("edge.vdb", -(1 << 28))), "s.json"));
 }
 
 // A velocity along all three axes: the dilation is ceil(max displacement /

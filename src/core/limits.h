@@ -36,6 +36,12 @@ constexpr double kMaxDilatedMajorantCells = double(uint64_t(1) << 25);
 // active tiles' cell boxes: ~2 GB; a 4096^3 tile needs 12,481 (~27 MB).
 constexpr double kMaxMajorantTileLeaves = double(uint64_t(1) << 20);
 constexpr double kMaxOpticalDepth = 1e7;
+// Index coordinates of a grid's active voxels and tiles (density, emission):
+// the majorant's box (min - 1, max + 1, widened by the displacement) and the
+// emissive sampler's box extents (max - min + 1) are int arithmetic, which
+// overflowed at a voxel near INT_MIN (fuzzing, session 10); 2^28 leaves them
+// a factor of 8 of headroom and is 2.7e5 km at 1 mm voxels.
+constexpr int kMaxIndexCoordinate = 1 << 28;
 // Ray-march steps across a medium's bounding box diagonal.
 constexpr double kMaxMarchSteps = 1e6;
 

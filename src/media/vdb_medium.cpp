@@ -594,9 +594,11 @@ class VdbMedium final : public Medium {
   void buildMajorant() {
     openvdb::CoordBBox ibox;
     const bool hasDensity = density_->tree().evalActiveVoxelBoundingBox(ibox) && density_->activeVoxelCount() > 0;
-    majorant_ = cellMaxima(*density_, name_);  // largest density per coarse cell
     openvdb::CoordBBox ebox;
     const bool hasEmission = emissive_ && x_.emission->tree().evalActiveVoxelBoundingBox(ebox);
+    if (hasDensity) checkIndexRange(ibox, density_->getName());
+    if (hasEmission) checkIndexRange(ebox, x_.emission->getName());
+    majorant_ = cellMaxima(*density_, name_);  // largest density per coarse cell
     empty_ = !hasDensity && !hasEmission;
     if (empty_) return;
     if (!hasDensity)
@@ -704,6 +706,16 @@ class VdbMedium final : public Medium {
                    (i & 4) ? indexClip_.hi.z : indexClip_.lo.z);
       worldBounds_.expand(indexToWorld_.point(q));
     }
+  }
+
+  // Before any box arithmetic (int): active voxels within +-kMaxIndexCoordinate.
+  void checkIndexRange(const openvdb::CoordBBox& b, const std::string& grid) const {
+    for (int a = 0; a < 3; ++a)
+      if (b.min()[a] < -limits::kMaxIndexCoordinate || b.max()[a] > limits::kMaxIndexCoordinate)
+        fail(name_, ": grid \"", grid, "\" has active voxels or tiles from index (", b.min().x(), ", ", b.min().y(),
+             ", ", b.min().z(), ") to (", b.max().x(), ", ", b.max().y(), ", ", b.max().z(), "), beyond +-",
+             limits::kMaxIndexCoordinate, " on axis ", "xyz"[a],
+             "; murk takes index coordinates within that range (move the grid's voxels and its transform's origin)");
   }
 
   static constexpr double kEmissiveCollisionsPerVoxel = 0.5;

@@ -30,6 +30,7 @@
 
 #include "chi2.h"
 #include "core/rng.h"
+#include "seed_scenes.h"
 #include "test_util.h"
 
 using namespace murk;
@@ -107,83 +108,20 @@ TEST(EmissionEscape, FactorMatchesClosedFormOnHomogeneousBox) {
 // the sphere, against the integral of emissionLinePdf over each bin.
 TEST(EmissionEscape, LinePdfMatchesSampledDirectionsChiSquare) {
   const std::string dir = tempDir();
-  initVdb();
-  auto e = openvdb::FloatGrid::create(0.0f);
-  e->setTransform(openvdb::math::Transform::createLinearTransform(0.1));
-  e->setName("density");
-  for (int x = 0; x < 6; ++x)
-    for (int y = 0; y < 5; ++y)
-      for (int z = 0; z < 4; ++z)
-        e->tree().setValue(openvdb::Coord(x + 3, y - 2, z - 2), float(1 + (x * 7 + y * 3 + z) % 5));
-  writeGrids(dir + "/e.vdb", {e});
-  const std::string json = R"({"camera": {"position": [0, 0, 5], "look_at": [0, 0, 0]},
-    "media": [{"type": "vdb", "file": "e.vdb", "sigma_a": 6, "sigma_s": 4, "emission": {"grid": "density", "color": [1, 0.5, 0.2]}}],
-    "render": {"emission_sampler": "escape"}})";
-  auto scene = buildScene(parseSceneText(json, "test.json", dir));
+  const std::string coefficients = R"("sigma_a": 6, "sigma_s": 4)";
+  auto scene = emitterScene(dir, "", coefficients, R"(, "render": {"emission_sampler": "escape"})");
   auto ctx = scene->media.makeContext();
   // The weights do differ from the raw ones: the pdf ratio of a corner
   // voxel (value 1) to a core voxel (value 3), against the raw ratio 1/3.
   {
-    auto raw = buildScene(parseSceneText(
-        R"({"camera": {"position": [0, 0, 5], "look_at": [0, 0, 0]},
-    "media": [{"type": "vdb", "file": "e.vdb", "sigma_a": 6, "sigma_s": 4, "emission": {"grid": "density", "color": [1, 0.5, 0.2]}}],
-    "render": {"emission_sampler": "emission"}})",
-        "test.json", dir));
+    auto raw = emitterScene(dir, "", coefficients, R"(, "render": {"emission_sampler": "emission"})");
     auto rctx = raw->media.makeContext();
     const Vec3 corner(0.3, -0.2, -0.2), core(0.5, 0.0, 0.0);
     const double ratioEscape = scene->media.emissionPdf(corner, *ctx) / scene->media.emissionPdf(core, *ctx);
     const double ratioRaw = raw->media.emissionPdf(corner, *rctx) / raw->media.emissionPdf(core, *rctx);
     EXPECT_GT(ratioEscape, 3 * ratioRaw) << "corner/core pdf ratio, escape " << ratioEscape << ", raw " << ratioRaw;
   }
-  const Vec3 p(0.05, 0.02, -0.03);
-  const int nu = 8, nphi = 8, n = 200000;
-  auto bin = [&](const Vec3& w) {
-    if (w.x < 0.6) return -1;
-    const int iu = std::min(nu - 1, int((w.x - 0.6) / 0.4 * nu));
-    const double phi = std::atan2(w.z, w.y) + kPi;
-    const int ip = std::min(nphi - 1, int(phi / (2 * kPi) * nphi));
-    return iu * nphi + ip;
-  };
-  std::vector<double> counts(nu * nphi + 1, 0.0), expect(nu * nphi + 1, 0.0);
-  RNG rng(19);
-  for (int k = 0; k < n; ++k) {
-    Vec3 x;
-    double pdf;
-    ASSERT_TRUE(scene->media.sampleEmission(rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(),
-                                            &x, &pdf));
-    EXPECT_NEAR(pdf, scene->media.emissionPdf(x, *ctx), 1e-9 * pdf);
-    const int b = bin(normalize(x - p));
-    counts[b < 0 ? nu * nphi : b] += 1;
-  }
-  double total = 0;
-  for (int iu = 0; iu < nu; ++iu)
-    for (int ip = 0; ip < nphi; ++ip) {
-      double sum = 0;
-      const int m = 40;
-      for (int a = 0; a < m; ++a)
-        for (int c = 0; c < m; ++c) {
-          const double u = 0.6 + 0.4 * (iu + (a + 0.5) / m) / nu;
-          const double phi = 2 * kPi * (ip + (c + 0.5) / m) / nphi - kPi;
-          const double r = std::sqrt(std::max(0.0, 1 - u * u));
-          sum += scene->media.emissionLinePdf(p, Vec3(u, r * std::cos(phi), r * std::sin(phi)), *ctx);
-        }
-      const double area = (0.4 / nu) * (2 * kPi / nphi);
-      expect[iu * nphi + ip] = n * sum / (m * m) * area;
-      total += sum / (m * m) * area;
-    }
-  EXPECT_NEAR(total, 1.0, 0.01) << "the directional pdf integrates to 1 over the box's directions";
-  expect[nu * nphi] = std::max(0.0, n * (1 - total));
-  double chi2 = 0;
-  int dof = 0;
-  for (size_t i = 0; i < counts.size(); ++i) {
-    if (expect[i] < 5) {
-      EXPECT_LT(counts[i], 20) << "bin " << i;
-      continue;
-    }
-    chi2 += sqr(counts[i] - expect[i]) / expect[i];
-    ++dof;
-  }
-  EXPECT_GT(chi2PValue(chi2, dof - 1), 1e-3) << "chi2 " << chi2 << " dof " << dof - 1;
+  expectEmissionDirectionsMatchLinePdf(*scene, Vec3(0.05, 0.02, -0.03), 200000, 19);
 }
 
 namespace {

@@ -52,57 +52,7 @@ using test::emitterScene;
 TEST(EmissionLinePdf, MatchesSampledDirectionsChiSquare) {
   const std::string dir = tempDir();
   auto scene = emitterScene(dir);
-  auto ctx = scene->media.makeContext();
-  const Vec3 p(0.05, 0.02, -0.03);
-  // Bins over direction: u = w.x in [0.6, 1] (the box lies towards +x), phi = atan2(w.z, w.y).
-  const int nu = 8, nphi = 8, n = 200000;
-  auto bin = [&](const Vec3& w) {
-    if (w.x < 0.6) return -1;
-    const int iu = std::min(nu - 1, int((w.x - 0.6) / 0.4 * nu));
-    const double phi = std::atan2(w.z, w.y) + kPi;
-    const int ip = std::min(nphi - 1, int(phi / (2 * kPi) * nphi));
-    return iu * nphi + ip;
-  };
-  std::vector<double> counts(nu * nphi + 1, 0.0), expect(nu * nphi + 1, 0.0);
-  RNG rng(9);
-  for (int k = 0; k < n; ++k) {
-    Vec3 x;
-    double pdf;
-    ASSERT_TRUE(scene->media.sampleEmission(rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(),
-                                            &x, &pdf));
-    const int b = bin(normalize(x - p));
-    counts[b < 0 ? nu * nphi : b] += 1;
-  }
-  // Expected counts: the pdf integrated over each bin (solid angle: du dphi), 40 x 40 midpoints per bin.
-  double total = 0;
-  for (int iu = 0; iu < nu; ++iu)
-    for (int ip = 0; ip < nphi; ++ip) {
-      double sum = 0;
-      const int m = 40;
-      for (int a = 0; a < m; ++a)
-        for (int c = 0; c < m; ++c) {
-          const double u = 0.6 + 0.4 * (iu + (a + 0.5) / m) / nu;
-          const double phi = 2 * kPi * (ip + (c + 0.5) / m) / nphi - kPi;
-          const double r = std::sqrt(std::max(0.0, 1 - u * u));
-          sum += scene->media.emissionLinePdf(p, Vec3(u, r * std::cos(phi), r * std::sin(phi)), *ctx);
-        }
-      const double area = (0.4 / nu) * (2 * kPi / nphi);
-      expect[iu * nphi + ip] = n * sum / (m * m) * area;
-      total += sum / (m * m) * area;
-    }
-  EXPECT_NEAR(total, 1.0, 0.01) << "the directional pdf integrates to 1 over the box's directions";
-  expect[nu * nphi] = std::max(0.0, n * (1 - total));
-  double chi2 = 0;
-  int dof = 0;
-  for (size_t i = 0; i < counts.size(); ++i) {
-    if (expect[i] < 5) {
-      EXPECT_LT(counts[i], 20) << "bin " << i;
-      continue;
-    }
-    chi2 += sqr(counts[i] - expect[i]) / expect[i];
-    ++dof;
-  }
-  EXPECT_GT(chi2PValue(chi2, dof - 1), 1e-3) << "chi2 " << chi2 << " dof " << dof - 1;
+  expectEmissionDirectionsMatchLinePdf(*scene, Vec3(0.05, 0.02, -0.03), 200000, 9);
 }
 
 // emissionAlong is unbiased for the integral of T(s) eps(s) ds: its mean

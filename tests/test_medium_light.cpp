@@ -81,15 +81,8 @@ TEST(MediumLight, SampleLineChiSquareAndPdf) {
   auto ctx = scene->media.makeContext();
   const Light& ml = scene->lights->light(size_t(scene->lights->volumeLightIndex()));
   const Vec3 p(0.05, 0.02, -0.03);
-  const int nu = 8, nphi = 8, n = 100000;
-  auto bin = [&](const Vec3& w) {
-    if (w.x < 0.6) return -1;
-    const int iu = std::min(nu - 1, int((w.x - 0.6) / 0.4 * nu));
-    const double phi = std::atan2(w.z, w.y) + kPi;
-    const int ip = std::min(nphi - 1, int(phi / (2 * kPi) * nphi));
-    return iu * nphi + ip;
-  };
-  std::vector<double> counts(nu * nphi + 1, 0.0), expect(nu * nphi + 1, 0.0);
+  const int n = 100000;
+  BoxDirectionBins bins;
   RNG rng(17);
   for (int k = 0; k < n; ++k) {
     LightSample s;
@@ -97,41 +90,16 @@ TEST(MediumLight, SampleLineChiSquareAndPdf) {
     if (k % 1000 == 0) {
       EXPECT_NEAR(s.pdf, ml.pdfLine(p, s.wi, *ctx), 1e-12 * s.pdf);
     }
-    const int b = bin(s.wi);
-    counts[b < 0 ? nu * nphi : b] += 1;
+    bins.add(s.wi);
   }
-  double total = 0;
-  for (int iu = 0; iu < nu; ++iu)
-    for (int ip = 0; ip < nphi; ++ip) {
-      double sum = 0;
-      const int m = 30;
-      for (int a = 0; a < m; ++a)
-        for (int c = 0; c < m; ++c) {
-          const double u = 0.6 + 0.4 * (iu + (a + 0.5) / m) / nu;
-          const double phi = 2 * kPi * (ip + (c + 0.5) / m) / nphi - kPi;
-          const double r = std::sqrt(std::max(0.0, 1 - u * u));
-          sum += ml.pdfLine(p, Vec3(u, r * std::cos(phi), r * std::sin(phi)), *ctx);
-        }
-      const double area = (0.4 / nu) * (2 * kPi / nphi);
-      expect[iu * nphi + ip] = n * sum / (m * m) * area;
-      total += sum / (m * m) * area;
-    }
+  double total;
+  const auto expect = BoxDirectionBins::expected(
+      n, 30, [&](const Vec3& w) { return ml.pdfLine(p, w, *ctx); }, &total);
   EXPECT_NEAR(total, 1.0, 0.01) << "the directional pdf integrates to 1 over the box's directions";
-  expect[nu * nphi] = std::max(0.0, n * (1 - total));
-  auto pValue = [&](const std::vector<double>& e) {
-    double chi2 = 0;
-    int dof = 0;
-    for (size_t i = 0; i < counts.size(); ++i) {
-      if (e[i] < 5) continue;
-      chi2 += sqr(counts[i] - e[i]) / e[i];
-      ++dof;
-    }
-    return chi2PValue(chi2, dof - 1);
-  };
-  EXPECT_GT(pValue(expect), 1e-3);
+  EXPECT_GT(bins.pValue(expect), 1e-3);
   std::vector<double> wrong = expect;
   for (size_t i = 0; i + 1 < wrong.size(); i += 2) wrong[i] *= 1.1;
-  EXPECT_LT(pValue(wrong), 1e-6) << "negative control";
+  EXPECT_LT(bins.pValue(wrong), 1e-6) << "negative control";
 }
 
 namespace {

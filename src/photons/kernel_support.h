@@ -66,46 +66,44 @@ struct KernelSupport {
   static constexpr double kMinRelativeD = 0.15;
   static constexpr int kMinPoints = 8;  // of kPoints inside, for a fit
 
-  // kPoints points of the unit ball: 16 spherical Fibonacci directions with
-  // radii stratified in volume, each with its antipode.
+  // N points of the unit ball, N / 2 spherical Fibonacci directions (z of
+  // point i from zOf(i), azimuth i times the golden angle) at radius
+  // radius(i), each with its antipode.
+  template <int N, typename Z, typename R>
+  static std::array<Vec3, N> antipodalFibonacci(const Z& zOf, const R& radius) {
+    std::array<Vec3, N> p;
+    for (int i = 0; i < N / 2; ++i) {
+      const double z = zOf(i), phi = i * 2.399963229728653;
+      const double s = std::sqrt(std::max(0.0, 1 - z * z));
+      const double rad = radius(i);
+      const Vec3 u(rad * s * std::cos(phi), rad * s * std::sin(phi), rad * z);
+      p[size_t(2 * i)] = u;
+      p[size_t(2 * i + 1)] = -u;
+    }
+    return p;
+  }
+  // kPoints points: 16 directions with radii stratified in volume.
   static const std::array<Vec3, kPoints>& unitBallPoints() {
-    static const std::array<Vec3, kPoints> pts = [] {
-      std::array<Vec3, kPoints> p;
-      constexpr int kHalf = kPoints / 2;
-      for (int i = 0; i < kHalf; ++i) {
-        const double z = 1 - (2 * i + 1.0) / kPoints, phi = i * 2.399963229728653;
-        const double s = std::sqrt(std::max(0.0, 1 - z * z));
-        const double rad = std::cbrt(((5 * i) % kHalf + 0.5) / kHalf);
-        const Vec3 u(rad * s * std::cos(phi), rad * s * std::sin(phi), rad * z);
-        p[size_t(2 * i)] = u;
-        p[size_t(2 * i + 1)] = -u;
-      }
-      return p;
-    }();
+    constexpr int kHalf = kPoints / 2;
+    static const std::array<Vec3, kPoints> pts =
+        antipodalFibonacci<kPoints>([](int i) { return 1 - (2 * i + 1.0) / kPoints; },
+                                    [](int i) { return std::cbrt(((5 * i) % kHalf + 0.5) / kHalf); });
     return pts;
   }
-  // kFitPoints points for the moments: 64 spherical Fibonacci directions
-  // over the whole sphere with radii cbrt of the golden-ratio sequence (so
-  // radius and direction are not correlated), each with its antipode. For a
-  // ball cut by a plane through the centre (random orientations), the fit's
-  // mean error from these moments is +0.1% (rms 4%), from the 32 points above
-  // +4.4% (rms 11%); the support fraction's bias there is -18.8%
-  // (out/exp/quad.py of session 9).
+  // kFitPoints points for the moments: 64 directions over the whole sphere
+  // with radii cbrt of the golden-ratio sequence (so radius and direction
+  // are not correlated). For a ball cut by a plane through the centre
+  // (random orientations), the fit's mean error from these moments is +0.1%
+  // (rms 4%), from the 32 points above +4.4% (rms 11%); the support
+  // fraction's bias there is -18.8% (out/exp/quad.py of session 9).
   static const std::array<Vec3, kFitPoints>& fitPoints() {
-    static const std::array<Vec3, kFitPoints> pts = [] {
-      std::array<Vec3, kFitPoints> p;
-      constexpr int kHalf = kFitPoints / 2;
-      for (int i = 0; i < kHalf; ++i) {
-        const double z = 1 - (2 * i + 1.0) / kHalf, phi = i * 2.399963229728653;
-        const double s = std::sqrt(std::max(0.0, 1 - z * z));
-        const double g = (i + 0.5) * 0.6180339887498949;
-        const double rad = std::cbrt(g - std::floor(g));
-        const Vec3 u(rad * s * std::cos(phi), rad * s * std::sin(phi), rad * z);
-        p[size_t(2 * i)] = u;
-        p[size_t(2 * i + 1)] = -u;
-      }
-      return p;
-    }();
+    constexpr int kHalf = kFitPoints / 2;
+    static const std::array<Vec3, kFitPoints> pts =
+        antipodalFibonacci<kFitPoints>([](int i) { return 1 - (2 * i + 1.0) / kHalf; },
+                                       [](int i) {
+                                         const double g = (i + 0.5) * 0.6180339887498949;
+                                         return std::cbrt(g - std::floor(g));
+                                       });
     return pts;
   }
 

@@ -26,8 +26,9 @@ typename GridT::Ptr named(typename GridT::Ptr g, const char* name) {
 
 // 4 pi integral of eps over the medium's support by a midpoint rule (4 points
 // per voxel edge of 0.05) over [lo, hi].
-RGB emittedPower(const Scene& scene, const Vec3& lo, const Vec3& hi) {
+RGB emittedPower(const Scene& scene, const Vec3& lo, const Vec3& hi, double time = 0) {
   auto ctx = scene.media.makeContext();
+  if (time != 0) scene.media.setTime(*ctx, time);
   const double h = 0.0125;
   RGB P(0.0);
   for (double x = lo.x + 0.5 * h; x < hi.x; x += h)
@@ -86,6 +87,62 @@ TEST(EmissionPhotons, SamplerFluxIsUnbiasedForEmittedPower) {
       const double mean = sum[c] / n, se = std::sqrt(std::max(0.0, sum2[c] / n - mean * mean) / n);
       // The quadrature's midpoint rule on the trilinear ramps: well below 0.2%.
       EXPECT_NEAR(mean / expect[c], 1.0, 0.002 + 4 * se / expect[c]) << emission << " channel " << c;
+    }
+  }
+}
+
+// Motion blur: photons leave a moving emitter with the power it has at
+// their time. Under the format's lookup eps_t(x) = eps(x - t s V(x)) a
+// divergent field changes that power: with V(x) = a (x - c) it is the
+// time-0 power over (1 - t a)^3 (0.343 at t a = 0.3, 2.74 at t a = -0.4),
+// which a sampler that moved time-0 points without their Jacobian missed.
+TEST(EmissionPhotons, SamplerFluxFollowsADivergentVelocityField) {
+  const std::string dir = tempDir();
+  auto g = named<openvdb::FloatGrid>(makeBoxGrid(6, 4, 5, 1.0, 0.05, openvdb::Vec3d(0, 0, 0)), "heat");
+  for (auto it = g->beginValueOn(); it; ++it) it.setValue(float(1 + it.getCoord().x() + 2 * it.getCoord().z()));
+  // V(x) = a (x - c) on voxels of 0.05 well past the support at either time
+  // (trilinear interpolation of a linear field is exact).
+  const double a = 1.0;
+  const openvdb::Vec3d c(0.125, 0.075, 0.1);
+  auto v = openvdb::Vec3SGrid::create(openvdb::Vec3s(0));
+  v->setTransform(openvdb::math::Transform::createLinearTransform(0.05));
+  v->setName("vel");
+  auto acc = v->getAccessor();
+  for (int i = -12; i <= 18; ++i)
+    for (int j = -12; j <= 16; ++j)
+      for (int k = -12; k <= 17; ++k) {
+        const openvdb::Vec3d x = v->indexToWorld(openvdb::Coord(i, j, k));
+        acc.setValue(openvdb::Coord(i, j, k), openvdb::Vec3s(a * (x - c)));
+      }
+  writeGrids(dir + "/e.vdb", {g, v});
+  const std::string json =
+      R"({"camera": {"position": [0, 0, 3], "look_at": [0, 0, 0], "resolution": [2, 2], "shutter": [-0.5, 0.5]},
+          "media": [{"type": "vdb", "file": "e.vdb", "grid": "heat", "sigma_a": 0, "sigma_s": 0,
+                     "emission": {"grid": "heat", "scale": 2, "color": [1, 0.5, 0.25]},
+                     "velocity": {"grid": "vel"}}]})";
+  auto scene = buildScene(parseSceneText(json, "test.json", dir));
+  const RGB still = emittedPower(*scene, Vec3(-0.1, -0.1, -0.1), Vec3(0.35, 0.25, 0.3));
+  for (double t : {0.3, -0.4}) {
+    const RGB expect = emittedPower(*scene, Vec3(-0.3, -0.3, -0.3), Vec3(0.55, 0.45, 0.5), t);
+    // The quadrature itself follows the closed form.
+    EXPECT_NEAR(expect[0] / still[0] * std::pow(1 - t * a, 3), 1.0, 0.01) << t;
+    auto ctx = scene->media.makeContext();
+    scene->media.setTime(*ctx, t);
+    RNG rng(11);
+    const int n = 200000;
+    RGB sum(0.0), sum2(0.0);
+    for (int i = 0; i < n; ++i) {
+      Vec3 x;
+      RGB f;
+      const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform(), u4 = rng.uniform();
+      ASSERT_TRUE(scene->media.sampleEmittedPhoton(u0, u1, u2, u3, u4, *ctx, &x, &f));
+      ASSERT_GT(scene->media.emission(x, *ctx).maxComponent(), 0.0);
+      sum += f;
+      sum2 += f * f;
+    }
+    for (int ch = 0; ch < 3; ++ch) {
+      const double mean = sum[ch] / n, se = std::sqrt(std::max(0.0, sum2[ch] / n - mean * mean) / n);
+      EXPECT_NEAR(mean / expect[ch], 1.0, 0.005 + 4 * se / expect[ch]) << "t " << t << " channel " << ch;
     }
   }
 }

@@ -174,9 +174,16 @@ class VdbMedium final : public Medium {
   // pdf(x) = sum_i (w_i / W) B(x - i) / V_voxel is > 0 wherever eps(x) > 0
   // (unlike the dual-cell NEE density, which misses the outer half voxel)
   // and the flux 4 pi eps(x) / pdf(x) is exact for every draw of a colour
-  // emission. Moving media: the point is drawn and weighted at time 0 and
-  // moved forward by the time-t lookup displacement (exact for uniform
-  // velocity; the Jacobian det(I + t grad V) is taken as 1).
+  // emission. Moving media: the time-t emission is eps_t(x) = eps(L(x)),
+  // L(x) = x - t s V(x) the format's lookup (index space). The point q is
+  // drawn at time 0 and carried to the x with L(x) = q (fixed-point
+  // iteration x <- q + t s V(x)), whose density is pdf(q) |det dL/dx|, so
+  // the flux is 4 pi eps_t(x) / (pdf(q) |det dL/dx|): its mean is the
+  // time-t power the camera sees. Taking the Jacobian as 1 gave a divergent
+  // field the power of time 0, and the fireball's photons read +1.7% against
+  // path with its shutter (docs/status.md). Where t s V folds space over
+  // (|t s grad V| >= 1: L has several preimages) the iteration may not
+  // converge and the estimate is no longer exact.
   bool sampleEmittedPhoton(double u0, double u1, double u2, double u3, MediumThreadState* mts, Vec3* x,
                            RGB* flux) const override {
     if (emitVoxels_.empty()) return false;
@@ -196,11 +203,31 @@ class VdbMedium final : public Medium {
     pdf /= voxelVolume_;
     if (!(pdf > 0)) return false;
     const Vec3 y = indexToWorld_.point(q);
-    const double time = ts->time;
-    ts->time = 0;
-    *flux = emission(y, ts) * (4 * kPi / pdf);
-    ts->time = time;
-    *x = moving_ && time != 0 ? indexToWorld_.point(q + (q - lookupPoint(y, ts))) : y;
+    if (!moving_ || ts->time == 0) {
+      *flux = emission(y, ts) * (4 * kPi / pdf);
+      *x = y;
+      return !flux->isBlack();
+    }
+    auto lookup = [&](const Vec3& a) { return lookupPoint(indexToWorld_.point(a), ts); };
+    Vec3 xi = q;
+    for (int it = 0; it < 16; ++it) {
+      const Vec3 next = q + (xi - lookup(xi));
+      const bool done = length2(next - xi) < 1e-12;
+      xi = next;
+      if (done) break;
+    }
+    // dL/dx by central differences over half a voxel.
+    constexpr double kH = 0.25;
+    Vec3 col[3];
+    for (int a = 0; a < 3; ++a) {
+      Vec3 e(0, 0, 0);
+      e[a] = kH;
+      col[a] = (lookup(xi + e) - lookup(xi - e)) / (2 * kH);
+    }
+    const double det = std::abs(dot(col[0], cross(col[1], col[2])));
+    if (!(det > 1e-6)) return false;
+    *x = indexToWorld_.point(xi);
+    *flux = emission(*x, ts) * (4 * kPi / (pdf * det));
     return !flux->isBlack();
   }
 

@@ -97,3 +97,66 @@ TEST(MotionBlurPhoton, TranslatingMediumMatchesAverageOfShiftedStaticRenders) {
     EXPECT_GT(std::sqrt(e0), 3 * (std::sqrt(d2) + 3 * sigma)) << direct;
   }
 }
+
+namespace {
+
+// A slab (1.6 x 1.6 x 0.4, sigma_t 10: 4 mean free paths) moving along z
+// by 0.4 over the shutter, lit along -z by a directional light and seen
+// from far along +z: its image is the same at every time, so the blurred
+// render must equal the static one. Maps holding photons from the whole
+// shutter miss it (at a world point near the front face they average times
+// when it was deeper); the progressive passes' shutter strata
+// (photons/progressive.h) shrink that. Fine fixed steps keep the marcher's
+// own error (its steps straddle the moving faces) out of the comparison.
+std::string slabScene(bool blur, int passes, int seed) {
+  return std::string(R"({"camera": {"position": [0, 0, 20], "look_at": [0, 0, 0], "fov": 2, "resolution": [8, 8])") +
+         (blur ? R"(, "shutter": [-0.5, 0.5])" : "") + R"(},
+    "lights": [{"type": "directional", "direction": [0, 0, -1], "irradiance": 3}],
+    "media": [{"type": "vdb", "file": "slab.vdb", "sigma_a": 1, "sigma_s": 9)" +
+         (blur ? R"(, "velocity": {"grid": "vel", "scale": 1})" : "") + R"(}],
+    "render": {"integrator": "photon", "seed": )" +
+         std::to_string(seed) + R"(, "spp": 4, "volume_direct": "photons", "photons": {"volume": 20000},
+      "march": {"mode": "fixed", "step": 0.005}, "progressive": {"passes": )" +
+         std::to_string(passes) + "}}}";
+}
+
+double imageMean(const Image& img) {
+  double s = 0;
+  for (float v : img.rgb) s += v;
+  return s / double(img.rgb.size());
+}
+
+}  // namespace
+
+TEST(MotionBlurPhoton, ProgressivePassesShrinkTheShutterAveragingBias) {
+  const std::string dir = tempDir();
+  auto slab = makeBoxGrid(16, 16, 4, 1.0, 0.1, openvdb::Vec3d(-0.8, -0.8, -0.2));
+  auto v = openvdb::Vec3SGrid::create(openvdb::Vec3s(0, 0, 1.0f));
+  v->setTransform(openvdb::math::Transform::createLinearTransform(0.1));
+  v->setName("vel");
+  writeGrids(dir + "/slab.vdb", {slab, v});
+  auto mean = [&](int passes, int seeds, double* se) {
+    double m = 0, m2 = 0;
+    for (int i = 0; i < seeds; ++i) {
+      const double x = imageMean(renderJson(slabScene(true, passes, 100 + i), dir).image);
+      m += x / seeds, m2 += x * x / seeds;
+    }
+    *se = std::sqrt(std::max(0.0, m2 - m * m) / (seeds - 1));
+    return m;
+  };
+  // The reference: the path tracer, blurred (it takes a time per sample).
+  std::string pj = slabScene(true, 1, 7);
+  pj.replace(pj.find("\"photon\""), 8, "\"path\"");
+  pj.replace(pj.find("\"spp\": 4"), 8, "\"spp\": 1024");
+  const double ref = imageMean(renderJson(pj, dir).image);
+  double se1, se15;
+  const double m1 = mean(1, 4, &se1), m15 = mean(15, 2, &se15);
+  const double e1 = m1 / ref - 1, e15 = m15 / ref - 1;
+  std::printf("path %.5f; photon, 1 pass: %.5f +- %.5f (%+.1f%%); 15 passes: %.5f +- %.5f (%+.1f%%)\n", ref, m1, se1,
+              100 * e1, m15, se15, 100 * e15);
+  // Measured: -28% at 1 pass, -10% at 15 (the time bias alone, against
+  // static renders of as many passes: -24% and -8%); the whole shutter at
+  // every pass left -24% at 15.
+  EXPECT_LT(e1, -0.15 + 3 * se1 / ref);
+  EXPECT_LT(std::abs(e15), 0.5 * std::abs(e1) + 3 * se15 / ref);
+}

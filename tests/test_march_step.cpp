@@ -93,3 +93,26 @@ TEST(MarchStep, DenseCubeSingleScatteringMatchesTheClosedForm) {
   const double want = 0.99 * 3 / (8 * kPi);
   EXPECT_NEAR(sum / n, want, 0.02 * want);
 }
+
+// A VDB slab whose voxels are one mean free path each (sigma_t 10, voxels of
+// 0.1, 4 voxels thick), seen and lit face-on: the trilinear ramp at its
+// front face lies inside the default first step (4 voxels), and the step's
+// sigma_t model missed it, so the point drawn from the model stood too deep
+// in the light and single scattering read +22% (0.1309 against 0.1074).
+// With sigma_s / sigma_t constant the closed form holds whatever the ramps:
+// albedo E / (4 pi) (1 - e^{-2 tau}) / 2, tau = 4.
+TEST(MarchStep, VoxelSlabFaceSingleScatteringMatchesTheClosedForm) {
+  const std::string dir = tempDir();
+  writeGrids(dir + "/slab.vdb", {makeBoxGrid(16, 16, 4, 1.0, 0.1, openvdb::Vec3d(-0.8, -0.8, -0.2))});
+  const std::string scene =
+      R"({"camera": {"position": [0, 0, 20], "look_at": [0, 0, 0], "fov": 2, "resolution": [8, 8]},
+          "lights": [{"type": "directional", "direction": [0, 0, -1], "irradiance": 3}],
+          "media": [{"type": "vdb", "file": "slab.vdb", "sigma_a": 1, "sigma_s": 9}],
+          "render": {"integrator": "photon", "spp": 16, "max_depth": 1}})";
+  const RenderResult r = renderJson(scene, dir, 2);
+  double sum = 0;
+  for (float v : r.image.rgb) sum += v;
+  const double mean = sum / double(r.image.rgb.size());
+  const double want = 0.9 * 3 / (4 * kPi) * (1 - std::exp(-8.0)) / 2;
+  EXPECT_NEAR(mean, want, 0.01 * want);
+}

@@ -549,6 +549,10 @@ static RGB marchRuleStep(const RGB& S, const RGB& sigmaS, double proxy, const RG
   return src * w;
 }
 
+// Largest optical depth (channel mean) of one adaptive step of a medium
+// without emission, above the minimum step (march below).
+constexpr double kMaxStepDepth = 0.5;
+
 RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool gatherRay, RNG& rng, ThreadState& ts,
                             RGB* Tout, MarchParts* parts, PathSamples* samples) const {
   const MediaSystem& media = scene_.media;
@@ -687,6 +691,25 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
               (explicitDirect ? ss.luminance() * kInv4Pi * scene_.lights->unoccludedProxy(r.at(t + 0.5 * hs)) : 0.0);
           sigmaAt(t + hs, &sa, &ss);
           step.s1 = sa + ss;
+          // A step holding more than kMaxStepDepth of optical depth whose
+          // three looks at sigma_t differ (by more than the tolerance)
+          // halves first, down to the minimum step: its sigma_t model
+          // (linear on each half) misses a face or ramp inside it, and the
+          // point drawn from the model stands at the wrong depth. (Where the
+          // looks agree the model is exact for a homogeneous stretch.) Single scattering of
+          // a slab of voxels one mean free path thick read +22% at the
+          // default 4-voxel steps, +30% at 4 mean free paths a voxel
+          // (tests/test_march_step.cpp); the key rule never judges a ray's
+          // first step. Optically thin media never trip it.
+          const double a0 = step.s0.average(), am = step.sm.average(), a1 = step.s1.average();
+          const double lo = std::min({a0, am, a1}), hi = std::max({a0, am, a1});
+          if (s_.adaptive && (a0 + 2 * am + a1) * hs * 0.25 > kMaxStepDepth && hi - lo > s_.tolerance * hi &&
+              hs > s_.minStep * 1.0000001) {
+            ts.stats.add(kMarchHalvings);
+            hs = rule.halve(hs);
+            halved = true;
+            continue;
+          }
           // The key needs no gather: a rejected step halves before any
           // photon lookup, and the accepted one gathers once.
           if (!s_.radianceRule && s_.adaptive && !rule.accept(midKey, hs)) {

@@ -7,7 +7,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 
 #include "core/rng.h"
 #include "integrators/integrator.h"
@@ -160,8 +159,7 @@ std::string floorScene(const std::string& integrator, bool smoke, int spp) {
          (smoke ? "40" : "30") + R"(, "resolution": [16, 12]}, )" + kFloor + R"(, "media": )" + media +
          R"(, "render": {"integrator": ")" + integrator + R"(", "spp": )" + std::to_string(spp) +
          // The marcher's midpoint rule on the slab's ramps (0.2 by default here) is 10% off on gather rays.
-         (getenv("EXTRA") ? getenv("EXTRA") : "") + R"(, "max_depth": 4, "march": {"mode": "fixed", "step": )" +
-         std::string(getenv("STEP") ? getenv("STEP") : "0.01") + "}}}";
+         R"(, "max_depth": 4, "march": {"mode": "fixed", "step": 0.01}}})";
 }
 
 std::string writeFloorGrids() {

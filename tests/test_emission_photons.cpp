@@ -36,6 +36,29 @@ RGB emittedPower(const Scene& scene, const Vec3& lo, const Vec3& hi, double time
   return P * (4 * kPi);
 }
 
+// n draws of sampleEmittedPhoton at the context's time: every point where
+// the medium emits, the mean flux within tol (plus 4 SE) of `expect` per
+// channel.
+void expectMeanFlux(const Scene& scene, MediaContext& ctx, uint64_t seed, const RGB& expect, double tol,
+                    const std::string& what) {
+  RNG rng(seed);
+  const int n = 200000;
+  RGB sum(0.0), sum2(0.0);
+  for (int i = 0; i < n; ++i) {
+    Vec3 x;
+    RGB f;
+    const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform(), u4 = rng.uniform();
+    ASSERT_TRUE(scene.media.sampleEmittedPhoton(u0, u1, u2, u3, u4, ctx, &x, &f)) << what;
+    ASSERT_GT(scene.media.emission(x, ctx).maxComponent(), 0.0) << what;
+    sum += f;
+    sum2 += f * f;
+  }
+  for (int c = 0; c < 3; ++c) {
+    const double mean = sum[c] / n, se = std::sqrt(std::max(0.0, sum2[c] / n - mean * mean) / n);
+    EXPECT_NEAR(mean / expect[c], 1.0, tol + 4 * se / expect[c]) << what << " channel " << c;
+  }
+}
+
 const char* kFloor =
     R"("materials": {"floor": {"type": "diffuse", "albedo": 0.8}},
        "shapes": [{"type": "quad", "corner": [-5, 0, 5], "u": [10, 0, 0], "v": [0, 0, -10], "material": "floor"}])";
@@ -69,24 +92,8 @@ TEST(EmissionPhotons, SamplerFluxIsUnbiasedForEmittedPower) {
     auto scene = buildScene(desc);
     const RGB expect = emittedPower(*scene, Vec3(-0.1, -0.1, -0.1), Vec3(0.35, 0.25, 0.3));
     auto ctx = scene->media.makeContext();
-    RNG rng(7);
-    const int n = 200000;
-    RGB sum(0.0), sum2(0.0);
-    for (int i = 0; i < n; ++i) {
-      Vec3 x;
-      RGB f;
-      const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform(), u4 = rng.uniform();
-      ASSERT_TRUE(scene->media.sampleEmittedPhoton(u0, u1, u2, u3, u4, *ctx, &x, &f));
-      // The point is where the medium emits.
-      ASSERT_GT(scene->media.emission(x, *ctx).maxComponent(), 0.0);
-      sum += f;
-      sum2 += f * f;
-    }
-    for (int c = 0; c < 3; ++c) {
-      const double mean = sum[c] / n, se = std::sqrt(std::max(0.0, sum2[c] / n - mean * mean) / n);
-      // The quadrature's midpoint rule on the trilinear ramps: well below 0.2%.
-      EXPECT_NEAR(mean / expect[c], 1.0, 0.002 + 4 * se / expect[c]) << emission << " channel " << c;
-    }
+    // The quadrature's midpoint rule on the trilinear ramps: well below 0.2%.
+    expectMeanFlux(*scene, *ctx, 7, expect, 0.002, emission);
   }
 }
 
@@ -127,22 +134,7 @@ TEST(EmissionPhotons, SamplerFluxFollowsADivergentVelocityField) {
     EXPECT_NEAR(expect[0] / still[0] * std::pow(1 - t * a, 3), 1.0, 0.01) << t;
     auto ctx = scene->media.makeContext();
     scene->media.setTime(*ctx, t);
-    RNG rng(11);
-    const int n = 200000;
-    RGB sum(0.0), sum2(0.0);
-    for (int i = 0; i < n; ++i) {
-      Vec3 x;
-      RGB f;
-      const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform(), u4 = rng.uniform();
-      ASSERT_TRUE(scene->media.sampleEmittedPhoton(u0, u1, u2, u3, u4, *ctx, &x, &f));
-      ASSERT_GT(scene->media.emission(x, *ctx).maxComponent(), 0.0);
-      sum += f;
-      sum2 += f * f;
-    }
-    for (int ch = 0; ch < 3; ++ch) {
-      const double mean = sum[ch] / n, se = std::sqrt(std::max(0.0, sum2[ch] / n - mean * mean) / n);
-      EXPECT_NEAR(mean / expect[ch], 1.0, 0.005 + 4 * se / expect[ch]) << "t " << t << " channel " << ch;
-    }
+    expectMeanFlux(*scene, *ctx, 11, expect, 0.005, "t " + std::to_string(t));
   }
 }
 

@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <vector>
 
 #include "core/error.h"
 #include "photons/progressive.h"
@@ -75,47 +74,6 @@ double furnaceError(const Image& img, double* mean) {
 }
 
 }  // namespace
-
-// Motion blur: pass 0 has the whole shutter; the 2^L passes of level L
-// (p + 1 in [2^L, 2^(L+1))) take each of its 2^L strata once, in van der
-// Corput order (a level cut short still spreads: its first half takes one
-// stratum in each of the level above's), so after 2^L - 1 passes every
-// time of the shutter was covered by exactly L passes.
-TEST(Progressive, ShutterStrataCoverTheShutterUniformly) {
-  const double open = -0.25, close = 0.75;
-  const TimeInterval t0 = progressiveShutter(0, open, close);
-  EXPECT_EQ(t0.open, open);
-  EXPECT_EQ(t0.close, close);
-  EXPECT_DOUBLE_EQ(progressiveShutter(1, open, close).close, 0.25);  // level 1: [open, mid], then [mid, close]
-  EXPECT_DOUBLE_EQ(progressiveShutter(2, open, close).open, 0.25);
-  EXPECT_DOUBLE_EQ(progressiveShutter(4, open, close).open, 0.25);  // level 2: strata 0, 2, 1, 3
-  for (int level = 0; level <= 6; ++level) {
-    const int n = 1 << level;
-    const double w = (close - open) / n;
-    std::vector<int> seen(size_t(n), 0), half(size_t(std::max(1, n / 2)), 0);
-    for (int p = n - 1; p < 2 * n - 1; ++p) {
-      const TimeInterval t = progressiveShutter(p, open, close);
-      EXPECT_NEAR(t.close - t.open, w, 1e-12) << p;
-      const int j = int(std::lround((t.open - open) / w));
-      ASSERT_GE(j, 0);
-      ASSERT_LT(j, n);
-      ++seen[size_t(j)];
-      if (p < n - 1 + n / 2) ++half[size_t(j / 2)];
-      EXPECT_GE(t.open, open);
-      EXPECT_LE(t.close, close);
-      if (j == n - 1) {
-        EXPECT_EQ(t.close, close);  // the last stratum ends exactly at close
-      }
-    }
-    for (int j = 0; j < n; ++j) EXPECT_EQ(seen[size_t(j)], 1) << "level " << level << " stratum " << j;
-    for (int j = 0; level >= 1 && j < n / 2; ++j) EXPECT_EQ(half[size_t(j)], 1) << "level " << level << " pair " << j;
-  }
-  // Past the last level the strata repeat, inside the shutter.
-  const TimeInterval far = progressiveShutter(5 << 20, open, close);
-  EXPECT_GE(far.open, open);
-  EXPECT_LE(far.close, close);
-  EXPECT_GT(far.close, far.open);
-}
 
 TEST(Progressive, KeysAreValidatedWithTheirPaths) {
   const std::string iso = "{\"type\": \"isotropic\"}";

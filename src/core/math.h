@@ -212,11 +212,6 @@ struct BoundingSphere {
   double radius = 0;
 };
 
-// Times [open, close] (motion blur: a shutter, or a progressive pass's part of it).
-struct TimeInterval {
-  double open = 0, close = 0;
-};
-
 inline double sqr(double x) { return x * x; }
 inline double clamp(double x, double lo, double hi) { return std::min(hi, std::max(lo, x)); }
 inline double safeSqrt(double x) { return std::sqrt(std::max(0.0, x)); }

@@ -84,11 +84,6 @@ class Integrator {
   // preprocess). The photon integrator traces fresh photons and shrinks
   // its radii (photons/progressive.h); others need nothing.
   virtual void beginPass(int pass, int threads) {}
-  // Motion blur: the part of the camera's shutter [open, close] that pass
-  // `pass`'s camera samples take their times from. The path tracer's
-  // samples are independent and take the whole shutter; the photon
-  // integrator's passes each take a stratum (photons/progressive.h).
-  virtual TimeInterval passShutter(int pass, TimeInterval shutter) const { return shutter; }
   virtual RadianceSample Li(const Ray& cameraRay, PathSamples& samples, RNG& rng, ThreadState& ts) const = 0;
   // Settings the integrator actually used, for the summary and EXR header.
   virtual std::map<std::string, std::string> effectiveSettings() const { return {}; }

@@ -99,28 +99,14 @@ size_t resamplePhotons(std::vector<Photon>& photons, uint64_t seed) {
   return removed;
 }
 
-PhotonIntegrator::PhotonIntegrator(const Scene& scene)
-    : scene_(scene),
-      s_(resolvePhotonSettings(scene)),
-      shutter_{scene.camera->shutterOpen(), scene.camera->shutterClose()} {}
+PhotonIntegrator::PhotonIntegrator(const Scene& scene) : scene_(scene), s_(resolvePhotonSettings(scene)) {}
 
-TimeInterval PhotonIntegrator::passShutter(int pass, TimeInterval shutter) const {
-  return progressiveShutter(pass, shutter.open, shutter.close);
-}
-
-// Pass `pass`'s photons: its seed and its part of the shutter.
-PhotonTraceSettings PhotonIntegrator::traceSettings(int pass) const {
+void PhotonIntegrator::preprocess(int threads, bool progress) {
   PhotonTraceSettings ts;
   ts.budget = s_.budget;
   ts.volumeDirectInGlobal = !s_.volumeDirectExplicit;
   ts.maxDepth = s_.maxDepth;
-  ts.seed = progressivePassSeed(scene_.settings().seed, pass);
-  ts.shutter = shutter_;
-  return ts;
-}
-
-void PhotonIntegrator::preprocess(int threads, bool progress) {
-  const PhotonTraceSettings ts = traceSettings(0);
+  ts.seed = scene_.settings().seed;
   PhotonTraceResult tr = tracePhotons(scene_, ts, threads);
   traceSeconds_ = tr.seconds;
   totalEmitted_ = tr.totalEmitted;
@@ -194,8 +180,11 @@ void PhotonIntegrator::beginPass(int pass, int threads) {
   radiusScale3D_ = std::cbrt(ratio);
   // Emissive media: the marcher's step follows the volume kernel's radius (march).
   if (scene_.media.emissive()) emissiveScale_ = radiusScale3D_;
-  shutter_ = passShutter(pass, {scene_.camera->shutterOpen(), scene_.camera->shutterClose()});
-  const PhotonTraceSettings ts = traceSettings(pass);
+  PhotonTraceSettings ts;
+  ts.budget = s_.budget;
+  ts.volumeDirectInGlobal = !s_.volumeDirectExplicit;
+  ts.maxDepth = s_.maxDepth;
+  ts.seed = progressivePassSeed(scene_.settings().seed, pass);
   PhotonTraceResult tr = tracePhotons(scene_, ts, threads);
   traceSeconds_ += tr.seconds;
   totalEmitted_ += tr.totalEmitted;
@@ -336,12 +325,12 @@ constexpr bool kBoundaryFit = false;
 
 KernelSupport PhotonIntegrator::kernelSupport(const Vec3& x, double r, double floor, MediaContext& ctx) const {
   constexpr int kN = KernelSupport::kPoints;
-  // Motion blur: the maps hold photons from the pass's part of the shutter,
-  // so the support is the ball's space-time fraction inside the medium,
-  // point j of a set of N seen at the stratified time (13 j mod N + 1/2) / N
-  // of that interval (13 coprime to N: the points run outwards, their times
-  // do not; the lookups' own time is put back after).
-  const double open = shutter_.open, close = shutter_.close;
+  // Motion blur: the maps hold photons from the whole shutter, so the
+  // support is the ball's space-time fraction inside the medium, point j of
+  // a set of N seen at the stratified time (13 j mod N + 1/2) / N of the
+  // shutter (13 coprime to N: the points run outwards, their times do not;
+  // the lookups' own time is put back after).
+  const double open = scene_.camera->shutterOpen(), close = scene_.camera->shutterClose();
   const bool blur = open != close;
   double time = 0;
   if (blur)

@@ -55,7 +55,6 @@ class PhotonIntegrator final : public Integrator {
   std::string name() const override { return "photon"; }
   void preprocess(int threads, bool progress) override;
   void beginPass(int pass, int threads) override;
-  TimeInterval passShutter(int pass, TimeInterval shutter) const override;
   RadianceSample Li(const Ray& cameraRay, PathSamples& samples, RNG& rng, ThreadState& ts) const override;
   std::map<std::string, std::string> effectiveSettings() const override;
   void statistics(Statistics& out) const override;
@@ -104,7 +103,6 @@ class PhotonIntegrator final : public Integrator {
   // The volume kernel's support in the ball (x, r) (photons/kernel_support.h)
   // for the weight caps' floor.
   KernelSupport kernelSupport(const Vec3& x, double r, double floor, MediaContext& ctx) const;
-  PhotonTraceSettings traceSettings(int pass) const;
   RGB finalGather(const Vec3& p, const Vec3& ns, const Vec3& ng, const Vec3& wo, const Material& m, RNG& rng,
                   ThreadState& ts) const;
   // The ray marcher's pieces (march): the medium, the photon source and the
@@ -151,7 +149,6 @@ class PhotonIntegrator final : public Integrator {
   // Emissive media: the marcher's steps of this pass over the first pass's
   // (radiusScale3D_: h_i / r_i constant, as the view cache's spacing).
   double emissiveScale_ = 1;
-  TimeInterval shutter_;  // this pass's part of the camera's shutter (passShutter)
 };
 
 }  // namespace murk

@@ -186,11 +186,9 @@ void tracePath(const Scene& scene, const PhotonTraceSettings& s, const Pass& pas
                std::vector<Stored>& out) {
   static constexpr uint64_t kTags[3] = {0x70686f746f6e73ULL, 0x6d65646961ULL, 0x636175737469637ULL};
   RNG rng(hashValues(s.seed, kTags[pass.kind], uint64_t(e)));
-  // Format 1.1 motion blur: each photon path at its own time in the shutter
-  // (or the pass's part of it, photons/progressive.h), so the maps hold the
-  // fluence averaged over that interval.
-  const double open = s.shutter ? s.shutter->open : scene.camera->shutterOpen();
-  const double close = s.shutter ? s.shutter->close : scene.camera->shutterClose();
+  // Format 1.1 motion blur: each photon path at its own time in the shutter,
+  // so the maps hold the fluence averaged over the shutter.
+  const double open = scene.camera->shutterOpen(), close = scene.camera->shutterClose();
   if (open != close)
     scene.media.setTime(mctx, open + (close - open) * rng.uniform());
   else if (open != 0)

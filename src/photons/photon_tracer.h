@@ -16,7 +16,6 @@
 
 #include <array>
 #include <cstdint>
-#include <optional>
 #include <string>
 #include <vector>
 
@@ -34,10 +33,9 @@ struct PhotonTraceSettings {
   bool volumeDirectInGlobal = false;       // volume_direct = "photons"
   int maxDepth = 64;
   uint64_t seed = 0;
-  int64_t maxEmitted = 0;               // stop emitting here even if a map is not full
-  bool targetCaustics = true;           // shoot caustic photons at specular shapes (off: by chance, for tests)
-  bool targetMedia = true;              // a pass aimed at bounded scattering media (off: by chance, for tests)
-  std::optional<TimeInterval> shutter;  // the paths' times (motion blur); unset: the camera's shutter
+  int64_t maxEmitted = 0;      // stop emitting here even if a map is not full
+  bool targetCaustics = true;  // shoot caustic photons at specular shapes (off: by chance, for tests)
+  bool targetMedia = true;     // a pass aimed at bounded scattering media (off: by chance, for tests)
 };
 
 struct PhotonTraceResult {

@@ -144,10 +144,6 @@ class CameraPass {
   std::atomic<bool> overBudget_{false};
   bool budgetWatch_ = false;  // true during the later passes of a budgeted render
   int passesDone_ = 0, passesCutOff_ = 0;
-  TimeInterval shutter_;  // the current pass's sample times
-  void beginShutter(int pass) {
-    shutter_ = integrator_.passShutter(pass, {scene_.desc.camera.shutterOpen, scene_.desc.camera.shutterClose});
-  }
 };
 
 void CameraPass::run(Image& img) {
@@ -181,7 +177,6 @@ void CameraPass::run(Image& img) {
   progressBar_ = std::make_unique<Progress>(uint64_t(tilesX_) * tilesY_ * (rd_.adaptive ? 2 : 1), opt_.progress,
                                             progressLabel(0, timeLimit_ ? *timeLimit_ - elapsed() : 0));
   progressNow_ = progressBar_.get();
-  beginShutter(0);
   if (!rd_.adaptive)
     renderPasses();
   else
@@ -192,10 +187,9 @@ void CameraPass::run(Image& img) {
 // Samples [s0, s0 + count) of pixel (x, y): one block of the pixel's sets.
 // Samples of the adaptive margin around a crop are not counted (not output).
 // Motion blur (format 1.1 camera.shutter): the time takes a 2D set of its
-// own, past those of PathSamples, over the pass's part of the shutter
-// (Integrator::passShutter).
+// own, past those of PathSamples.
 void CameraPass::sample(int x, int y, int s0, int count, PixelSums& acc, ThreadState& ts, bool counted) {
-  const double shutterOpen = shutter_.open, shutterClose = shutter_.close;
+  const double shutterOpen = scene_.desc.camera.shutterOpen, shutterClose = scene_.desc.camera.shutterClose;
   constexpr uint32_t kTimeSet = PathSamples::kSets;
   const uint64_t pixelHash = hashValues(seed_, uint64_t(y) * W + x, 0x70697865ULL);
   for (int s = s0; s < s0 + count; ++s) {
@@ -323,7 +317,6 @@ void CameraPass::renderPasses() {
                                               progressLabel(p, timeLimit_ ? *timeLimit_ - elapsed() : 0));
     progressNow_ = progressBar_.get();
     arena_.execute([&] { integrator_.beginPass(p, threads_); });
-    beginShutter(p);
     std::optional<Image> before;
     std::vector<uint32_t> depthBefore;
     if (timeLimit_) {

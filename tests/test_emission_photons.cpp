@@ -106,35 +106,40 @@ TEST(EmissionPhotons, SamplerFluxFollowsADivergentVelocityField) {
   const std::string dir = tempDir();
   auto g = named<openvdb::FloatGrid>(makeBoxGrid(6, 4, 5, 1.0, 0.05, openvdb::Vec3d(0, 0, 0)), "heat");
   for (auto it = g->beginValueOn(); it; ++it) it.setValue(float(1 + it.getCoord().x() + 2 * it.getCoord().z()));
-  // V(x) = a (x - c) on voxels of 0.05 well past the support at either time
-  // (trilinear interpolation of a linear field is exact).
+  // V(x) = a (x - c) (+ b (x - c)_x^2 along x: a Jacobian that varies over
+  // the emitter) on voxels of 0.05 well past the support at either time
+  // (trilinear interpolation of the linear field is exact).
   const double a = 1.0;
   const openvdb::Vec3d c(0.125, 0.075, 0.1);
-  auto v = openvdb::Vec3SGrid::create(openvdb::Vec3s(0));
-  v->setTransform(openvdb::math::Transform::createLinearTransform(0.05));
-  v->setName("vel");
-  auto acc = v->getAccessor();
-  for (int i = -12; i <= 18; ++i)
-    for (int j = -12; j <= 16; ++j)
-      for (int k = -12; k <= 17; ++k) {
-        const openvdb::Vec3d x = v->indexToWorld(openvdb::Coord(i, j, k));
-        acc.setValue(openvdb::Coord(i, j, k), openvdb::Vec3s(a * (x - c)));
+  for (double b : {0.0, 1.0}) {
+    auto v = openvdb::Vec3SGrid::create(openvdb::Vec3s(0));
+    v->setTransform(openvdb::math::Transform::createLinearTransform(0.05));
+    v->setName("vel");
+    auto acc = v->getAccessor();
+    for (int i = -12; i <= 18; ++i)
+      for (int j = -12; j <= 16; ++j)
+        for (int k = -12; k <= 17; ++k) {
+          const openvdb::Vec3d d = v->indexToWorld(openvdb::Coord(i, j, k)) - c;
+          acc.setValue(openvdb::Coord(i, j, k), openvdb::Vec3s(a * d + openvdb::Vec3d(b * d.x() * d.x(), 0, 0)));
+        }
+    writeGrids(dir + "/e.vdb", {g, v});
+    const std::string json =
+        R"({"camera": {"position": [0, 0, 3], "look_at": [0, 0, 0], "resolution": [2, 2], "shutter": [-0.5, 0.5]},
+            "media": [{"type": "vdb", "file": "e.vdb", "grid": "heat", "sigma_a": 0, "sigma_s": 0,
+                       "emission": {"grid": "heat", "scale": 2, "color": [1, 0.5, 0.25]},
+                       "velocity": {"grid": "vel"}}]})";
+    auto scene = buildScene(parseSceneText(json, "test.json", dir));
+    const RGB still = emittedPower(*scene, Vec3(-0.1, -0.1, -0.1), Vec3(0.35, 0.25, 0.3));
+    for (double t : {0.3, -0.4}) {
+      const RGB expect = emittedPower(*scene, Vec3(-0.3, -0.3, -0.3), Vec3(0.6, 0.45, 0.5), t);
+      // The quadrature itself follows the closed form of the linear field.
+      if (b == 0) {
+        EXPECT_NEAR(expect[0] / still[0] * std::pow(1 - t * a, 3), 1.0, 0.01) << t;
       }
-  writeGrids(dir + "/e.vdb", {g, v});
-  const std::string json =
-      R"({"camera": {"position": [0, 0, 3], "look_at": [0, 0, 0], "resolution": [2, 2], "shutter": [-0.5, 0.5]},
-          "media": [{"type": "vdb", "file": "e.vdb", "grid": "heat", "sigma_a": 0, "sigma_s": 0,
-                     "emission": {"grid": "heat", "scale": 2, "color": [1, 0.5, 0.25]},
-                     "velocity": {"grid": "vel"}}]})";
-  auto scene = buildScene(parseSceneText(json, "test.json", dir));
-  const RGB still = emittedPower(*scene, Vec3(-0.1, -0.1, -0.1), Vec3(0.35, 0.25, 0.3));
-  for (double t : {0.3, -0.4}) {
-    const RGB expect = emittedPower(*scene, Vec3(-0.3, -0.3, -0.3), Vec3(0.55, 0.45, 0.5), t);
-    // The quadrature itself follows the closed form.
-    EXPECT_NEAR(expect[0] / still[0] * std::pow(1 - t * a, 3), 1.0, 0.01) << t;
-    auto ctx = scene->media.makeContext();
-    scene->media.setTime(*ctx, t);
-    expectMeanFlux(*scene, *ctx, 11, expect, 0.005, "t " + std::to_string(t));
+      auto ctx = scene->media.makeContext();
+      scene->media.setTime(*ctx, t);
+      expectMeanFlux(*scene, *ctx, 11, expect, 0.005, "b " + std::to_string(b) + " t " + std::to_string(t));
+    }
   }
 }
 

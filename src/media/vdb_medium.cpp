@@ -210,7 +210,7 @@ class VdbMedium final : public Medium {
     }
     auto lookup = [&](const Vec3& a) { return lookupPoint(indexToWorld_.point(a), ts); };
     Vec3 xi = q;
-    for (int it = 0; it < 16; ++it) {
+    for (int it = 0; it < 64; ++it) {  // contracts by |t s grad V| < 1 per step
       const Vec3 next = q + (xi - lookup(xi));
       const bool done = length2(next - xi) < 1e-12;
       xi = next;

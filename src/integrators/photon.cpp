@@ -684,12 +684,11 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
           // three looks at sigma_t differ (by more than the tolerance)
           // halves first, down to the minimum step: its sigma_t model
           // (linear on each half) misses a face or ramp inside it, and the
-          // point drawn from the model stands at the wrong depth. (Where the
-          // looks agree the model is exact for a homogeneous stretch.) Single scattering of
+          // point drawn from the model stands at the wrong depth (where the
+          // looks agree the model is exact for a homogeneous stretch). The
+          // key rule never judges a ray's first step: single scattering of
           // a slab of voxels one mean free path thick read +22% at the
-          // default 4-voxel steps, +30% at 4 mean free paths a voxel
-          // (tests/test_march_step.cpp); the key rule never judges a ray's
-          // first step. Optically thin media never trip it.
+          // default 4-voxel steps (tests/test_march_step.cpp).
           const double a0 = step.s0.average(), am = step.sm.average(), a1 = step.s1.average();
           const double lo = std::min({a0, am, a1}), hi = std::max({a0, am, a1});
           if (s_.adaptive && (a0 + 2 * am + a1) * hs * 0.25 > kMaxStepDepth && hi - lo > s_.tolerance * hi &&

@@ -809,16 +809,17 @@ class VdbMedium final : public Medium {
         emitLo_[a] = std::min(emitLo_[a], c[a]);
         emitHi_[a] = std::max(emitHi_[a], c[a]);
       }
-    const uint64_t boxVoxels = uint64_t(emitHi_[0] - emitLo_[0] + 1) * uint64_t(emitHi_[1] - emitLo_[1] + 1) *
-                               uint64_t(emitHi_[2] - emitLo_[2] + 1);
+    const size_t nx = size_t(emitHi_[0] - emitLo_[0] + 1), ny = size_t(emitHi_[1] - emitLo_[1] + 1);
+    const uint64_t boxVoxels = uint64_t(nx) * uint64_t(ny) * uint64_t(emitHi_[2] - emitLo_[2] + 1);
+    // Voxel c's index in the box's arrays (x fastest).
+    auto boxIndex = [&](const std::array<int, 3>& c) {
+      return (size_t(c[2] - emitLo_[2]) * ny + size_t(c[1] - emitLo_[1])) * nx + size_t(c[0] - emitLo_[0]);
+    };
     if (x_.escapeSampler && sigmaTMax_ > 0 && boxVoxels <= kMaxDensePdfVoxels) {
       const std::vector<float> V = escapeFactors();
-      const size_t nx = size_t(emitHi_[0] - emitLo_[0] + 1), ny = size_t(emitHi_[1] - emitLo_[1] + 1);
       W = 0;
       for (size_t i = 0; i < w.size(); ++i) {
-        const auto& c = emitVoxels_[i];
-        w[i] *=
-            double(V[(size_t(c[2] - emitLo_[2]) * ny + size_t(c[1] - emitLo_[1])) * nx + size_t(c[0] - emitLo_[0])]);
+        w[i] *= double(V[boxIndex(emitVoxels_[i])]);
         W += w[i];
       }
     }
@@ -831,12 +832,7 @@ class VdbMedium final : public Medium {
     emitCdf_.back() = 1.0;
     if (boxVoxels <= kMaxDensePdfVoxels) {
       densePdf_.assign(boxVoxels, 0.0f);
-      const size_t nx = size_t(emitHi_[0] - emitLo_[0] + 1), ny = size_t(emitHi_[1] - emitLo_[1] + 1);
-      for (size_t i = 0; i < w.size(); ++i) {
-        const auto& c = emitVoxels_[i];
-        densePdf_[(size_t(c[2] - emitLo_[2]) * ny + size_t(c[1] - emitLo_[1])) * nx + size_t(c[0] - emitLo_[0])] =
-            float(w[i] / W);
-      }
+      for (size_t i = 0; i < w.size(); ++i) densePdf_[boxIndex(emitVoxels_[i])] = float(w[i] / W);
     }
   }
 

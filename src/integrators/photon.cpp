@@ -4,7 +4,9 @@
 #include "integrators/march_step.h"
 #include "integrators/shadow.h"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 
 #include <tbb/enumerable_thread_specific.h>
 #include <sstream>
@@ -113,6 +115,7 @@ void PhotonIntegrator::preprocess(int threads, bool progress) {
   passEmitted_ = {tr.mainEmitted, tr.mediaEmitted, tr.causticEmitted};
   emitted_ = tr.emitted;
   const auto t0 = std::chrono::steady_clock::now();
+  std::array<PhotonMap, kNumMaps>& maps = strata_[0].maps;
   for (int k = 0; k < kNumMaps; ++k) {
     if (s_.resample) resampledAway_[k] = resamplePhotons(tr.photons[k], ts.seed + uint64_t(k));
     if (tr.photons[k].empty()) continue;
@@ -124,13 +127,13 @@ void PhotonIntegrator::preprocess(int threads, bool progress) {
     double h = s_.maxRadius;
     std::vector<Photon> photons = std::move(tr.photons[k]);
     for (int iter = 0;; ++iter) {
-      maps_[k].build(photons, h);
-      const double occupancy = double(maps_[k].size()) / double(std::max<size_t>(1, maps_[k].cellCount()));
+      maps[k].build(photons, h);
+      const double occupancy = double(maps[k].size()) / double(std::max<size_t>(1, maps[k].cellCount()));
       if (iter == 3 || (occupancy < 4 * target && occupancy > target / 8)) break;
       h = std::min(s_.maxRadius, h * std::pow(target / occupancy, 1.0 / dim));
-      if (h == maps_[k].cellSize()) break;
+      if (h == maps[k].cellSize()) break;
     }
-    cellSize_[k] = maps_[k].cellSize();
+    cellSize_[k] = maps[k].cellSize();
   }
   const auto t1 = std::chrono::steady_clock::now();
   buildSeconds_ = std::chrono::duration<double>(t1 - t0).count();
@@ -146,15 +149,15 @@ void PhotonIntegrator::preprocess(int threads, bool progress) {
   // edges two bands cannot carry: gather exactly then. The volume-direct map
   // only serves final-gather rays, which average it anyway.
   for (int k : {int(kVolume), int(kVolumeDirect), int(kVolumeCaustic)}) {
-    if (!s_.cache || maps_[k].empty() || (k == kVolume && !s_.volumeDirectExplicit)) continue;
-    caches_[k].build(maps_[k], s_.k, s_.maxRadius, VolumeRadianceCache::suggestSpacing(maps_[k], s_.k, s_.maxRadius),
+    if (!s_.cache || maps[k].empty() || (k == kVolume && !s_.volumeDirectExplicit)) continue;
+    caches_[k].build(maps[k], s_.k, s_.maxRadius, VolumeRadianceCache::suggestSpacing(maps[k], s_.k, s_.maxRadius),
                      k == kVolumeCaustic ? VolumeRadianceCache::SupportFn() : support, k == kVolumeCaustic);
   }
   // The global surface maps are smooth too; the caustic map keeps exact
   // lookups.
   for (int k : {int(kIndirect), int(kDirect)})
-    if (s_.cache && !maps_[k].empty()) irradiance_[k].build(maps_[k], s_.k, s_.maxRadius);
-  buildViewCaches();
+    if (s_.cache && !maps[k].empty()) strata_[0].irradiance[k].build(maps[k], s_.k, s_.maxRadius);
+  buildViewCaches(strata_[0]);
   cacheSeconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
 }
 
@@ -170,7 +173,7 @@ void PhotonIntegrator::preprocess(int threads, bool progress) {
 void PhotonIntegrator::beginPass(int pass, int threads) {
   if (pass <= 0) return;
   if (pass_ == 0) {
-    for (int k = 0; k < kNumMaps; ++k) pilot_[k] = std::move(maps_[k]);
+    for (int k = 0; k < kNumMaps; ++k) pilot_[k] = std::move(strata_[0].maps[k]);
     // The two-band volume caches stay, for their interpolated k-NN radius
     // only; the view and irradiance caches are rebuilt below at this pass's radius.
   }
@@ -180,31 +183,44 @@ void PhotonIntegrator::beginPass(int pass, int threads) {
   radiusScale3D_ = std::cbrt(ratio);
   // Emissive media: the marcher's step follows the volume kernel's radius (march).
   if (scene_.media.emissive()) emissiveScale_ = radiusScale3D_;
-  PhotonTraceSettings ts;
-  ts.budget = s_.budget;
-  ts.volumeDirectInGlobal = !s_.volumeDirectExplicit;
-  ts.maxDepth = s_.maxDepth;
-  ts.seed = progressivePassSeed(scene_.settings().seed, pass);
-  PhotonTraceResult tr = tracePhotons(scene_, ts, threads);
-  traceSeconds_ += tr.seconds;
-  totalEmitted_ += tr.totalEmitted;
-  const auto t0 = std::chrono::steady_clock::now();
-  for (int k = 0; k < kNumMaps; ++k) {
-    if (s_.resample) resampledAway_[k] += resamplePhotons(tr.photons[k], ts.seed + uint64_t(k));
-    maps_[k] = PhotonMap();
-    if (tr.photons[k].empty()) continue;
-    maps_[k].build(std::move(tr.photons[k]), cellSize_[k] > 0 ? cellSize_[k] : s_.maxRadius);
+  // Motion blur: the pass's photons in time strata, each its own maps and
+  // caches, 1/m of each budget (photons/progressive.h).
+  const bool blur = scene_.media.moving() && scene_.camera->shutterOpen() != scene_.camera->shutterClose();
+  const int m = blur ? progressiveTimeStrata(pass, scene_.settings().spp) : 1;
+  strata_.clear();
+  strata_.resize(size_t(m));
+  for (int j = 0; j < m; ++j) {
+    Stratum& st = strata_[size_t(j)];
+    st.from = double(j) / m;
+    st.to = j + 1 == m ? 1.0 : double(j + 1) / m;
+    PhotonTraceSettings ts;
+    for (int k = 0; k < kNumMaps; ++k) ts.budget[k] = s_.budget[k] > 0 ? (s_.budget[k] + m - 1) / m : 0;
+    ts.volumeDirectInGlobal = !s_.volumeDirectExplicit;
+    ts.maxDepth = s_.maxDepth;
+    ts.seed = progressivePassSeed(scene_.settings().seed, pass);
+    if (j > 0) ts.seed = hashValues(ts.seed, 0x7374726174756dULL, uint64_t(j));  // "stratum"
+    ts.shutterFrom = st.from;
+    ts.shutterTo = st.to;
+    ts.share = 1.0 / m;
+    PhotonTraceResult tr = tracePhotons(scene_, ts, threads);
+    traceSeconds_ += tr.seconds;
+    totalEmitted_ += tr.totalEmitted;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int k = 0; k < kNumMaps; ++k) {
+      if (s_.resample) resampledAway_[k] += resamplePhotons(tr.photons[k], ts.seed + uint64_t(k));
+      if (tr.photons[k].empty()) continue;
+      st.maps[k].build(std::move(tr.photons[k]), cellSize_[k] > 0 ? cellSize_[k] : s_.maxRadius);
+    }
+    const auto t1 = std::chrono::steady_clock::now();
+    buildSeconds_ += std::chrono::duration<double>(t1 - t0).count();
+    buildViewCaches(st);
+    for (int k : {int(kIndirect), int(kDirect)}) {
+      if (s_.cache && !st.maps[k].empty())
+        st.irradiance[k].build(
+            st.maps[k], [this, k](const Vec3& x) { return passRadius(k, x); }, s_.maxRadius);
+    }
+    cacheSeconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   }
-  const auto t1 = std::chrono::steady_clock::now();
-  buildSeconds_ += std::chrono::duration<double>(t1 - t0).count();
-  buildViewCaches();
-  for (int k : {int(kIndirect), int(kDirect)}) {
-    irradiance_[k] = SurfaceIrradianceCache();
-    if (s_.cache && !maps_[k].empty())
-      irradiance_[k].build(
-          maps_[k], [this, k](const Vec3& x) { return passRadius(k, x); }, s_.maxRadius);
-  }
-  cacheSeconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
 }
 
 // Camera rays see the volume maps through view-direction caches, rebuilt
@@ -213,12 +229,13 @@ void PhotonIntegrator::beginPass(int pass, int threads) {
 // passes with r_i(q) at h_i = h_1 r_i / r_1 (photons/view_cache.h: the
 // interpolated estimate's support shrinks with r_i, so its bias vanishes).
 // The volume-direct map only serves final-gather rays: no view cache.
-void PhotonIntegrator::buildViewCaches() {
-  views_ = {};
+void PhotonIntegrator::buildViewCaches(Stratum& st) {
+  st.views = {};
   if (!s_.cache) return;
+  const std::array<PhotonMap, kNumMaps>& maps = st.maps;
   tbb::enumerable_thread_specific<std::unique_ptr<MediaContext>> contexts([&] { return scene_.media.makeContext(); });
   const ViewRadianceCache::SupportFn support = [&](const Vec3& x, double r, double floor) {
-    return kernelSupport(x, r, floor, *contexts.local());
+    return kernelSupport(x, r, floor, *contexts.local(), st.from, st.to);
   };
   ViewRadianceCache::Settings vs;
   vs.eye = scene_.camera->position();
@@ -226,15 +243,15 @@ void PhotonIntegrator::buildViewCaches() {
   vs.maxRadius = s_.maxRadius;
   for (size_t i = 0; i < scene_.media.size(); ++i) vs.phases.push_back(&scene_.media.medium(i).phase());
   for (int k : {int(kVolume), int(kVolumeCaustic)}) {
-    if (maps_[k].empty()) continue;
+    if (maps[k].empty()) continue;
     if (pass_ == 0)
-      viewSpacing_[k] = !caches_[k].empty() ? caches_[k].spacing()
-                                            : VolumeRadianceCache::suggestSpacing(maps_[k], s_.k, s_.maxRadius);
+      viewSpacing_[k] =
+          !caches_[k].empty() ? caches_[k].spacing() : VolumeRadianceCache::suggestSpacing(maps[k], s_.k, s_.maxRadius);
     if (!(viewSpacing_[k] > 0)) continue;
     vs.spacing = viewSpacing_[k] * (pass_ > 0 ? radiusScale3D_ : 1.0);
     ViewRadianceCache::RadiusFn radius;
     if (pass_ > 0) radius = [this, k](const Vec3& x) { return passRadius(k, x); };
-    views_[k].build(maps_[k], vs, radius, k == kVolumeCaustic ? ViewRadianceCache::SupportFn() : support);
+    st.views[k].build(maps[k], vs, radius, k == kVolumeCaustic ? ViewRadianceCache::SupportFn() : support);
   }
 }
 
@@ -267,17 +284,24 @@ void PhotonIntegrator::statistics(Statistics& out) const {
     if (passEmitted_[i] > 0)
       out.setInteger(std::string("photons.emitted.") + passes[i], "photons", uint64_t(passEmitted_[i]),
                      std::string("photons emitted by the ") + passes[i] + " tracing pass");
+  // Motion blur: a pass's maps are split in time strata; the counts add up.
   size_t mem = 0;
   for (int k = 0; k < kNumMaps; ++k) {
     if (s_.budget[k] == 0) continue;
     const std::string n = mapName(k), p = "photons." + n + ".";
-    out.setInteger(p + "stored", "photons", maps_[k].size(), "photons stored in the " + n + " map");
+    size_t stored = 0, viewPoints = 0, irradiancePoints = 0;
+    for (const Stratum& st : strata_) {
+      stored += st.maps[k].size();
+      viewPoints += st.views[k].points();
+      irradiancePoints += st.irradiance[k].points();
+      mem += st.maps[k].memoryBytes() + st.views[k].memoryBytes() + st.irradiance[k].memoryBytes();
+    }
+    out.setInteger(p + "stored", "photons", stored, "photons stored in the " + n + " map");
     out.setInteger(p + "emitted", "photons", uint64_t(emitted_[k]), "photons emitted for the " + n + " map");
     out.setReal(p + "cell_size", "scene units", cellSize_[k], "cell size of the " + n + " map's index");
     if (s_.resample)
       out.setInteger(p + "resampled_away", "photons", resampledAway_[k],
                      "photons of the " + n + " map removed by resampling");
-    mem += maps_[k].memoryBytes();
     if (!caches_[k].empty()) {
       out.setInteger(p + "cache_points", "points", caches_[k].points(),
                      "lattice points of the " + n + " map's radiance cache");
@@ -285,19 +309,18 @@ void PhotonIntegrator::statistics(Statistics& out) const {
                   "lattice spacing of the " + n + " map's radiance cache");
       mem += caches_[k].memoryBytes();
     }
-    if (!views_[k].empty()) {
-      out.setInteger(p + "view_cache_points", "points", views_[k].points(),
+    if (viewPoints > 0) {
+      out.setInteger(p + "view_cache_points", "points", viewPoints,
                      "lattice points of the " + n + " map's view-direction cache");
-      out.setReal(p + "view_cache_spacing", "scene units", views_[k].spacing(),
+      out.setReal(p + "view_cache_spacing", "scene units", strata_[0].views[k].spacing(),
                   "lattice spacing of the " + n + " map's view-direction cache");
-      mem += views_[k].memoryBytes();
     }
-    if (!irradiance_[k].empty()) {
-      out.setInteger(p + "cache_points", "points", irradiance_[k].points(),
-                     "points of the " + n + " map's irradiance cache");
-      mem += irradiance_[k].memoryBytes();
-    }
+    if (irradiancePoints > 0)
+      out.setInteger(p + "cache_points", "points", irradiancePoints, "points of the " + n + " map's irradiance cache");
   }
+  if (strata_.size() > 1)
+    out.setInteger("photons.time_strata", "strata", strata_.size(),
+                   "time strata of the shutter in the last photon pass (motion blur)");
   out.setInteger("photons.memory_bytes", "bytes", mem, "memory of the photon maps and caches");
   out.setReal("photons.trace_seconds", "s", traceSeconds_, "time tracing photons", false);
   out.setReal("photons.build_seconds", "s", buildSeconds_, "time building the photon maps", false);
@@ -323,26 +346,21 @@ void PhotonIntegrator::statistics(Statistics& out) const {
 // caps either way (photons/kernel_support.h).
 constexpr bool kBoundaryFit = false;
 
-KernelSupport PhotonIntegrator::kernelSupport(const Vec3& x, double r, double floor, MediaContext& ctx) const {
+KernelSupport PhotonIntegrator::kernelSupport(const Vec3& x, double r, double floor, MediaContext& ctx, double from,
+                                              double to) const {
   constexpr int kN = KernelSupport::kPoints;
-  // Motion blur: the maps hold photons from the whole shutter, so the
-  // support is the ball's space-time fraction inside the medium, point j of
-  // a set of N seen at the stratified time (13 j mod N + 1/2) / N of the
-  // shutter (13 coprime to N: the points run outwards, their times do not;
-  // the lookups' own time is put back after).
+  // Motion blur: the maps hold photons from their stratum [from, to) of the
+  // shutter, so the support is the ball's space-time fraction inside the
+  // medium, point j of a set of N seen at the stratified time
+  // from + (to - from) (13 j mod N + 1/2) / N (13 coprime to N: the points
+  // run outwards, their times do not; the lookups' own time is put back after).
   const double open = scene_.camera->shutterOpen(), close = scene_.camera->shutterClose();
   const bool blur = open != close;
-  double time = 0;
-  if (blur)
-    for (const auto& st : ctx.states)
-      if (st) {
-        time = st->time;
-        break;
-      }
+  const double time = ctx.time;
   const KernelSupport sup = KernelSupport::at(x, r, kBoundaryFit, [&](int i, const Vec3& y) {
-    if (blur) {  // the first look's points, then the fit's, each set stratified over the shutter
+    if (blur) {  // the first look's points, then the fit's, each set stratified over the stratum
       const int n = i < kN ? kN : KernelSupport::kFitPoints, j = i < kN ? i : i - kN;
-      scene_.media.setTime(ctx, open + (close - open) * ((13 * j % n + 0.5) / n));
+      scene_.media.setTime(ctx, open + (close - open) * (from + (to - from) * ((13 * j % n + 0.5) / n)));
     }
     RGB sa, ss;
     scene_.media.coefficients(y, ctx, &sa, &ss);
@@ -372,8 +390,16 @@ double PhotonIntegrator::passRadius(int kind, const Vec3& x) const {
   return r * (volume ? radiusScale3D_ : radiusScale2D_);
 }
 
+const PhotonIntegrator::Stratum& PhotonIntegrator::stratumAt(const MediaContext& ctx) const {
+  if (strata_.size() == 1) return strata_[0];
+  const double open = scene_.camera->shutterOpen(), close = scene_.camera->shutterClose();
+  const double u = (ctx.time - open) / (close - open);
+  const int m = int(strata_.size());
+  return strata_[size_t(std::clamp(int(std::floor(u * m)), 0, m - 1))];
+}
+
 const Neighbors* PhotonIntegrator::gather(int kind, const Vec3& x, ThreadState& ts, double* r2) const {
-  const PhotonMap& map = maps_[kind];
+  const PhotonMap& map = stratumAt(*ts.media).maps[kind];
   if (map.empty()) return nullptr;
   thread_local Neighbors nb;
   if (pass_ > 0) {  // progressive pass: r_i(x) = r_1(x) x the pass's factor
@@ -393,8 +419,9 @@ const Neighbors* PhotonIntegrator::gather(int kind, const Vec3& x, ThreadState& 
 
 RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, const PhaseFunction& ph, const RGB& sigmaS,
                                      ThreadState& ts) const {
+  const Stratum& st = stratumAt(*ts.media);
   RGB cached;
-  if (!views_[kind].empty() && views_[kind].eval(x, -d, ph, &cached)) {  // camera rays, every pass
+  if (!st.views[kind].empty() && st.views[kind].eval(x, -d, ph, &cached)) {  // camera rays, every pass
     ts.stats.add(kCacheLookups);
     return sigmaS * cached;
   }
@@ -402,7 +429,7 @@ RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, con
     ts.stats.add(kCacheLookups);
     return sigmaS * cached;
   }
-  const PhotonMap& map = maps_[kind];
+  const PhotonMap& map = st.maps[kind];
   double r2 = 0;
   const Neighbors* found = gather(kind, x, ts, &r2);
   if (!found) return RGB(0.0);
@@ -411,7 +438,7 @@ RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, con
   double floor = 0;
   volumeWeightCaps(map, nb, scratch, &caps, &floor);
   const KernelSupport sup =
-      kind == kVolumeCaustic ? KernelSupport() : kernelSupport(x, std::sqrt(r2), floor, *ts.media);
+      kind == kVolumeCaustic ? KernelSupport() : kernelSupport(x, std::sqrt(r2), floor, *ts.media, st.from, st.to);
   RGB sum(0.0);
   for (size_t i = 0; i < nb.size(); ++i) {
     const Photon& p = map[nb.index[i]];
@@ -423,20 +450,22 @@ RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, con
 
 RGB PhotonIntegrator::surfaceEstimate(int kind, const Vec3& x, const Vec3& ng, const Vec3& wo, const RGB& albedo,
                                       ThreadState& ts) const {
+  const Stratum& st = stratumAt(*ts.media);
+  const SurfaceIrradianceCache& irradiance = st.irradiance[kind];
   const double side = dot(wo, ng);
   RGB E;
-  if (!irradiance_[kind].empty()) {
-    if (irradiance_[kind].eval(x, side < 0 ? -ng : ng, &E)) {
+  if (!irradiance.empty()) {
+    if (irradiance.eval(x, side < 0 ? -ng : ng, &E)) {
       ts.stats.add(kCacheLookups);
       return albedo * E * kInvPi;
     }
     // The exact gather without the cache's points (photons/irradiance_cache.cpp, gatherRest).
     size_t found = 0;
-    E = irradiance_[kind].gatherRest(x, ng, side, pass_ > 0 ? passRadius(kind, x) : 0.0, &found);
+    E = irradiance.gatherRest(x, ng, side, pass_ > 0 ? passRadius(kind, x) : 0.0, &found);
     ts.stats.sample(kPhotonsPerLookup, found);
     return albedo * E * kInvPi;
   }
-  const PhotonMap& map = maps_[kind];
+  const PhotonMap& map = st.maps[kind];
   double r2 = 0;
   const Neighbors* found = gather(kind, x, ts, &r2);
   if (!found) return RGB(0.0);

@@ -9,6 +9,7 @@
 
 #include <array>
 #include <memory>
+#include <vector>
 
 #include "integrators/integrator.h"
 #include "lights/lights.h"
@@ -60,7 +61,7 @@ class PhotonIntegrator final : public Integrator {
   void statistics(Statistics& out) const override;
 
   const PhotonSettings& settings() const { return s_; }
-  const PhotonMap& map(int kind) const { return maps_[kind]; }
+  const PhotonMap& map(int kind) const { return strata_[0].maps[kind]; }  // the pass's first time stratum
 
   // In-scattered radiance gathered along r over (0, tMax) by the ray
   // marcher, already attenuated; *T receives the transmittance to tMax.
@@ -97,12 +98,24 @@ class PhotonIntegrator final : public Integrator {
   double kernelScale(size_t found) const;
   // Progressive passes after the first: r_i(x) = r_1(x) x the pass's factor.
   double passRadius(int kind, const Vec3& x) const;
+  // A pass's maps and the caches built on them for one time stratum of the
+  // shutter, [from, to) as fractions of it (photons/progressive.h,
+  // progressiveTimeStrata; one stratum, the whole shutter, without motion).
+  struct Stratum {
+    std::array<PhotonMap, kNumMaps> maps;
+    std::array<SurfaceIrradianceCache, kNumMaps> irradiance;  // indirect and direct maps
+    std::array<ViewRadianceCache, kNumMaps> views;            // camera rays: volume and volume caustic maps
+    double from = 0, to = 1;
+  };
+  // The stratum a lookup at the context's time reads.
+  const Stratum& stratumAt(const MediaContext& ctx) const;
   // The view-direction caches of the volume maps (photons/view_cache.h) for
   // this pass's maps at this pass's radius.
-  void buildViewCaches();
+  void buildViewCaches(Stratum& st);
   // The volume kernel's support in the ball (x, r) (photons/kernel_support.h)
-  // for the weight caps' floor.
-  KernelSupport kernelSupport(const Vec3& x, double r, double floor, MediaContext& ctx) const;
+  // for the weight caps' floor, over the stratum's part of the shutter.
+  KernelSupport kernelSupport(const Vec3& x, double r, double floor, MediaContext& ctx, double from = 0,
+                              double to = 1) const;
   RGB finalGather(const Vec3& p, const Vec3& ns, const Vec3& ng, const Vec3& wo, const Material& m, RNG& rng,
                   ThreadState& ts) const;
   // The ray marcher's pieces (march): the medium, the photon source and the
@@ -130,14 +143,12 @@ class PhotonIntegrator final : public Integrator {
 
   const Scene& scene_;
   PhotonSettings s_;
-  std::array<PhotonMap, kNumMaps> maps_;
+  std::vector<Stratum> strata_ = std::vector<Stratum>(1);
   std::array<int64_t, kNumMaps> emitted_{};
   std::array<size_t, kNumMaps> resampledAway_{};
   std::array<double, kNumMaps> cellSize_{};
-  std::array<VolumeRadianceCache, kNumMaps> caches_;
-  std::array<SurfaceIrradianceCache, kNumMaps> irradiance_;  // indirect and direct maps
-  std::array<ViewRadianceCache, kNumMaps> views_;            // camera rays: volume and volume caustic maps, every pass
-  std::array<double, kNumMaps> viewSpacing_{};               // the first pass's view-cache spacing h_1
+  std::array<VolumeRadianceCache, kNumMaps> caches_;  // the first pass's two-band caches
+  std::array<double, kNumMaps> viewSpacing_{};        // the first pass's view-cache spacing h_1
   int64_t totalEmitted_ = 0;
   std::array<int64_t, 3> passEmitted_{};  // main, media, caustic pass
   double traceSeconds_ = 0, buildSeconds_ = 0, cacheSeconds_ = 0;

@@ -60,6 +60,7 @@ bool MajorantIterator::next(MajorantSegment* out) {
 void MediaSystem::add(std::unique_ptr<Medium> m) {
   if (media_.size() >= size_t(kMaxMedia)) fail("at most ", kMaxMedia, " media are supported");
   emissive_ = emissive_ || m->emissive();
+  moving_ = moving_ || m->moves();
   if (m->emissive()) emissionBounds_.expand(m->emissionBounds());
   if (m->emissive() && m->emissionPower() > 0) {
     emitters_.push_back(int(media_.size()));
@@ -82,6 +83,7 @@ RGB MediaSystem::emission(const Vec3& p, MediaContext& ctx) const {
 }
 
 void MediaSystem::setTime(MediaContext& ctx, double time) const {
+  ctx.time = time;
   for (auto& s : ctx.states)
     if (s) s->time = time;  // homogeneous media keep no state
 }

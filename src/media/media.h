@@ -18,6 +18,7 @@ struct MediaContext {
   uint64_t trackingSteps = 0;   // tentative collisions evaluated
   uint64_t flights = 0;         // free-flight / transmittance queries
   uint64_t stalledFlights = 0;  // ended by the progress guard (media.cpp)
+  double time = 0;              // the lookups' time (MediaSystem::setTime)
 };
 
 struct FreeFlight {
@@ -131,6 +132,7 @@ class MediaSystem {
 
   // Format 1.1 emission.
   bool emissive() const { return emissive_; }
+  bool moving() const { return moving_; }                // some medium has a velocity grid (format 1.1 motion blur)
   RGB emission(const Vec3& p, MediaContext& ctx) const;  // sum of eps(x) over media
   // NEE towards emission: a medium chosen by emissionPower(), a point in it;
   // pdfV is the volume pdf (with the choice) and equals emissionPdf(x).
@@ -163,7 +165,7 @@ class MediaSystem {
 
  private:
   std::vector<std::unique_ptr<Medium>> media_;
-  bool emissive_ = false;
+  bool emissive_ = false, moving_ = false;
   std::vector<int> emitters_;        // indices of emissive media
   std::vector<double> emitterProb_;  // chosen in proportion to emissionPower()
   BBox emissionBounds_;              // union of the emissive media's emissionBounds()

@@ -61,6 +61,8 @@ class Medium {
   // Format 1.1 emission: eps(x), radiance per unit length (not multiplied by
   // sigma_a). Zero for media without an "emission" key.
   virtual bool emissive() const { return false; }
+  // Format 1.1 motion blur: true when a velocity grid moves the medium.
+  virtual bool moves() const { return false; }
   virtual RGB emission(const Vec3& p, MediumThreadState* ts) const { return RGB(0.0); }
   // Next-event estimation towards emission: a point x drawn in proportion to
   // a bound of the emitted power (per voxel), its volume pdf (world units),

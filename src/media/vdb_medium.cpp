@@ -287,6 +287,7 @@ class VdbMedium final : public Medium {
   }
 
   bool emissive() const override { return emissive_; }
+  bool moves() const override { return moving_; }
 
   // eps(x) = G(x) * scale * color, or G(x) * scale * b(T(x) * s + o).
   RGB emission(const Vec3& p, MediumThreadState* mts) const override {

@@ -186,11 +186,12 @@ void tracePath(const Scene& scene, const PhotonTraceSettings& s, const Pass& pas
                std::vector<Stored>& out) {
   static constexpr uint64_t kTags[3] = {0x70686f746f6e73ULL, 0x6d65646961ULL, 0x636175737469637ULL};
   RNG rng(hashValues(s.seed, kTags[pass.kind], uint64_t(e)));
-  // Format 1.1 motion blur: each photon path at its own time in the shutter,
-  // so the maps hold the fluence averaged over the shutter.
+  // Format 1.1 motion blur: each photon path at its own time in the shutter
+  // (or the part of it the settings give), so the maps hold the fluence
+  // averaged over that time.
   const double open = scene.camera->shutterOpen(), close = scene.camera->shutterClose();
   if (open != close)
-    scene.media.setTime(mctx, open + (close - open) * rng.uniform());
+    scene.media.setTime(mctx, open + (close - open) * (s.shutterFrom + (s.shutterTo - s.shutterFrom) * rng.uniform()));
   else if (open != 0)
     scene.media.setTime(mctx, open);
   PhotonRay pr;
@@ -246,9 +247,10 @@ void runPass(const Scene& scene, const PhotonTraceSettings& s, const Pass& pass,
   if (!anyDriver) return;
   // A map that has not filled after ten emissions per stored photon gets
   // little light from this pass; more emissions would cost more than they add.
-  const int64_t maxEmitted = s.maxEmitted > 0
-                                 ? s.maxEmitted
-                                 : std::max<int64_t>(1000000, maxBudget > INT64_MAX / 10 ? INT64_MAX : 10 * maxBudget);
+  const int64_t floorEmitted = std::max<int64_t>(1, int64_t(std::ceil(1e6 * s.share)));
+  const int64_t maxEmitted =
+      s.maxEmitted > 0 ? s.maxEmitted
+                       : std::max<int64_t>(floorEmitted, maxBudget > INT64_MAX / 10 ? INT64_MAX : 10 * maxBudget);
   std::array<bool, kNumMaps> full{};
   std::array<int64_t, kNumMaps> emitted{};
   std::array<std::vector<Photon>, kNumMaps> photons;

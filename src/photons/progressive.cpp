@@ -1,5 +1,8 @@
 #include "photons/progressive.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include "core/rng.h"
 
 namespace murk {
@@ -12,6 +15,13 @@ double progressiveRadiusRatio(int pass, double alpha) {
 
 uint64_t progressivePassSeed(uint64_t seed, int pass) {
   return pass == 0 ? seed : hashValues(seed, 0x7070617373ULL, uint64_t(pass));  // "ppass"
+}
+
+int progressiveTimeStrata(int pass, int spp) {
+  if (pass <= 0) return 1;
+  constexpr int kMaxStrata = 256;  // memory: one view cache per stratum
+  const int grow = std::max(spp, int(std::sqrt(double(pass) + 1)));
+  return std::max(1, std::min({pass + 1, grow, kMaxStrata}));
 }
 
 }  // namespace murk

@@ -21,4 +21,17 @@ double progressiveRadiusRatio(int pass, double alpha);
 // is the non-progressive render), a hash of (seed, pass) after.
 uint64_t progressivePassSeed(uint64_t seed, int pass);
 
+// Motion blur: the number m_i of time strata of pass `pass` (0-based). A
+// map averages the in-scattered field over its photons' times while a camera
+// ray sees its own time, a bias that no radius removes; so a pass after the
+// first splits the shutter into m_i equal strata, each with its own photons
+// (1/m_i of the budget), and every camera sample gathers from the stratum
+// of its own time. Each pass then weighs the shutter uniformly (the camera's
+// times are uniform), and its time-averaging bias falls as 1/m_i. m_i is
+// pass + 1 while the pass's samples per pixel can visit every stratum
+// (m_i <= spp: the variance stays that of one map of the whole budget),
+// then grows as sqrt(pass + 1); the first pass keeps one stratum (its k-NN
+// radius would grow as m^(1/3)).
+int progressiveTimeStrata(int pass, int spp);
+
 }  // namespace murk

@@ -162,6 +162,6 @@ TEST(MotionBlurPhoton, ProgressivePassesSplitTheShutterIntoTimeStrata) {
   std::printf("moving slab against static: pass 1 %.4f, pass 8 (%llu strata) %.4f\n", first / still,
               (unsigned long long)strata, eighth / still);
   EXPECT_EQ(strata, 8u);
-  ASSERT_LT(first / still, 0.9);  // the whole shutter in one map (measured 0.86)
-  EXPECT_LT(std::abs(eighth / still - 1), 0.6 * std::abs(first / still - 1));  // measured 0.95
+  ASSERT_LT(first / still, 0.9);  // the whole shutter in one map (measured 0.817)
+  EXPECT_LT(std::abs(eighth / still - 1), 0.6 * std::abs(first / still - 1));  // measured 0.917
 }

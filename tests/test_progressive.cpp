@@ -4,6 +4,7 @@
 // (a furnace) and towards the path tracer.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/error.h"
@@ -23,6 +24,30 @@ TEST(Progressive, RadiusRatioFollowsKnausZwicker) {
     const double q = progressiveRadiusRatio(4000, alpha) / progressiveRadiusRatio(2000, alpha);
     EXPECT_NEAR(q, std::pow(2.0, alpha - 1), 1e-3) << alpha;
   }
+}
+
+// Motion blur's time strata per pass (photons/progressive.h): one in the
+// first pass, pass + 1 while a pixel's samples can visit them all, then
+// spp (i / spp)^(2/9) (i = pass + 1), never fewer than before, at most 256.
+TEST(Progressive, TimeStrataSchedule) {
+  for (int spp : {1, 4, 16, 300}) {
+    EXPECT_EQ(progressiveTimeStrata(0, spp), 1);
+    int last = 1;
+    for (int pass = 1; pass < 200000; pass += pass < 100 ? 1 : 97) {
+      const int m = progressiveTimeStrata(pass, spp);
+      const int i = pass + 1;
+      const int expect = i <= spp ? i : int(std::lround(spp * std::pow(double(i) / spp, 2.0 / 9.0)));
+      ASSERT_EQ(m, std::min(expect, 256)) << "spp " << spp << " pass " << pass;
+      ASSERT_GE(m, last) << "spp " << spp << " pass " << pass;
+      last = m;
+    }
+    if (spp < 256) {
+      EXPECT_GT(last, spp) << spp;  // still growing past spp
+    }
+  }
+  EXPECT_EQ(progressiveTimeStrata(15, 16), 16);
+  EXPECT_EQ(progressiveTimeStrata(99, 4), 8);  // 4 (100 / 4)^(2/9) = 8.2
+  EXPECT_EQ(progressiveTimeStrata(7, 1), 2);   // 8^(2/9) = 1.59
 }
 
 TEST(Progressive, PassSeeds) {

@@ -290,8 +290,10 @@ void PhotonIntegrator::statistics(Statistics& out) const {
     if (s_.budget[k] == 0) continue;
     const std::string n = mapName(k), p = "photons." + n + ".";
     size_t stored = 0, viewPoints = 0, irradiancePoints = 0;
+    double viewSpacing = 0;
     for (const Stratum& st : strata_) {
       stored += st.maps[k].size();
+      if (viewPoints == 0 && !st.views[k].empty()) viewSpacing = st.views[k].spacing();
       viewPoints += st.views[k].points();
       irradiancePoints += st.irradiance[k].points();
       mem += st.maps[k].memoryBytes() + st.views[k].memoryBytes() + st.irradiance[k].memoryBytes();
@@ -312,7 +314,7 @@ void PhotonIntegrator::statistics(Statistics& out) const {
     if (viewPoints > 0) {
       out.setInteger(p + "view_cache_points", "points", viewPoints,
                      "lattice points of the " + n + " map's view-direction cache");
-      out.setReal(p + "view_cache_spacing", "scene units", strata_[0].views[k].spacing(),
+      out.setReal(p + "view_cache_spacing", "scene units", viewSpacing,
                   "lattice spacing of the " + n + " map's view-direction cache");
     }
     if (irradiancePoints > 0)

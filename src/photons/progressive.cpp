@@ -20,8 +20,9 @@ uint64_t progressivePassSeed(uint64_t seed, int pass) {
 int progressiveTimeStrata(int pass, int spp) {
   if (pass <= 0) return 1;
   constexpr int kMaxStrata = 256;  // memory: one view cache per stratum
-  const int grow = std::max(spp, int(std::sqrt(double(pass) + 1)));
-  return std::max(1, std::min({pass + 1, grow, kMaxStrata}));
+  const int n = std::max(1, spp);
+  const double m = pass + 1 <= n ? pass + 1.0 : std::round(n * std::pow((pass + 1.0) / n, 2.0 / 9.0));
+  return int(std::min<double>(m, kMaxStrata));
 }
 
 }  // namespace murk

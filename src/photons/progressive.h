@@ -28,10 +28,15 @@ uint64_t progressivePassSeed(uint64_t seed, int pass);
 // (1/m_i of the budget), and every camera sample gathers from the stratum
 // of its own time. Each pass then weighs the shutter uniformly (the camera's
 // times are uniform), and its time-averaging bias falls as 1/m_i. m_i is
-// pass + 1 while the pass's samples per pixel can visit every stratum
-// (m_i <= spp: the variance stays that of one map of the whole budget),
-// then grows as sqrt(pass + 1); the first pass keeps one stratum (its k-NN
-// radius would grow as m^(1/3)).
+// i = pass + 1 while the pass's samples per pixel can visit every stratum
+// (m_i <= spp: the variance stays that of one map of the whole budget);
+// beyond, a pixel sees spp of the m_i strata and the pass's variance grows
+// as m_i / spp, so m_i = spp (i / spp)^(2/9): the time bias then falls as
+// the kernel's, r_i^2 ~ i^(-2/9) at alpha = 2/3, and the variance of the
+// mean as P^(-4/9) (bias^2 and variance balanced: m ~ P^(alpha / 3)). At
+// most 256 strata (memory: a view cache each), where the time bias stops
+// at 1/256 of one map's. The first pass keeps one stratum (its k-NN radius
+// would grow as m^(1/3)).
 int progressiveTimeStrata(int pass, int spp);
 
 }  // namespace murk

@@ -103,12 +103,17 @@ size_t resamplePhotons(std::vector<Photon>& photons, uint64_t seed) {
 
 PhotonIntegrator::PhotonIntegrator(const Scene& scene) : scene_(scene), s_(resolvePhotonSettings(scene)) {}
 
-void PhotonIntegrator::preprocess(int threads, bool progress) {
+PhotonTraceSettings PhotonIntegrator::traceSettings(uint64_t seed) const {
   PhotonTraceSettings ts;
   ts.budget = s_.budget;
   ts.volumeDirectInGlobal = !s_.volumeDirectExplicit;
   ts.maxDepth = s_.maxDepth;
-  ts.seed = scene_.settings().seed;
+  ts.seed = seed;
+  return ts;
+}
+
+void PhotonIntegrator::preprocess(int threads, bool progress) {
+  const PhotonTraceSettings ts = traceSettings(scene_.settings().seed);
   PhotonTraceResult tr = tracePhotons(scene_, ts, threads);
   traceSeconds_ = tr.seconds;
   totalEmitted_ = tr.totalEmitted;
@@ -193,12 +198,10 @@ void PhotonIntegrator::beginPass(int pass, int threads) {
     Stratum& st = strata_[size_t(j)];
     st.from = double(j) / m;
     st.to = j + 1 == m ? 1.0 : double(j + 1) / m;
-    PhotonTraceSettings ts;
+    const uint64_t seed = progressivePassSeed(scene_.settings().seed, pass);
+    PhotonTraceSettings ts =
+        traceSettings(j > 0 ? hashValues(seed, 0x7374726174756dULL, uint64_t(j)) : seed);  // "stratum"
     for (int k = 0; k < kNumMaps; ++k) ts.budget[k] = s_.budget[k] > 0 ? (s_.budget[k] + m - 1) / m : 0;
-    ts.volumeDirectInGlobal = !s_.volumeDirectExplicit;
-    ts.maxDepth = s_.maxDepth;
-    ts.seed = progressivePassSeed(scene_.settings().seed, pass);
-    if (j > 0) ts.seed = hashValues(ts.seed, 0x7374726174756dULL, uint64_t(j));  // "stratum"
     ts.shutterFrom = st.from;
     ts.shutterTo = st.to;
     ts.share = 1.0 / m;
@@ -400,8 +403,8 @@ const PhotonIntegrator::Stratum& PhotonIntegrator::stratumAt(const MediaContext&
   return strata_[size_t(std::clamp(int(std::floor(u * m)), 0, m - 1))];
 }
 
-const Neighbors* PhotonIntegrator::gather(int kind, const Vec3& x, ThreadState& ts, double* r2) const {
-  const PhotonMap& map = stratumAt(*ts.media).maps[kind];
+const Neighbors* PhotonIntegrator::gather(int kind, const PhotonMap& map, const Vec3& x, ThreadState& ts,
+                                          double* r2) const {
   if (map.empty()) return nullptr;
   thread_local Neighbors nb;
   if (pass_ > 0) {  // progressive pass: r_i(x) = r_1(x) x the pass's factor
@@ -433,7 +436,7 @@ RGB PhotonIntegrator::volumeEstimate(int kind, const Vec3& x, const Vec3& d, con
   }
   const PhotonMap& map = st.maps[kind];
   double r2 = 0;
-  const Neighbors* found = gather(kind, x, ts, &r2);
+  const Neighbors* found = gather(kind, map, x, ts, &r2);
   if (!found) return RGB(0.0);
   const Neighbors& nb = *found;
   thread_local std::vector<float> scratch, caps;
@@ -469,7 +472,7 @@ RGB PhotonIntegrator::surfaceEstimate(int kind, const Vec3& x, const Vec3& ng, c
   }
   const PhotonMap& map = st.maps[kind];
   double r2 = 0;
-  const Neighbors* found = gather(kind, x, ts, &r2);
+  const Neighbors* found = gather(kind, map, x, ts, &r2);
   if (!found) return RGB(0.0);
   const Neighbors& nb = *found;
   RGB sum(0.0);

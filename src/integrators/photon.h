@@ -92,9 +92,12 @@ class PhotonIntegrator final : public Integrator {
                     ThreadState& ts, PathSamples* samples = nullptr) const;
   RGB directMedium(const Vec3& p, const Vec3& d, const PhaseFunction& ph, const RGB& sigmaS, RNG& rng, ThreadState& ts,
                    PathSamples* samples = nullptr) const;
-  // k nearest photons of map `kind` around x and the kernel radius^2; null
-  // when none. The buffer is thread-local, valid until the next call.
-  const Neighbors* gather(int kind, const Vec3& x, ThreadState& ts, double* r2) const;
+  // k nearest photons of `map` (of kind `kind`: the lookup's stratum's) around
+  // x and the kernel radius^2; null when none. The buffer is thread-local,
+  // valid until the next call.
+  const Neighbors* gather(int kind, const PhotonMap& map, const Vec3& x, ThreadState& ts, double* r2) const;
+  // The photon tracer's settings from this integrator's (budgets, depth, volume_direct) and a seed.
+  PhotonTraceSettings traceSettings(uint64_t seed) const;
   double kernelScale(size_t found) const;
   // Progressive passes after the first: r_i(x) = r_1(x) x the pass's factor.
   double passRadius(int kind, const Vec3& x) const;

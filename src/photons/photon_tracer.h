@@ -33,15 +33,15 @@ struct PhotonTraceSettings {
   bool volumeDirectInGlobal = false;       // volume_direct = "photons"
   int maxDepth = 64;
   uint64_t seed = 0;
-  int64_t maxEmitted = 0;  // stop emitting here even if a map is not full
-  // This trace's share of a pass's photons (time strata, photons/progressive.h):
-  // the default emission cap's floor scales by it, as the budgets do.
-  double share = 1;
+  int64_t maxEmitted = 0;      // stop emitting here even if a map is not full
   bool targetCaustics = true;  // shoot caustic photons at specular shapes (off: by chance, for tests)
   bool targetMedia = true;     // a pass aimed at bounded scattering media (off: by chance, for tests)
   // Motion blur: the part [from, to) of the camera's shutter (as fractions
-  // of it) whose times the photon paths take, uniformly.
+  // of it) whose times the photon paths take, uniformly; and this trace's
+  // share of a pass's photons (time strata, photons/progressive.h), by which
+  // the default emission cap's floor scales, as the budgets do.
   double shutterFrom = 0, shutterTo = 1;
+  double share = 1;
 };
 
 struct PhotonTraceResult {

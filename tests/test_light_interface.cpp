@@ -112,7 +112,7 @@ TEST(LightInterface, AimedEmissionIsUnbiasedForTheFluxThroughATarget) {
     for (int i = 0; i < n; ++i) {
       PhotonRay pr;
       double f = 0;
-      if (lights.emitTowards(targets, rng, &pr)) {
+      if (lights.emitTowards(targets, Lights::Aimed::kAllLights, rng, *mctx, &pr)) {
         f = pr.flux.g;
         if (!hits(targets[0], pr.ray)) ++missed;
       }
@@ -143,7 +143,8 @@ TEST(LightInterfaceNegative, AimedFluxWithoutPdfIsBiased) {
         hits(targets[0], pr.ray))
       plain += pr.flux.g;
     PhotonRay pa;
-    if (lights.emitTowards(targets, rng, &pa)) wrong += point().intensity.g * 4 * kPi;  // power, no 1/pdf
+    if (lights.emitTowards(targets, Lights::Aimed::kAllLights, rng, *mctx, &pa))
+      wrong += point().intensity.g * 4 * kPi;  // power, no 1/pdf
   }
   EXPECT_GT(std::abs(wrong - plain) / plain, 0.5);
 }

@@ -1,52 +1,35 @@
 // Images of single-light scenes do not depend on the light-selection rule:
 // with one light the selection probability is 1 wherever the shading point
 // is, so replacing the power-proportional selection by the per-point one
-// (lights/light_sampler.h) must leave every pixel bit-identical, in both
-// integrators. The checksums below are FNV-1a hashes of the RGB floats,
-// computed with the build before that change (commit d489276, the branch
-// point of `structure`), on Debian 12's gcc 12 at -O3 (Release).
+// (lights/light_sampler.h) had to leave every pixel bit-identical, in both
+// integrators; FNV-1a hashes of the images pinned that from commit d489276
+// (the branch point of `structure`) on, re-pinned with the reason each time
+// an image was meant to change (the marcher's agreement counter, the view
+// cache, albedo weighting, roulette depth, the marcher's step points, the
+// irradiance cache's thinning; docs/status.md and the git log).
 //
-// A change that is meant to alter these images (a new sampler, a different
-// random-number use) changes them legitimately: the failure message prints
-// the new hash, to be pasted here with the reason in the commit message.
-// The photon hashes of the quad, environment and directional cases were
-// re-pinned after the marcher's agreement-counter fix (issue 11, item 5,
-// integrators/march_rule.h), which changes where photon-mode steps double;
-// the path hashes and the point light's are unchanged from d489276.
-// All four photon hashes were re-pinned again when camera rays moved to the
-// view-direction volume cache (photons/view_cache.h, issue 11 item 2), which
-// sums the true phase function per photon instead of two SH bands.
-// The path hashes were re-pinned (world branch, issue 12 item 4) when the
-// path tracer changed from analog absorption to albedo weighting at real
-// collisions (media.h, sampleFreeFlight's albedoWeighted), which changes
-// every path-traced image with a medium; the photon hashes did not move, and
-// the world layer and the Light / Material refactor before it left all eight
-// bit-identical. The path hashes were re-pinned again (issue 12 item 4)
-// when Russian roulette moved from depth 3 to depth 5 (Mitsuba's rr_depth);
-// the photon hashes did not move.
-// All four photon hashes were re-pinned in session 8 (issue 11, branch
-// bias11): the marcher draws each step's point from the step's transmittance
-// and starts at the piece's start (integrators/march_step.h; one more random
-// number per step, the step control's key at the step's midpoint); the path
-// hashes did not move.
-// All four photon hashes were re-pinned in session 9 (issue 11, branch
-// cache11): the surface irradiance cache's points are a random thinning of
-// the map, estimated from the other photons with a narrower kernel and
-// interpolated within 0.6 r, and where no point answers the exact gather
-// reads the other photons only (photons/irradiance_cache.cpp), and the
-// volume kernel's support fraction is measured at 32 antipodal points and
-// weighted as the caps weigh photons (photons/kernel_support.h); the path
-// hashes did not move.
+// Bit-identical images turned out to hold on one machine only: on the AMD
+// EPYC machine of session 13 all eight hashes differed from those pinned
+// before, with the same code, compiler and flags (most likely because
+// Embree and the math library choose code paths by CPU at run time; not
+// established). So the pin is now each image's mean per channel, recorded
+// on that machine, to 1e-4 relative: float differences between machines
+// move a mean far less (a path decision flips only when a random number
+// falls within rounding of its threshold), while a change in sampling or
+// random-number use moves it by about the image's noise, 3-7% between seeds
+// at 20 x 16 pixels and 4 spp. A change meant to alter these images prints
+// the new means, to be pasted here with the reason in the commit message.
+//
 // Multi-light scenes are covered by the variance benchmark
 // (bench/variance.py) and by MultiLightMeanUnchanged below.
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <cinttypes>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <iomanip>
 #include <string>
 
 #include "seed_scenes.h"
@@ -54,16 +37,6 @@
 
 namespace murk {
 namespace {
-
-uint64_t hashImage(const Image& img) {
-  uint64_t h = 0xcbf29ce484222325ULL;
-  for (float f : img.rgb) {
-    uint32_t bits;
-    std::memcpy(&bits, &f, 4);
-    for (int i = 0; i < 4; ++i) h = (h ^ ((bits >> (8 * i)) & 0xff)) * 0x100000001b3ULL;
-  }
-  return h;
-}
 
 // A glass ball and a diffuse floor in a box of fog, lit by `light`.
 std::string scene(const std::string& light, const char* integrator) {
@@ -87,32 +60,40 @@ std::string scene(const std::string& light, const char* integrator) {
 struct Case {
   const char* name;
   const char* light;
-  uint64_t path, photon;
+  double path[3], photon[3];  // image means per channel (see the top of the file)
 };
 
 const Case kCases[] = {
-    {"quad", R"({"type": "quad", "corner": [-0.5, 2.5, -0.5], "u": [1, 0, 0], "v": [0, 0, 1], "radiance": 8})",
-     0xbde40ff920708db9ULL, 0xed5f70657eaf6ac4ULL},
-    {"environment", R"({"type": "environment", "radiance": [0.4, 0.5, 0.6]})", 0x6102e8be2240fb06ULL,
-     0x5b2df7e41a243116ULL},
-    {"point", R"({"type": "point", "position": [1, 2, 1], "intensity": 6})", 0xf4dcfaffe4306dedULL,
-     0x0000ff710a88aacaULL},
-    {"directional", R"({"type": "directional", "direction": [-0.3, -1, -0.2], "irradiance": 2})", 0x24dd148733ae8e1cULL,
-     0xc36e55cd2862c31aULL},
+    {"quad",
+     R"({"type": "quad", "corner": [-0.5, 2.5, -0.5], "u": [1, 0, 0], "v": [0, 0, 1], "radiance": 8})",
+     {0.0752842814, 0.0752842814, 0.0752842814},
+     {0.0813058704, 0.0813058704, 0.0813058704}},
+    {"environment",
+     R"({"type": "environment", "radiance": [0.4, 0.5, 0.6]})",
+     {0.223993466, 0.27999183, 0.335990199},
+     {0.227380932, 0.284226165, 0.341071399}},
+    {"point",
+     R"({"type": "point", "position": [1, 2, 1], "intensity": 6})",
+     {0.11415119, 0.11415119, 0.11415119},
+     {0.108016472, 0.108016472, 0.108016472}},
+    {"directional",
+     R"({"type": "directional", "direction": [-0.3, -1, -0.2], "irradiance": 2})",
+     {0.150009437, 0.150009437, 0.150009437},
+     {0.151065558, 0.151065558, 0.151065558}},
 };
 
-TEST(SingleLightImages, BitIdenticalToTheBranchPoint) {
+TEST(SingleLightImages, MeansPinnedSinceTheBranchPoint) {
   const std::string dir = test::tempDir();
   for (const Case& c : kCases) {
     for (const char* integrator : {"path", "photon"}) {
       const RenderResult r = test::renderJson(scene(c.light, integrator), dir);
-      const uint64_t h = hashImage(r.image);
       const test::ImageStats st = test::imageStats(r.image);
       EXPECT_GT(st.mean[0] + st.mean[1] + st.mean[2], 1e-3) << c.name << ", " << integrator << ": a black image";
-      const uint64_t want = std::strcmp(integrator, "path") == 0 ? c.path : c.photon;
-      char got[32];
-      std::snprintf(got, sizeof got, "0x%016" PRIx64 "ULL", h);
-      EXPECT_EQ(h, want) << c.name << ", " << integrator << ": hash " << got;
+      const double* want = std::strcmp(integrator, "path") == 0 ? c.path : c.photon;
+      for (int ch = 0; ch < 3; ++ch)
+        EXPECT_NEAR(st.mean[ch] / want[ch], 1.0, 1e-4)
+            << c.name << ", " << integrator << ": means {" << std::setprecision(9) << st.mean[0] << ", " << st.mean[1]
+            << ", " << st.mean[2] << "}, channel " << ch;
     }
   }
 }

@@ -1,7 +1,8 @@
 // The emissive media as one Light (world/medium_light.h): the light's
 // direction sampling against its own pdf (chi-square, with a negative
-// control), its place among the lights (next-event estimation and photon
-// emission select it, aimed emission does not), and images: light is additive, so a scene lit
+// control), its place among the lights (next-event estimation, photon
+// emission and emission aimed at specular shapes select it, emission aimed
+// at the media does not), aimed emission's flux, and images: light is additive, so a scene lit
 // by a quad light and by an emitting, scattering medium has the mean of the
 // quad-only image plus the emission-only image, which checks the selection
 // between the two and every MIS weight that involves the volume light
@@ -44,16 +45,20 @@ TEST(MediumLight, OneMoreLightForNeeAndPhotons) {
   const double Pv = ml.power(lights.sceneSphere()).average(),
                Pq = lights.light(0).power(lights.sceneSphere()).average();
   EXPECT_DOUBLE_EQ(Pv, scene->media.emissionPower());
-  // Photon emission chooses both by power; the point-sampled choice (the
-  // photon integrator's direct estimate) and aimed emission only the quad.
+  // Photon emission chooses both by power, and so does emission aimed at
+  // specular shapes; the point-sampled choice (the photon integrator's
+  // direct estimate) and emission aimed at the media only the quad.
   EXPECT_NEAR(lights.emissionProbability(1), Pv / (Pv + Pq), 1e-12);
   EXPECT_NEAR(lights.emissionProbability(0) + lights.emissionProbability(1), 1.0, 1e-12);
   EXPECT_DOUBLE_EQ(lights.selectionProbability(0), 1.0);
   EXPECT_DOUBLE_EQ(lights.selectionProbability(1), 0.0);
-  EXPECT_TRUE(lights.canAim());
-  EXPECT_FALSE(ml.canAim());
-  EXPECT_DOUBLE_EQ(lights.aimProbability(0), 1.0);
-  EXPECT_DOUBLE_EQ(lights.aimProbability(1), 0.0);
+  using Aimed = Lights::Aimed;
+  EXPECT_TRUE(lights.canAim(Aimed::kAllLights));
+  EXPECT_TRUE(lights.canAim(Aimed::kLightsOutsideMedia));
+  EXPECT_TRUE(ml.canAim());
+  EXPECT_DOUBLE_EQ(lights.aimProbability(0, Aimed::kLightsOutsideMedia), 1.0);
+  EXPECT_DOUBLE_EQ(lights.aimProbability(1, Aimed::kLightsOutsideMedia), 0.0);
+  EXPECT_NEAR(lights.aimProbability(1, Aimed::kAllLights), Pv / (Pv + Pq), 1e-12);
   EXPECT_NEAR(lights.totalPower().average(), Pv + Pq, 1e-9 * (Pv + Pq));
   // Its photons carry scattered light only; the quad's all light.
   EXPECT_TRUE(ml.photonsScatteredOnly());
@@ -135,6 +140,55 @@ SeedMean seedMean(bool emits, bool quadLight, const std::string& dir, int seeds,
 }
 
 }  // namespace
+
+// Aimed emission (the caustic pass) is unbiased for the flux that reaches
+// the targets: plain emission's flux times "the ray meets a target" has the
+// same mean, and no aimed ray misses. Two targets, one beside the emitting
+// box and one holding part of it (uniform directions from points inside).
+TEST(MediumLight, AimedEmissionKeepsTheFluxThatReachesTheTargets) {
+  const std::string dir = tempDir();
+  auto scene = emitterWithQuadLight(dir);
+  const Light& ml = scene->lights->light(1);
+  ASSERT_TRUE(ml.isVolume());
+  auto ctx = scene->media.makeContext();
+  const BoundingSphere& sphere = scene->lights->sceneSphere();
+  const std::vector<BoundingSphere> targets = {{Vec3(-0.2, 0.4, 0.1), 0.3}, {Vec3(0.85, 0.0, 0.0), 0.15}};
+  auto meets = [&](const Ray& r) {
+    for (const BoundingSphere& t : targets) {
+      const Vec3 c = t.center - r.o;
+      const double along = dot(c, r.d);
+      if (length2(c) <= t.radius * t.radius || (along > 0 && length2(c) - along * along <= t.radius * t.radius))
+        return true;
+    }
+    return false;
+  };
+  const int n = 400000;
+  RNG rng(11);
+  double s1 = 0, s1sq = 0, s2 = 0, s2sq = 0;
+  int missed = 0;
+  for (int i = 0; i < n; ++i) {
+    PhotonRay pr;
+    double f = 0;
+    const double u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform(), u4 = rng.uniform();
+    if (ml.emit(u1, u2, u3, u4, rng, *ctx, sphere, 1.0, &pr) && meets(pr.ray)) f = pr.flux.g;
+    s1 += f;
+    s1sq += f * f;
+    PhotonRay pa;
+    f = 0;
+    if (ml.emitTowards(targets, sphere, 1.0, rng, *ctx, &pa)) {
+      f = pa.flux.g;
+      if (!meets(pa.ray)) ++missed;
+    }
+    s2 += f;
+    s2sq += f * f;
+  }
+  const double m1 = s1 / n, m2 = s2 / n;
+  const double se = std::sqrt((s1sq / n - m1 * m1) / n + (s2sq / n - m2 * m2) / n);
+  EXPECT_GT(m1, 0);
+  EXPECT_NEAR(m2, m1, 4 * se);
+  EXPECT_LT(se, 0.01 * m1) << "too noisy to tell";
+  EXPECT_EQ(missed, 0);
+}
 
 // With the default distances (equiangular MIS) and with guiding 0.5.
 TEST(MediumLight, MeanIsTheSumOfQuadAndEmissionMeans) {

@@ -136,7 +136,7 @@ TEST(MediumLightPhotons, PositionsFollowEpsAndDirectionsAreUniform) {
   const std::string dir = tempDir();
   auto scene = emitterWithQuadLight(dir);
   const Light& ml = scene->lights->light(size_t(scene->lights->volumeLightIndex()));
-  ASSERT_FALSE(ml.canAim());
+  ASSERT_TRUE(ml.canAim());  // towards specular shapes (the caustic pass)
   ASSERT_TRUE(ml.photonsScatteredOnly());
   const std::vector<RGB> bins = binIntegrals(*scene, kLo, kH, kN, 8);
   double total = 0;

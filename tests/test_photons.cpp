@@ -3,10 +3,13 @@
 // integrator to the path-traced reference.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include "integrators/photon.h"
 #include "lights/lights.h"
 #include "photons/irradiance_cache.h"
 #include "photons/radiance_cache.h"
+#include "seed_scenes.h"
 #include "test_util.h"
 
 using namespace murk;
@@ -330,6 +333,51 @@ TEST(PhotonCaustics, TargetingKeepsCausticPower) {
   }
   EXPECT_NEAR(total[1] / total[0], 1.0, 0.03) << "untargeted " << total[0] << ", targeted " << total[1];
   EXPECT_LT(emitted[1] * 4, emitted[0]) << "targeting must need far fewer emissions";
+}
+
+// The same with an emissive medium beside a glass sphere, with a direct map
+// (final gathering: a fire's photons then route their caustics to the
+// caustic map; without one, to the indirect map, which the main pass fills):
+// the caustic pass aims the volume light too (Lights::Aimed::kAllLights),
+// alone and beside a quad light. Before it did, the caustic pass left the
+// fire's caustics out whenever another light aimed (the targeted total was
+// the quad's alone, 0.83 of the untargeted one here).
+TEST(PhotonCaustics, TargetingKeepsTheCausticPowerOfEmissiveMedia) {
+  const char* glass =
+      R"(, "materials": {"g": {"type": "glass"}, "d": {"type": "diffuse", "albedo": 0.5}},
+         "shapes": [{"type": "sphere", "center": [0, 0.05, 0], "radius": 0.25, "material": "g"},
+                    {"type": "quad", "corner": [-3, -1, 3], "u": [6, 0, 0], "v": [0, 0, -6], "material": "d"}])";
+  for (const bool withQuad : {false, true}) {
+    const std::string dir = tempDir();
+    auto scene = test::emitterScene(
+        dir,
+        withQuad
+            ? R"("lights": [{"type": "quad", "corner": [-0.5, 2.5, -0.5], "u": [1, 0, 0], "v": [0, 0, 1], "radiance": 2}],)"
+            : "",
+        R"("sigma_a": 2, "sigma_s": 1)", glass);
+    ASSERT_FALSE(scene->specularShapeBounds().empty());
+    PhotonTraceSettings s;
+    s.budget[kCaustic] = 100000;
+    s.budget[kDirect] = 1000;
+    s.maxDepth = 8;
+    double total[2];
+    int64_t emitted[2];
+    for (int targeted = 0; targeted < 2; ++targeted) {
+      s.targetCaustics = targeted == 1;
+      s.maxEmitted = targeted ? 0 : 8000000;
+      const PhotonTraceResult r = tracePhotons(*scene, s, 2);
+      double sum = 0;
+      for (const Photon& p : r.photons[kCaustic]) sum += p.flux().average();
+      total[targeted] = sum;
+      emitted[targeted] = r.emitted[kCaustic];
+    }
+    EXPECT_NEAR(total[1] / total[0], 1.0, 0.04)
+        << (withQuad ? "fire and quad" : "fire alone") << ": untargeted " << total[0] << ", targeted " << total[1];
+    EXPECT_LT(emitted[1] * 4, emitted[0]) << "targeting must need far fewer emissions";
+    std::printf("%s: caustic flux targeted / untargeted %.4f, emissions %lld / %lld\n",
+                withQuad ? "fire and quad" : "fire alone", total[1] / total[0], (long long)emitted[1],
+                (long long)emitted[0]);
+  }
 }
 
 // Aiming a pass at the media's bounding spheres splits emission into two

@@ -35,7 +35,7 @@ class DirectionalLight final : public Light {
     return true;
   }
   bool emitTowards(const std::vector<BoundingSphere>& targets, const BoundingSphere& scene, double sel, RNG& rng,
-                   PhotonRay* out) const override {
+                   MediaContext&, PhotonRay* out) const override {
     out->ray = aimedRayAlong(direction_, targets, scene, rng);
     const double pdfArea = diskMixturePdf(targets, out->ray.o, direction_);
     out->flux = irradiance_ / (sel * pdfArea);

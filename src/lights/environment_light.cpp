@@ -37,7 +37,7 @@ class EnvironmentLight final : public Light {
     return true;
   }
   bool emitTowards(const std::vector<BoundingSphere>& targets, const BoundingSphere& scene, double sel, RNG& rng,
-                   PhotonRay* out) const override {
+                   MediaContext&, PhotonRay* out) const override {
     const Vec3 d = sampleUniformSphere(rng.uniform(), rng.uniform());
     out->ray = aimedRayAlong(d, targets, scene, rng);
     const double pdfArea = diskMixturePdf(targets, out->ray.o, d);

@@ -94,20 +94,17 @@ class Light {
   // per-thread lookups (a volume light reads eps(x) through it).
   virtual bool emit(double u1, double u2, double u3, double u4, RNG& rng, MediaContext& ctx,
                     const BoundingSphere& scene, double sel, PhotonRay* out) const = 0;
-  // Whether emitTowards is defined for this light. Point, quad, directional
-  // and environment lights aim; a volume light does not (false): its photons
-  // start inside the media, so aiming them at the media (the photon
-  // tracer's media pass) would change nothing but their stratum, and aiming
-  // them at specular shapes (a cone from the sampled point) is not
-  // implemented. Callers must not call emitTowards when this is false
-  // (Lights::emitTowards chooses among the lights that aim).
+  // Whether emitTowards is defined for this light (every light type here:
+  // a volume light aims from the point its sampler draws). Callers must not
+  // call emitTowards when this is false.
   virtual bool canAim() const { return true; }
   // Aimed emission: directions (or, at infinity, positions) drawn towards
   // one of the target spheres chosen uniformly; flux divides by sel times
   // that pdf. The support is exactly the rays that meet a target. Only for
-  // lights with canAim().
+  // lights with canAim(). ctx: the media's per-thread lookups (a volume
+  // light reads eps(x) through it).
   virtual bool emitTowards(const std::vector<BoundingSphere>& targets, const BoundingSphere& scene, double sel,
-                           RNG& rng, PhotonRay* out) const = 0;
+                           RNG& rng, MediaContext& ctx, PhotonRay* out) const = 0;
   // Whether the integrators already see this light's emission along every
   // ray they march or gather (an emissive medium: the camera's marcher and
   // final-gather rays pick up eps directly), so that its photons must carry

@@ -76,8 +76,13 @@ Lights::Lights(const std::vector<LightDesc>& lights, const BBox& bounds) {
 void Lights::buildEmission() {
   powerDistribution(
       lights_, lights_.size(), sphere_, [](const Light&) { return true; }, &emitProb_, &emitCdf_);
+  Distribution& all = aim_[int(Aimed::kAllLights)];
+  Distribution& outside = aim_[int(Aimed::kLightsOutsideMedia)];
   powerDistribution(
-      lights_, lights_.size(), sphere_, [](const Light& l) { return l.canAim(); }, &aimProb_, &aimCdf_);
+      lights_, lights_.size(), sphere_, [](const Light& l) { return l.canAim(); }, &all.prob, &all.cdf);
+  powerDistribution(
+      lights_, lights_.size(), sphere_, [](const Light& l) { return l.canAim() && !l.isVolume(); }, &outside.prob,
+      &outside.cdf);
 }
 
 void Lights::addVolumeLight(std::unique_ptr<Light> l) {
@@ -125,13 +130,15 @@ bool Lights::emitPhoton(double uSel, double u1, double u2, double u3, double u4,
   return lights_[size_t(li)]->emit(u1, u2, u3, u4, rng, ctx, sphere_, sel, out);
 }
 
-bool Lights::emitTowards(const std::vector<BoundingSphere>& targets, RNG& rng, PhotonRay* out) const {
-  if (aimCdf_.empty()) return false;
-  const int li = selectFrom(aimCdf_, rng.uniform());
-  const double sel = aimProb_[size_t(li)];
+bool Lights::emitTowards(const std::vector<BoundingSphere>& targets, Aimed set, RNG& rng, MediaContext& ctx,
+                         PhotonRay* out) const {
+  const Distribution& d = aim_[int(set)];
+  if (d.cdf.empty()) return false;
+  const int li = selectFrom(d.cdf, rng.uniform());
+  const double sel = d.prob[size_t(li)];
   if (sel <= 0 || !lights_[size_t(li)]->canAim()) return false;
   out->light = li;
-  return lights_[size_t(li)]->emitTowards(targets, sphere_, sel, rng, out);
+  return lights_[size_t(li)]->emitTowards(targets, sphere_, sel, rng, ctx, out);
 }
 
 double Lights::quadPdf(int li, const Vec3& p, const Vec3& q) const { return prob_[li] * quadSolidAnglePdf(li, p, q); }

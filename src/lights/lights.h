@@ -3,6 +3,7 @@
 // integrators make by light index (a quad light hit, the environment).
 #pragma once
 
+#include <array>
 #include <memory>
 #include <vector>
 
@@ -70,13 +71,22 @@ class Lights {
   // (Light::emit with u1..u4, rng and ctx; out->light = li).
   bool emitPhoton(double uSel, double u1, double u2, double u3, double u4, RNG& rng, MediaContext& ctx,
                   PhotonRay* out) const;
-  // Whether any light aims (Light::canAim).
-  bool canAim() const { return !aimCdf_.empty(); }
-  // A photon aimed at the targets (Light::emitTowards) from one of the
-  // lights that aim, chosen in proportion to power among them
-  // (aimProbability); false when none aims.
-  bool emitTowards(const std::vector<BoundingSphere>& targets, RNG& rng, PhotonRay* out) const;
-  double aimProbability(int li) const { return size_t(li) < aimProb_.size() ? aimProb_[size_t(li)] : 0.0; }
+  // Which lights a targeted photon pass aims: at specular shapes every
+  // light (the emissive media's volume light too: its caustics through
+  // glass); at the media only the lights outside them (a volume light's
+  // photons start inside, so aiming would change nothing but their stratum).
+  enum class Aimed { kAllLights, kLightsOutsideMedia };
+  // Whether any light of the set aims (Light::canAim).
+  bool canAim(Aimed set) const { return !aim_[int(set)].cdf.empty(); }
+  // A photon aimed at the targets (Light::emitTowards) from one light of
+  // the set, chosen in proportion to power among them (aimProbability);
+  // false when none aims.
+  bool emitTowards(const std::vector<BoundingSphere>& targets, Aimed set, RNG& rng, MediaContext& ctx,
+                   PhotonRay* out) const;
+  double aimProbability(int li, Aimed set) const {
+    const std::vector<double>& p = aim_[int(set)].prob;
+    return size_t(li) < p.size() ? p[size_t(li)] : 0.0;
+  }
   // Sum of Light::unoccludedProxy: lets step control see the 1/r^2 falloff
   // near lights without the noise of shadow rays.
   double unoccludedProxy(const Vec3& x) const;
@@ -85,14 +95,17 @@ class Lights {
   RGB totalPower() const;
 
  private:
-  void buildEmission();  // emitProb_ and aimProb_ over lights_
+  void buildEmission();  // emitProb_ and aim_ over lights_
 
   std::vector<LightDesc> descs_;
   std::vector<std::unique_ptr<Light>> lights_;
   std::vector<double> prob_, cdf_;          // described lights by power (select)
   std::vector<double> emitProb_, emitCdf_;  // every light by power (emitPhoton)
-  std::vector<double> aimProb_, aimCdf_;    // the lights that aim, by power (emitTowards)
-  int envIndex_ = -1;                       // all environment lights merge into this one
+  struct Distribution {
+    std::vector<double> prob, cdf;
+  };
+  std::array<Distribution, 2> aim_;  // by Aimed: the lights of each set that aim, by power (emitTowards)
+  int envIndex_ = -1;                // all environment lights merge into this one
   int volumeIndex_ = -1;
   RGB envRadiance_;
   BoundingSphere sphere_{Vec3(0.0), 1};

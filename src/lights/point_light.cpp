@@ -40,7 +40,7 @@ class PointLight final : public Light {
     return true;
   }
   bool emitTowards(const std::vector<BoundingSphere>& targets, const BoundingSphere&, double sel, RNG& rng,
-                   PhotonRay* out) const override {
+                   MediaContext&, PhotonRay* out) const override {
     const Vec3 w = sampleCone(targets, position_, rng);
     out->ray = Ray{position_, w};
     out->flux = intensity_ / (sel * coneMixturePdf(targets, position_, w));

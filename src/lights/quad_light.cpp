@@ -67,7 +67,7 @@ class QuadLight final : public Light {
     return true;
   }
   bool emitTowards(const std::vector<BoundingSphere>& targets, const BoundingSphere&, double sel, RNG& rng,
-                   PhotonRay* out) const override {
+                   MediaContext&, PhotonRay* out) const override {
     const Vec3 nc = cross(u_, v_);
     const double area = length(nc);
     const Vec3 n = nc / area;

@@ -55,13 +55,15 @@ bool hitsAny(const std::vector<BoundingSphere>& targets, const Ray& r) {
 
 // One pass of photon tracing. Emission is split into disjoint strata, each
 // its own estimator with its own emission count: the media pass takes the
-// emissions of the lights that aim (Light::canAim; not the emissive media)
-// whose first ray meets a medium's bounding sphere, the main pass
-// everything else (it drops the media pass's emissions at once), and the
-// caustic pass owns the caustic maps for all emissions.
+// emissions of the lights outside the media (Lights::Aimed; not the
+// emissive media's volume light) whose first ray meets a medium's bounding
+// sphere, the main pass everything else (it drops the media pass's
+// emissions at once), and the caustic pass owns the caustic maps for all
+// emissions of every light.
 struct Pass {
   enum Kind { kMain, kMedia, kCaustic } kind = kMain;
   const std::vector<BoundingSphere>* targets = nullptr;  // media / caustic: where emission aims
+  Lights::Aimed aimed = Lights::Aimed::kAllLights;       // and which lights aim
   const std::vector<BoundingSphere>* exclude = nullptr;  // main: the media pass's stratum
   std::array<bool, kNumMaps> store{};                    // maps this pass contributes to
   std::array<bool, kNumMaps> driver{};                   // the pass ends when these are full (or at the cap)
@@ -82,18 +84,19 @@ struct PhotonPath {
 };
 
 // Emission: every light, the emissive media's volume light too, chosen by
-// power (Lights::emitPhoton); the targeted passes aim the lights that aim
+// power (Lights::emitPhoton); the targeted passes aim their set of lights
 // (Lights::emitTowards: the seed report's caustic photons, "shot to specular
 // objects intentionally", directions or, for lights at infinity, positions
 // drawn towards the bounding spheres of the specular shapes or of the
 // media, the flux divided by that pdf, so the maps fill without waste).
 // False: nothing is emitted (or the main pass drops the media pass's
-// emission: one of a light that aims whose ray meets a target).
+// emission: one of a light outside the media whose ray meets a target).
 bool emitPhotonRay(const Scene& scene, const Pass& pass, RNG& rng, MediaContext& mctx, PhotonRay* pr) {
-  if (pass.targets) return scene.lights->emitTowards(*pass.targets, rng, pr);
+  if (pass.targets) return scene.lights->emitTowards(*pass.targets, pass.aimed, rng, mctx, pr);
   const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform(), u4 = rng.uniform();
   if (!scene.lights->emitPhoton(u0, u1, u2, u3, u4, rng, mctx, pr)) return false;
-  if (pass.exclude && scene.lights->light(size_t(pr->light)).canAim() && hitsAny(*pass.exclude, pr->ray))
+  const Light& light = scene.lights->light(size_t(pr->light));
+  if (pass.exclude && light.canAim() && !light.isVolume() && hitsAny(*pass.exclude, pr->ray))
     return false;  // the media pass's emission
   return true;
 }
@@ -330,13 +333,15 @@ PhotonTraceResult tracePhotons(const Scene& scene, const PhotonTraceSettings& s,
   const auto t0 = std::chrono::steady_clock::now();
   PhotonTraceResult res;
   if (scene.lights->empty()) return res;
-  // The targeted passes aim the lights that aim (not the emissive media's volume light).
-  const bool aim = scene.lights->canAim();
-  const std::vector<BoundingSphere> specular =
-      s.targetCaustics && aim ? scene.specularShapeBounds() : std::vector<BoundingSphere>{};
+  // The caustic pass aims every light, the media pass the lights outside the media.
+  const std::vector<BoundingSphere> specular = s.targetCaustics && scene.lights->canAim(Lights::Aimed::kAllLights)
+                                                   ? scene.specularShapeBounds()
+                                                   : std::vector<BoundingSphere>{};
   const bool volumeMaps = s.budget[kVolume] > 0 || s.budget[kVolumeDirect] > 0;
   const std::vector<BoundingSphere> media =
-      s.targetMedia && volumeMaps && aim ? mediaTargets(scene) : std::vector<BoundingSphere>{};
+      s.targetMedia && volumeMaps && scene.lights->canAim(Lights::Aimed::kLightsOutsideMedia)
+          ? mediaTargets(scene)
+          : std::vector<BoundingSphere>{};
   const bool surfaceMaps = s.budget[kDirect] > 0 || s.budget[kIndirect] > 0;
 
   Pass main, mediaPass, caustic;
@@ -355,6 +360,7 @@ PhotonTraceResult tracePhotons(const Scene& scene, const PhotonTraceSettings& s,
     // can still reach a medium by way of a surface).
     mediaPass.kind = Pass::kMedia;
     mediaPass.targets = &media;
+    mediaPass.aimed = Lights::Aimed::kLightsOutsideMedia;
     mediaPass.store = main.store;
     mediaPass.driver.fill(false);
     mediaPass.driver[kVolume] = s.budget[kVolume] > 0;

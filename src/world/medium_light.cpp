@@ -67,10 +67,21 @@ class MediumLight final : public Light {
     out->flux = flux / sel;
     return true;
   }
-  // Light::canAim: no aimed emission.
-  bool canAim() const override { return false; }
-  bool emitTowards(const std::vector<BoundingSphere>&, const BoundingSphere&, double, RNG&, PhotonRay*) const override {
-    return false;
+  // Aimed (the caustic pass: at specular shapes): the point as emit draws
+  // it, the direction from the cone mixture towards the targets, the
+  // intensity 4 pi eps(x) / (4 pi pdf(x)) divided by that pdf.
+  bool emitTowards(const std::vector<BoundingSphere>& targets, const BoundingSphere&, double sel, RNG& rng,
+                   MediaContext& ctx, PhotonRay* out) const override {
+    const double u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform(), u4 = rng.uniform(), u5 = rng.uniform();
+    Vec3 x;
+    RGB flux;
+    if (!media_.sampleEmittedPhoton(u1, u2, u3, u4, u5, ctx, &x, &flux)) return false;
+    const Vec3 w = sampleCone(targets, x, rng);
+    const double pdf = coneMixturePdf(targets, x, w);
+    if (!(pdf > 0)) return false;
+    out->ray = Ray{x, w};
+    out->flux = flux / (sel * 4 * kPi * pdf);
+    return true;
   }
   // The camera's marcher and final-gather rays pick up the emission itself.
   bool photonsScatteredOnly() const override { return true; }

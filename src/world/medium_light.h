@@ -14,7 +14,9 @@
 // photon sampler (MediaSystem::sampleEmittedPhoton: a medium by power, a
 // voxel by its weight, a point in its trilinear tent) with flux
 // 4 pi eps(x) / pdf(x), an isotropic direction, carrying scattered light
-// only (Light::photonsScatteredOnly); no aimed emission (Light::canAim).
+// only (Light::photonsScatteredOnly); aimed at specular shapes, the same
+// point with a direction from the cone mixture towards them (the caustic
+// pass: fire seen through glass lights the floor).
 #pragma once
 
 #include <memory>

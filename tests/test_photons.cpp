@@ -304,6 +304,28 @@ constexpr const char* kAllLightTypes =
     "  {\"type\": \"directional\", \"direction\": [0.2, -1, 0.1], \"irradiance\": 1},"
     "  {\"type\": \"environment\", \"radiance\": 0.1}],";
 
+namespace {
+
+// The caustic map's total flux and its emission count, untargeted ([0],
+// at most `untargetedCap` emissions) and shot at the specular shapes ([1]).
+struct CausticTotals {
+  double flux[2];
+  int64_t emitted[2];
+};
+CausticTotals causticTotals(const Scene& scene, PhotonTraceSettings s, int64_t untargetedCap) {
+  CausticTotals t{};
+  for (int targeted = 0; targeted < 2; ++targeted) {
+    s.targetCaustics = targeted == 1;
+    s.maxEmitted = targeted ? 0 : untargetedCap;
+    const PhotonTraceResult r = tracePhotons(scene, s, 2);
+    for (const Photon& p : r.photons[kCaustic]) t.flux[targeted] += p.flux().average();
+    t.emitted[targeted] = r.emitted[kCaustic];
+  }
+  return t;
+}
+
+}  // namespace
+
 // The caustic map's total flux is the same whether caustic photons are shot
 // at the specular shapes or found by chance (point, quad, directional and
 // environment lights; a glass sphere and a mirror box).
@@ -320,19 +342,9 @@ TEST(PhotonCaustics, TargetingKeepsCausticPower) {
   PhotonTraceSettings s;
   s.budget[kCaustic] = 200000;
   s.maxDepth = 8;
-  double total[2];
-  int64_t emitted[2];
-  for (int targeted = 0; targeted < 2; ++targeted) {
-    s.targetCaustics = targeted == 1;
-    s.maxEmitted = targeted ? 0 : 4000000;
-    const PhotonTraceResult r = tracePhotons(*scene, s, 2);
-    double sum = 0;
-    for (const Photon& p : r.photons[kCaustic]) sum += p.flux().average();
-    total[targeted] = sum;
-    emitted[targeted] = r.emitted[kCaustic];
-  }
-  EXPECT_NEAR(total[1] / total[0], 1.0, 0.03) << "untargeted " << total[0] << ", targeted " << total[1];
-  EXPECT_LT(emitted[1] * 4, emitted[0]) << "targeting must need far fewer emissions";
+  const CausticTotals t = causticTotals(*scene, s, 4000000);
+  EXPECT_NEAR(t.flux[1] / t.flux[0], 1.0, 0.03) << "untargeted " << t.flux[0] << ", targeted " << t.flux[1];
+  EXPECT_LT(t.emitted[1] * 4, t.emitted[0]) << "targeting must need far fewer emissions";
 }
 
 // The same with an emissive medium beside a glass sphere, with a direct map
@@ -360,23 +372,12 @@ TEST(PhotonCaustics, TargetingKeepsTheCausticPowerOfEmissiveMedia) {
     s.budget[kCaustic] = 100000;
     s.budget[kDirect] = 1000;
     s.maxDepth = 8;
-    double total[2];
-    int64_t emitted[2];
-    for (int targeted = 0; targeted < 2; ++targeted) {
-      s.targetCaustics = targeted == 1;
-      s.maxEmitted = targeted ? 0 : 8000000;
-      const PhotonTraceResult r = tracePhotons(*scene, s, 2);
-      double sum = 0;
-      for (const Photon& p : r.photons[kCaustic]) sum += p.flux().average();
-      total[targeted] = sum;
-      emitted[targeted] = r.emitted[kCaustic];
-    }
-    EXPECT_NEAR(total[1] / total[0], 1.0, 0.04)
-        << (withQuad ? "fire and quad" : "fire alone") << ": untargeted " << total[0] << ", targeted " << total[1];
-    EXPECT_LT(emitted[1] * 4, emitted[0]) << "targeting must need far fewer emissions";
-    std::printf("%s: caustic flux targeted / untargeted %.4f, emissions %lld / %lld\n",
-                withQuad ? "fire and quad" : "fire alone", total[1] / total[0], (long long)emitted[1],
-                (long long)emitted[0]);
+    const CausticTotals t = causticTotals(*scene, s, 8000000);
+    const char* what = withQuad ? "fire and quad" : "fire alone";
+    EXPECT_NEAR(t.flux[1] / t.flux[0], 1.0, 0.04) << what << ": untargeted " << t.flux[0] << ", targeted " << t.flux[1];
+    EXPECT_LT(t.emitted[1] * 4, t.emitted[0]) << "targeting must need far fewer emissions";
+    std::printf("%s: caustic flux targeted / untargeted %.4f, emissions %lld / %lld\n", what, t.flux[1] / t.flux[0],
+                (long long)t.emitted[1], (long long)t.emitted[0]);
   }
 }
 

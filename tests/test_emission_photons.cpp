@@ -199,3 +199,52 @@ TEST(EmissionPhotons, SlabAndSmokePhotonMatchesPath) {
   for (int c = 0; c < 3; ++c) EXPECT_NEAR(q.mean[c] / p.mean[c], 1.0, 0.04) << "channel " << c;  // fixed, as above
   std::printf("slab + smoke: path mean %.5f (stderr %.5f), photon mean %.5f\n", p.mean[0], p.stderr_[0], q.mean[0]);
 }
+
+namespace {
+
+// A hot box above a glass sphere over a diffuse floor, alone or with a dim
+// quad light (which runs a caustic pass); the camera sees the sphere and the
+// fire's caustic under it.
+std::string fireThroughGlass(const std::string& integrator, int spp, int seed, bool finalGather, bool quad) {
+  const std::string light =
+      R"("lights": [{"type": "quad", "corner": [1.5, 2.5, -0.5], "u": [0.5, 0, 0], "v": [0, 0, 0.5], "radiance": 1}],)";
+  return R"({"camera": {"position": [0, 2.2, 2.2], "look_at": [0, 0.2, 0], "fov": 40, "resolution": [40, 30]},)" +
+         (quad ? light : std::string()) +
+         R"("materials": {"floor": {"type": "diffuse", "albedo": 0.7}, "glass": {"type": "glass", "ior": 1.5}},
+    "shapes": [{"type": "quad", "corner": [-3, 0, 3], "u": [6, 0, 0], "v": [0, 0, -6], "material": "floor"},
+               {"type": "sphere", "center": [0, 0.8, 0], "radius": 0.35, "material": "glass"}],
+    "media": [{"type": "vdb", "file": "fire.vdb", "sigma_a": 1, "sigma_s": 0,
+               "emission": {"grid": "density", "color": [40, 20, 8]}}],
+    "render": {"integrator": ")" +
+         integrator + R"(", "spp": )" + std::to_string(spp) + R"(, "seed": )" + std::to_string(seed) +
+         R"(, "max_depth": 8, "final_gather": {"rays": )" + (finalGather ? "16" : "0") + "}}}";
+}
+
+}  // namespace
+
+// Final-gather rays follow specular bounces and pick up the emission they
+// march through, so they see the fire through the glass: its photons'
+// caustics on the floor must not reach the camera's hit through the caustic
+// map as well. With final gathering photon agrees with photon without it and
+// with path (the image mean; photon reads 3-4% low on both). Before session
+// 13 the fire alone read +31% with final gathering: the main pass stored its
+// caustics in the caustic map, which the camera's hit reads beside the
+// gather rays.
+TEST(EmissionPhotons, FireThroughGlassIsCountedOnceWithFinalGathering) {
+  const std::string dir = tempDir();
+  writeGrids(dir + "/fire.vdb", {makeBoxGrid(8, 4, 8, 1.0, 0.05, openvdb::Vec3d(-0.175, 1.425, -0.175))});
+  for (const bool quad : {false, true}) {
+    const ImageStats path = renderStats(fireThroughGlass("path", 256, 1, false, quad), dir);
+    double fg = 0, plain = 0;
+    for (int seed = 1; seed <= 2; ++seed) {
+      fg += renderStats(fireThroughGlass("photon", 4, seed, true, quad), dir).mean[0] / 2;
+      plain += renderStats(fireThroughGlass("photon", 4, seed, false, quad), dir).mean[0] / 2;
+    }
+    const char* what = quad ? "fire and quad" : "fire alone";
+    EXPECT_NEAR(fg / plain, 1.0, 0.06) << what;
+    EXPECT_NEAR(fg / path.mean[0], 1.0, 0.06) << what;
+    EXPECT_NEAR(plain / path.mean[0], 1.0, 0.06) << what;
+    std::printf("fire through glass, %s: path %.5f, photon %.5f, with final gathering %.5f\n", what, path.mean[0],
+                plain, fg);
+  }
+}

@@ -347,37 +347,55 @@ TEST(PhotonCaustics, TargetingKeepsCausticPower) {
   EXPECT_LT(t.emitted[1] * 4, t.emitted[0]) << "targeting must need far fewer emissions";
 }
 
-// The same with an emissive medium beside a glass sphere, with a direct map
-// (final gathering: a fire's photons then route their caustics to the
-// caustic map; without one, to the indirect map, which the main pass fills):
-// the caustic pass aims the volume light too (Lights::Aimed::kAllLights),
-// alone and beside a quad light. Before it did, the caustic pass left the
-// fire's caustics out whenever another light aimed (the targeted total was
-// the quad's alone, 0.83 of the untargeted one here).
-TEST(PhotonCaustics, TargetingKeepsTheCausticPowerOfEmissiveMedia) {
-  const char* glass =
-      R"(, "materials": {"g": {"type": "glass"}, "d": {"type": "diffuse", "albedo": 0.5}},
-         "shapes": [{"type": "sphere", "center": [0, 0.05, 0], "radius": 0.25, "material": "g"},
-                    {"type": "quad", "corner": [-3, -1, 3], "u": [6, 0, 0], "v": [0, 0, -6], "material": "d"}])";
+// With an emissive medium above a glass sphere over a fog box, with final
+// gathering (a direct map): the fire's light through the glass into the fog
+// (L S+ V) reaches the volume caustic map, which the caustic pass owns, so
+// the caustic pass aims the volume light too (Lights::Aimed::kAllLights);
+// its light through the glass onto surfaces (L S+ D) goes to the direct map,
+// never to the caustic map (the gather rays see it through the glass).
+// Before, the caustic pass left the fire out whenever another light aimed,
+// and the volume caustic map lost the fire's share.
+TEST(PhotonCaustics, TargetingKeepsTheVolumeCausticPowerOfEmissiveMedia) {
   for (const bool withQuad : {false, true}) {
     const std::string dir = tempDir();
-    auto scene = test::emitterScene(
-        dir,
-        withQuad
-            ? R"("lights": [{"type": "quad", "corner": [-0.5, 2.5, -0.5], "u": [1, 0, 0], "v": [0, 0, 1], "radiance": 2}],)"
-            : "",
-        R"("sigma_a": 2, "sigma_s": 1)", glass);
+    test::emitterScene(dir);  // writes e.vdb: the emitting box, x in [0.3, 0.9]
+    const std::string json =
+        std::string(R"({"camera": {"position": [0, 0, 5], "look_at": [0, 0, 0]},)") +
+        (withQuad
+             ? R"("lights": [{"type": "quad", "corner": [0.1, 1.5, -0.5], "u": [1, 0, 0], "v": [0, 0, 1], "radiance": 0.5}],)"
+             : "") +
+        R"("materials": {"g": {"type": "glass"}, "d": {"type": "diffuse", "albedo": 0.5}},
+           "shapes": [{"type": "sphere", "center": [0.6, -0.6, 0], "radius": 0.25, "material": "g"},
+                      {"type": "quad", "corner": [-3, -1.5, 3], "u": [6, 0, 0], "v": [0, 0, -6], "material": "d"}],
+           "media": [{"type": "vdb", "file": "e.vdb", "sigma_a": 2, "sigma_s": 0.2,
+                      "emission": {"grid": "density", "color": [1, 0.5, 0.2]}},
+                     {"type": "homogeneous", "min": [0.1, -1.4, -0.5], "max": [1.1, -0.9, 0.5],
+                      "sigma_a": 0.2, "sigma_s": 1.5}]})";
+    auto scene = buildScene(parseSceneText(json, "test.json", dir));
     ASSERT_FALSE(scene->specularShapeBounds().empty());
     PhotonTraceSettings s;
-    s.budget[kCaustic] = 100000;
+    s.budget[kVolumeCaustic] = 50000;
+    s.budget[kCaustic] = 20000;
     s.budget[kDirect] = 1000;
     s.maxDepth = 8;
-    const CausticTotals t = causticTotals(*scene, s, 8000000);
+    double vc[2], fireCaustic = 0;
+    int64_t emitted[2];
+    for (int targeted = 0; targeted < 2; ++targeted) {
+      s.targetCaustics = targeted == 1;
+      s.maxEmitted = targeted ? 0 : 8000000;
+      const PhotonTraceResult r = tracePhotons(*scene, s, 2);
+      vc[targeted] = 0;
+      for (const Photon& p : r.photons[kVolumeCaustic]) vc[targeted] += p.flux().average();
+      emitted[targeted] = r.emitted[kVolumeCaustic];
+      if (!withQuad) fireCaustic += double(r.photons[kCaustic].size());
+    }
     const char* what = withQuad ? "fire and quad" : "fire alone";
-    EXPECT_NEAR(t.flux[1] / t.flux[0], 1.0, 0.04) << what << ": untargeted " << t.flux[0] << ", targeted " << t.flux[1];
-    EXPECT_LT(t.emitted[1] * 4, t.emitted[0]) << "targeting must need far fewer emissions";
-    std::printf("%s: caustic flux targeted / untargeted %.4f, emissions %lld / %lld\n", what, t.flux[1] / t.flux[0],
-                (long long)t.emitted[1], (long long)t.emitted[0]);
+    EXPECT_GT(vc[0], 0) << what;
+    EXPECT_NEAR(vc[1] / vc[0], 1.0, 0.04) << what << ": untargeted " << vc[0] << ", targeted " << vc[1];
+    EXPECT_LT(emitted[1] * 4, emitted[0]) << what << ": targeting must need far fewer emissions";
+    EXPECT_EQ(fireCaustic, 0) << "the fire's surface caustics belong in the direct map";
+    std::printf("%s: volume caustic flux targeted / untargeted %.4f, emissions %lld / %lld\n", what, vc[1] / vc[0],
+                (long long)emitted[1], (long long)emitted[0]);
   }
 }
 

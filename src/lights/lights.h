@@ -72,9 +72,10 @@ class Lights {
   bool emitPhoton(double uSel, double u1, double u2, double u3, double u4, RNG& rng, MediaContext& ctx,
                   PhotonRay* out) const;
   // Which lights a targeted photon pass aims: at specular shapes every
-  // light (the emissive media's volume light too: its caustics through
-  // glass); at the media only the lights outside them (a volume light's
-  // photons start inside, so aiming would change nothing but their stratum).
+  // light (the emissive media's volume light too: its light through glass
+  // into fog, photons/photon_tracer.cpp); at the media only the lights
+  // outside them (a volume light's photons start inside, so aiming would
+  // change nothing but their stratum).
   enum class Aimed { kAllLights, kLightsOutsideMedia };
   // Whether any light of the set aims (Light::canAim).
   bool canAim(Aimed set) const { return !aim_[int(set)].cdf.empty(); }

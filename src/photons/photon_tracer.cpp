@@ -151,9 +151,15 @@ bool scatterPhotonAtSurface(const Scene& scene, const PhotonTraceSettings& s, co
   const Material& m = scene.material(hit.material);
   const Vec3 wo = -path.ray.d;
   if (!m.isSpecular()) {
-    const int map = !path.diffuseOrVolume ? (path.specular ? kCaustic : kDirect) : kIndirect;
+    int map = !path.diffuseOrVolume ? (path.specular ? kCaustic : kDirect) : kIndirect;
+    // An emissive medium's light through specular chains (L S+ D) is seen
+    // by the final-gather rays, which follow specular bounces and pick up
+    // the emission they march through: at the camera's hit it must not come
+    // from the caustic map too, so it goes to the direct map, which only
+    // the gather rays' hits read.
+    if (path.scatteredOnly && map == kCaustic) map = kDirect;
     if (pass.kind == Pass::kCaustic) {
-      if (path.specular && pass.store[kCaustic]) out.push_back({kCaustic, surfacePhoton(hit, path.flux, path.ray.d)});
+      if (map == kCaustic && pass.store[kCaustic]) out.push_back({kCaustic, surfacePhoton(hit, path.flux, path.ray.d)});
       return false;
     }
     if (pass.store[map]) out.push_back({map, surfacePhoton(hit, path.flux, path.ray.d)});
@@ -208,10 +214,11 @@ void tracePath(const Scene& scene, const PhotonTraceSettings& s, const Pass& pas
   // final-gather rays) directly, so its photons (Light::photonsScatteredOnly)
   // store only scattered light: their first volume event goes to the global
   // volume map (which the marcher reads as in-scattering; the explicit
-  // direct estimate sees only the described lights), and their first
-  // surface hit to the direct map where final gathering reads it at gather
-  // hits, or, without final gathering (no direct map), to the indirect map
-  // the camera hit reads.
+  // direct estimate sees only the described lights; after specular bounces
+  // the volume caustic map), and their first diffuse surface hit, after
+  // specular bounces too, to the direct map where final gathering reads it
+  // at gather hits, or, without final gathering (no direct map), to the
+  // indirect map the camera hit reads.
   path.diffuseOrVolume = path.scatteredOnly && s.budget[kDirect] == 0;
   for (;;) {
     SurfaceHit hit;
@@ -333,8 +340,15 @@ PhotonTraceResult tracePhotons(const Scene& scene, const PhotonTraceSettings& s,
   const auto t0 = std::chrono::steady_clock::now();
   PhotonTraceResult res;
   if (scene.lights->empty()) return res;
-  // The caustic pass aims every light, the media pass the lights outside the media.
-  const std::vector<BoundingSphere> specular = s.targetCaustics && scene.lights->canAim(Lights::Aimed::kAllLights)
+  // The media pass aims the lights outside the media; the caustic pass
+  // every light whose photons its maps can take: an emissive medium's reach
+  // only the volume caustic map, and only with final gathering (without it
+  // they carry no specular history; their surface caustics go to the
+  // direct map, scatterPhotonAtSurface).
+  const Lights::Aimed causticSet = s.budget[kDirect] > 0 && s.budget[kVolumeCaustic] > 0
+                                       ? Lights::Aimed::kAllLights
+                                       : Lights::Aimed::kLightsOutsideMedia;
+  const std::vector<BoundingSphere> specular = s.targetCaustics && scene.lights->canAim(causticSet)
                                                    ? scene.specularShapeBounds()
                                                    : std::vector<BoundingSphere>{};
   const bool volumeMaps = s.budget[kVolume] > 0 || s.budget[kVolumeDirect] > 0;
@@ -349,6 +363,7 @@ PhotonTraceResult tracePhotons(const Scene& scene, const PhotonTraceSettings& s,
   if (!specular.empty()) {  // the caustic pass owns the caustic maps
     caustic.kind = Pass::kCaustic;
     caustic.targets = &specular;
+    caustic.aimed = causticSet;
     caustic.store[kCaustic] = caustic.driver[kCaustic] = s.budget[kCaustic] > 0;
     caustic.store[kVolumeCaustic] = caustic.driver[kVolumeCaustic] = s.budget[kVolumeCaustic] > 0;
     main.store[kCaustic] = main.driver[kCaustic] = main.store[kVolumeCaustic] = main.driver[kVolumeCaustic] = false;

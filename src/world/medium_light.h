@@ -16,7 +16,7 @@
 // 4 pi eps(x) / pdf(x), an isotropic direction, carrying scattered light
 // only (Light::photonsScatteredOnly); aimed at specular shapes, the same
 // point with a direction from the cone mixture towards them (the caustic
-// pass: fire seen through glass lights the floor).
+// pass: fire through glass into fog).
 #pragma once
 
 #include <memory>

@@ -7,7 +7,7 @@ include(GoogleTest)
 set(MURK_SLOW_TESTS "Adaptive.EdgePixels*:Progressive.Furnace*:Progressive.SmallCloud*:Determinism.*:Furnace.*:IrradianceCache.*:IrradianceCacheBias.*:KernelSupport.HalfSpace*:MarchStep.PointDrawn*:MarchStep.DenseCube*:Passes.*:PhotonCaustics.*"
   ":PhotonMap.*BruteForce:PhotonMap.HugeExtent*:PhotonMediaPass.*:PhotonIntegrator.*:RadianceCache.*"
   ":RayMarcher.*:Scenes/Stability.*:SingleLightImages.*:ViewCache.*:MultiLightImages.*:LightVisibility.TwoLight*:Slab.*:StabilityTrend.*:Scenes/PhotonConsistency.*:Surfaces.*"
-  ":MotionBlur.*:MotionBlurPhoton.*:EmissionBalance.*:EmissionPhotons.Slab*:EmissionRender.HeterogeneousGrid*"
+  ":MotionBlur.*:MotionBlurPhoton.*:EmissionBalance.*:EmissionPhotons.Slab*:EmissionPhotons.FireThroughGlass*:EmissionRender.HeterogeneousGrid*"
   ":EmissionRender.EmittingAbsorbingSlab*:EmissionDistanceRender.*:EmissionRoulette.*:EmissionEscape.LinePdf*:EmissionEscape.ImageMean*:Progressive.Deterministic*:Progressive.TimeLimit*:MediumLight.MeanIsTheSum*")
 string(REPLACE ";" "" MURK_SLOW_TESTS "${MURK_SLOW_TESTS}")
 file(GLOB MURK_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)

@@ -59,7 +59,7 @@ bool hitsAny(const std::vector<BoundingSphere>& targets, const Ray& r) {
 // emissive media's volume light) whose first ray meets a medium's bounding
 // sphere, the main pass everything else (it drops the media pass's
 // emissions at once), and the caustic pass owns the caustic maps for all
-// emissions of every light.
+// emissions (of every light whose photons can reach them, tracePhotons).
 struct Pass {
   enum Kind { kMain, kMedia, kCaustic } kind = kMain;
   const std::vector<BoundingSphere>* targets = nullptr;  // media / caustic: where emission aims

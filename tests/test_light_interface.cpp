@@ -78,14 +78,6 @@ TEST(LightInterface, SamplePdfEqualsPdfLiAndLiEqualsLe) {
   }
 }
 
-// Does the ray meet the sphere (from its origin on)?
-bool hits(const BoundingSphere& t, const Ray& r) {
-  const Vec3 c = t.center - r.o;
-  const double along = dot(c, r.d);
-  if (length2(c) <= t.radius * t.radius) return true;
-  return along > 0 && length2(c) - along * along <= t.radius * t.radius;
-}
-
 TEST(LightInterface, AimedEmissionIsUnbiasedForTheFluxThroughATarget) {
   const std::vector<BoundingSphere> targets = {{Vec3(0.3, -0.4, 0.2), 0.35}};
   for (const LightDesc& d : {quad(), env(), point(), directional()}) {
@@ -101,7 +93,7 @@ TEST(LightInterface, AimedEmissionIsUnbiasedForTheFluxThroughATarget) {
       double f = 0;
       if (lights.emitPhoton(rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), rng, *mctx,
                             &pr) &&
-          hits(targets[0], pr.ray))
+          rayMeetsAny(targets, pr.ray))
         f = pr.flux.g;
       s1 += f;
       s1sq += f * f;
@@ -114,7 +106,7 @@ TEST(LightInterface, AimedEmissionIsUnbiasedForTheFluxThroughATarget) {
       double f = 0;
       if (lights.emitTowards(targets, Lights::Aimed::kAllLights, rng, *mctx, &pr)) {
         f = pr.flux.g;
-        if (!hits(targets[0], pr.ray)) ++missed;
+        if (!rayMeetsAny(targets, pr.ray)) ++missed;
       }
       s2 += f;
       s2sq += f * f;
@@ -140,7 +132,7 @@ TEST(LightInterfaceNegative, AimedFluxWithoutPdfIsBiased) {
   for (int i = 0; i < n; ++i) {
     PhotonRay pr;
     if (lights.emitPhoton(rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), rng, *mctx, &pr) &&
-        hits(targets[0], pr.ray))
+        rayMeetsAny(targets, pr.ray))
       plain += pr.flux.g;
     PhotonRay pa;
     if (lights.emitTowards(targets, Lights::Aimed::kAllLights, rng, *mctx, &pa))

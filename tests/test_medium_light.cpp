@@ -153,15 +153,6 @@ TEST(MediumLight, AimedEmissionKeepsTheFluxThatReachesTheTargets) {
   auto ctx = scene->media.makeContext();
   const BoundingSphere& sphere = scene->lights->sceneSphere();
   const std::vector<BoundingSphere> targets = {{Vec3(-0.2, 0.4, 0.1), 0.3}, {Vec3(0.85, 0.0, 0.0), 0.15}};
-  auto meets = [&](const Ray& r) {
-    for (const BoundingSphere& t : targets) {
-      const Vec3 c = t.center - r.o;
-      const double along = dot(c, r.d);
-      if (length2(c) <= t.radius * t.radius || (along > 0 && length2(c) - along * along <= t.radius * t.radius))
-        return true;
-    }
-    return false;
-  };
   const int n = 400000;
   RNG rng(11);
   double s1 = 0, s1sq = 0, s2 = 0, s2sq = 0;
@@ -170,14 +161,14 @@ TEST(MediumLight, AimedEmissionKeepsTheFluxThatReachesTheTargets) {
     PhotonRay pr;
     double f = 0;
     const double u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform(), u4 = rng.uniform();
-    if (ml.emit(u1, u2, u3, u4, rng, *ctx, sphere, 1.0, &pr) && meets(pr.ray)) f = pr.flux.g;
+    if (ml.emit(u1, u2, u3, u4, rng, *ctx, sphere, 1.0, &pr) && rayMeetsAny(targets, pr.ray)) f = pr.flux.g;
     s1 += f;
     s1sq += f * f;
     PhotonRay pa;
     f = 0;
     if (ml.emitTowards(targets, sphere, 1.0, rng, *ctx, &pa)) {
       f = pa.flux.g;
-      if (!meets(pa.ray)) ++missed;
+      if (!rayMeetsAny(targets, pa.ray)) ++missed;
     }
     s2 += f;
     s2sq += f * f;

@@ -3,6 +3,7 @@
 // integrator to the path-traced reference.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cstdio>
 
 #include "integrators/photon.h"
@@ -306,20 +307,25 @@ constexpr const char* kAllLightTypes =
 
 namespace {
 
-// The caustic map's total flux and its emission count, untargeted ([0],
-// at most `untargetedCap` emissions) and shot at the specular shapes ([1]).
+// Each map's total flux, emission count and photon count, traced with
+// caustic photons found by chance ([0], at most `untargetedCap` emissions)
+// and shot at the specular shapes ([1]).
 struct CausticTotals {
-  double flux[2];
-  int64_t emitted[2];
+  std::array<double, kNumMaps> flux[2]{};
+  std::array<int64_t, kNumMaps> emitted[2]{};
+  std::array<size_t, kNumMaps> stored[2]{};
 };
 CausticTotals causticTotals(const Scene& scene, PhotonTraceSettings s, int64_t untargetedCap) {
-  CausticTotals t{};
+  CausticTotals t;
   for (int targeted = 0; targeted < 2; ++targeted) {
     s.targetCaustics = targeted == 1;
     s.maxEmitted = targeted ? 0 : untargetedCap;
     const PhotonTraceResult r = tracePhotons(scene, s, 2);
-    for (const Photon& p : r.photons[kCaustic]) t.flux[targeted] += p.flux().average();
-    t.emitted[targeted] = r.emitted[kCaustic];
+    for (int k = 0; k < kNumMaps; ++k) {
+      for (const Photon& p : r.photons[k]) t.flux[targeted][k] += p.flux().average();
+      t.emitted[targeted][k] = r.emitted[k];
+      t.stored[targeted][k] = r.photons[k].size();
+    }
   }
   return t;
 }
@@ -343,8 +349,9 @@ TEST(PhotonCaustics, TargetingKeepsCausticPower) {
   s.budget[kCaustic] = 200000;
   s.maxDepth = 8;
   const CausticTotals t = causticTotals(*scene, s, 4000000);
-  EXPECT_NEAR(t.flux[1] / t.flux[0], 1.0, 0.03) << "untargeted " << t.flux[0] << ", targeted " << t.flux[1];
-  EXPECT_LT(t.emitted[1] * 4, t.emitted[0]) << "targeting must need far fewer emissions";
+  const double untargeted = t.flux[0][kCaustic], targeted = t.flux[1][kCaustic];
+  EXPECT_NEAR(targeted / untargeted, 1.0, 0.03) << "untargeted " << untargeted << ", targeted " << targeted;
+  EXPECT_LT(t.emitted[1][kCaustic] * 4, t.emitted[0][kCaustic]) << "targeting must need far fewer emissions";
 }
 
 // With an emissive medium above a glass sphere over a fog box, with final
@@ -378,17 +385,10 @@ TEST(PhotonCaustics, TargetingKeepsTheVolumeCausticPowerOfEmissiveMedia) {
     s.budget[kCaustic] = 20000;
     s.budget[kDirect] = 1000;
     s.maxDepth = 8;
-    double vc[2], fireCaustic = 0;
-    int64_t emitted[2];
-    for (int targeted = 0; targeted < 2; ++targeted) {
-      s.targetCaustics = targeted == 1;
-      s.maxEmitted = targeted ? 0 : 8000000;
-      const PhotonTraceResult r = tracePhotons(*scene, s, 2);
-      vc[targeted] = 0;
-      for (const Photon& p : r.photons[kVolumeCaustic]) vc[targeted] += p.flux().average();
-      emitted[targeted] = r.emitted[kVolumeCaustic];
-      if (!withQuad) fireCaustic += double(r.photons[kCaustic].size());
-    }
+    const CausticTotals t = causticTotals(*scene, s, 8000000);
+    const double vc[2] = {t.flux[0][kVolumeCaustic], t.flux[1][kVolumeCaustic]};
+    const int64_t emitted[2] = {t.emitted[0][kVolumeCaustic], t.emitted[1][kVolumeCaustic]};
+    const double fireCaustic = withQuad ? 0.0 : double(t.stored[0][kCaustic] + t.stored[1][kCaustic]);
     const char* what = withQuad ? "fire and quad" : "fire alone";
     EXPECT_GT(vc[0], 0) << what;
     EXPECT_NEAR(vc[1] / vc[0], 1.0, 0.04) << what << ": untargeted " << vc[0] << ", targeted " << vc[1];

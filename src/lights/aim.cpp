@@ -39,6 +39,16 @@ double diskMixturePdf(const std::vector<BoundingSphere>& targets, const Vec3& o,
   return pdf / double(targets.size());
 }
 
+bool rayMeetsAny(const std::vector<BoundingSphere>& targets, const Ray& r) {
+  for (const BoundingSphere& t : targets) {
+    const Vec3 c = t.center - r.o;
+    const double r2 = t.radius * t.radius, along = dot(c, r.d);
+    if (length2(c) <= r2) return true;
+    if (along > 0 && length2(c) - along * along <= r2) return true;
+  }
+  return false;
+}
+
 Ray rayFromSceneDisk(const Vec3& d, const BoundingSphere& scene, double u1, double u2) {
   const Frame f(d);
   const double r = scene.radius * std::sqrt(u1), phi = 2 * kPi * u2;

@@ -150,6 +150,9 @@ std::unique_ptr<Light> makeLight(const LightDesc& d);
 double coneMixturePdf(const std::vector<BoundingSphere>& targets, const Vec3& x, const Vec3& w);
 Vec3 sampleCone(const std::vector<BoundingSphere>& targets, const Vec3& x, RNG& rng);
 double diskMixturePdf(const std::vector<BoundingSphere>& targets, const Vec3& o, const Vec3& d);
+// Whether the ray (from its origin on) meets any of the spheres: exactly the
+// support of the aimed densities above.
+bool rayMeetsAny(const std::vector<BoundingSphere>& targets, const Ray& r);
 // Lights at infinity: a ray along d from a point uniform on the disk of the
 // scene's bounding sphere, just outside it (u1, u2 in [0, 1)).
 Ray rayFromSceneDisk(const Vec3& d, const BoundingSphere& scene, double u1, double u2);

@@ -41,18 +41,6 @@ Photon surfacePhoton(const SurfaceHit& hit, const RGB& flux, const Vec3& d) {
   return ph;
 }
 
-// Does the ray (from its origin on) meet any of the spheres? Exactly the
-// support of aimed emission's pdf (Light::emitTowards).
-bool hitsAny(const std::vector<BoundingSphere>& targets, const Ray& r) {
-  for (const BoundingSphere& t : targets) {
-    const Vec3 c = t.center - r.o;
-    const double r2 = t.radius * t.radius, along = dot(c, r.d);
-    if (length2(c) <= r2) return true;
-    if (along > 0 && length2(c) - along * along <= r2) return true;
-  }
-  return false;
-}
-
 // One pass of photon tracing. Emission is split into disjoint strata, each
 // its own estimator with its own emission count: the media pass takes the
 // emissions of the lights outside the media (Lights::Aimed; not the
@@ -96,7 +84,7 @@ bool emitPhotonRay(const Scene& scene, const Pass& pass, RNG& rng, MediaContext&
   const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform(), u4 = rng.uniform();
   if (!scene.lights->emitPhoton(u0, u1, u2, u3, u4, rng, mctx, pr)) return false;
   const Light& light = scene.lights->light(size_t(pr->light));
-  if (pass.exclude && light.canAim() && !light.isVolume() && hitsAny(*pass.exclude, pr->ray))
+  if (pass.exclude && light.canAim() && !light.isVolume() && rayMeetsAny(*pass.exclude, pr->ray))
     return false;  // the media pass's emission
   return true;
 }

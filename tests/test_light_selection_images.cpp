@@ -6,7 +6,8 @@
 // (the branch point of `structure`) on, re-pinned with the reason each time
 // an image was meant to change (the marcher's agreement counter, the view
 // cache, albedo weighting, roulette depth, the marcher's step points, the
-// irradiance cache's thinning; docs/status.md and the git log).
+// irradiance cache's thinning, the view cache's curvature term; docs/status.md
+// and the git log).
 //
 // Bit-identical images turned out to hold on one machine only: on the AMD
 // EPYC machine of session 13 all eight hashes differed from those pinned
@@ -67,19 +68,19 @@ const Case kCases[] = {
     {"quad",
      R"({"type": "quad", "corner": [-0.5, 2.5, -0.5], "u": [1, 0, 0], "v": [0, 0, 1], "radiance": 8})",
      {0.0752842814, 0.0752842814, 0.0752842814},
-     {0.0813058704, 0.0813058704, 0.0813058704}},
+     {0.0818061173, 0.0818061173, 0.0818061173}},
     {"environment",
      R"({"type": "environment", "radiance": [0.4, 0.5, 0.6]})",
      {0.223993466, 0.27999183, 0.335990199},
-     {0.227380932, 0.284226165, 0.341071399}},
+     {0.227879912, 0.28484989, 0.341819868}},
     {"point",
      R"({"type": "point", "position": [1, 2, 1], "intensity": 6})",
      {0.11415119, 0.11415119, 0.11415119},
-     {0.108016472, 0.108016472, 0.108016472}},
+     {0.108407385, 0.108407385, 0.108407385}},
     {"directional",
      R"({"type": "directional", "direction": [-0.3, -1, -0.2], "irradiance": 2})",
      {0.150009437, 0.150009437, 0.150009437},
-     {0.151065558, 0.151065558, 0.151065558}},
+     {0.151626422, 0.151626422, 0.151626422}},
 };
 
 TEST(SingleLightImages, MeansPinnedSinceTheBranchPoint) {

@@ -103,6 +103,57 @@ TEST(ViewCache, CollimatedFieldIsThePhaseFunction) {
   EXPECT_NEAR(v[0], expect, 4 * expect / std::sqrt(expectedCount));
 }
 
+// Known answer for the lattice's interpolation: photons of a Gaussian cloud
+// (sigma 0.2, isotropic phase), a fixed kernel radius r = 0.05 and the
+// default ratio h = 1.5 r. At random points near the peak the cache is
+// compared with the exact kernel estimate of the same photons at the same
+// point, so the photons' noise cancels and what is left is the
+// interpolation's error. Plain trilinear interpolation reads the peak low by
+// (h^2/12) sum_a d2L/dx_a^2 / L = 3 h^2 / (12 sigma^2) = 3.5% (beside the
+// kernel's own 1.9%, shared by both); with the curvature term it is exact for
+// quadratics and the rest is fourth order (~0.1%).
+TEST(ViewCache, InterpolationAddsNoSecondOrderSmoothing) {
+  constexpr int kPhotons = 400000;
+  constexpr double kSigma = 0.2, kR = 0.05;
+  RNG rng(7);
+  std::vector<Photon> ph(static_cast<size_t>(kPhotons));
+  for (Photon& p : ph) {
+    for (int a = 0; a < 3; ++a) {
+      // Box-Muller: a normal deviate per axis.
+      const double u1 = std::max(rng.uniform(), 1e-300), u2 = rng.uniform();
+      p.p[a] = float(kSigma * std::sqrt(-2 * std::log(u1)) * std::cos(2 * kPi * u2));
+      p.power[a] = float(1.0 / kPhotons);
+    }
+    p.dir[0] = 0, p.dir[1] = 0, p.dir[2] = 1;
+    p.sigma = 1;
+  }
+  PhotonMap map;
+  map.build(std::move(ph), 0.05);
+  const PhaseFunction iso = PhaseFunction::isotropic();
+  ViewRadianceCache cache;
+  ViewRadianceCache::Settings s;
+  s.eye = Vec3(0, 0, 6);
+  s.spacing = 1.5 * kR;
+  s.phases = {&iso};
+  cache.build(map, s, [](const Vec3&) { return kR; }, {});
+  double sumCache = 0, sumExact = 0;
+  Neighbors nb;
+  RNG pick(11);
+  for (int i = 0; i < 4000; ++i) {
+    const Vec3 x(0.2 * (pick.uniform() - 0.5), 0.2 * (pick.uniform() - 0.5), 0.2 * (pick.uniform() - 0.5));
+    RGB v;
+    ASSERT_TRUE(cache.eval(x, normalize(s.eye - x), iso, &v));
+    map.radius(x, kR, &nb);
+    double exact = 0;
+    for (size_t j = 0; j < nb.size(); ++j) exact += map[nb.index[j]].power[0];
+    sumExact += exact * iso.eval(1.0) * PhotonKernel::ball(1.0, kR * kR);
+    sumCache += v[0];
+  }
+  const double rel = sumCache / sumExact - 1;
+  std::printf("cache / exact gathers - 1 near the peak: %+.4f\n", rel);
+  EXPECT_LT(std::abs(rel), 0.006);
+}
+
 namespace {
 
 // A box of homogeneous medium lit by the sun from the side and behind the

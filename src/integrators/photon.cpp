@@ -579,7 +579,7 @@ constexpr double kMaxStepDepth = 0.5;
 RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool gatherRay, RNG& rng, ThreadState& ts,
                             RGB* Tout, MarchParts* parts, PathSamples* samples) const {
   const MediaSystem& media = scene_.media;
-  RGB T(1.0), L(0.0);
+  RGB T(1.0), L(0.0), Lind(0.0), Lcau(0.0);
   *Tout = T;
   if (media.empty()) return L;
   uint64_t steps = 0;
@@ -783,8 +783,12 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
         else
           directSteps.push_back({x, ph, sigmaS, T * w, proxy, 0.0});  // placed after the march
       }
-      S += Sd;
-      L += T * S * w;
+      // The maps' part (S before Sd) is summed apart: view-cache lookups may
+      // be slightly negative (photons/view_cache.h), and only the ray's
+      // total of them is clamped, below.
+      Lind += T * (S - Sc) * w;
+      Lcau += T * Sc * w;
+      L += T * Sd * w;
       if (emissive) {
         // Emission over the step, as for the source: eps (1 - e^{-sigma_t h}) / sigma_t.
         L += T * eps * w;
@@ -792,8 +796,6 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
       }
       if (parts) {
         parts->direct += T * Sd * w;
-        parts->caustic += T * Sc * w;
-        parts->indirect += T * (S - Sd - Sc) * w;
         parts->depthSum += (t + 0.5 * hs) * (T - T * stepT).average();
       }
       T *= stepT;
@@ -814,6 +816,11 @@ RGB PhotonIntegrator::march(const Ray& r, double tMax, bool explicitDirect, bool
     placeShadowRays(directSteps, r, rng, ts, samples, &L, parts);
     directSteps.clear();
   }
+  // A ray's photon-map radiance is a sum of many lookups: it is negative only
+  // where the maps' noise rules (a few photons), and then counts as none.
+  for (RGB* part : {&Lind, &Lcau}) *part = RGB(std::max(0.0, part->r), std::max(0.0, part->g), std::max(0.0, part->b));
+  L += Lind + Lcau;
+  if (parts) parts->indirect += Lind, parts->caustic += Lcau;
   ts.stats.sample(kMarchSteps, steps);
   *Tout = T;
   return L;

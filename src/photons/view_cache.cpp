@@ -25,7 +25,9 @@ bool samePhase(const PhaseFunction& a, const PhaseFunction& b) { return a.type =
 struct ViewRadianceCache::Impl {
   IndexTree tree{-1};
   std::vector<float> values;  // per point: slots x RGB, already divided by the kernel volume
+  std::vector<float> curv;    // per point: slots x axes x RGB, the second differences (see eval)
   std::vector<uint8_t> fine;  // 1: the lattice cannot represent the estimate here
+  std::vector<uint8_t> edge;  // 1: the kernel reaches past the medium (its support < 1)
 };
 
 ViewRadianceCache::ViewRadianceCache() = default;
@@ -85,6 +87,7 @@ void ViewRadianceCache::build(const PhotonMap& map, const Settings& s, const Rad
   const size_t S = size_t(slots_);
   impl_->values.assign(coords.size() * S * 3, 0.0f);
   impl_->fine.assign(coords.size(), 0);
+  impl_->edge.assign(coords.size(), 0);
   tbb::parallel_for(size_t(0), coords.size(), [&](size_t i) {
     thread_local Neighbors nb;
     thread_local std::vector<float> scratch, caps;
@@ -115,6 +118,7 @@ void ViewRadianceCache::build(const PhotonMap& map, const Settings& s, const Rad
     double floor = 0;
     volumeWeightCaps(map, nb, scratch, &caps, &floor);
     const KernelSupport sup = support ? support(q, std::sqrt(r2), floor) : KernelSupport();
+    impl_->edge[i] = sup.measure < 1;
     const double scale = PhotonKernel::ball(PhotonKernel::boundaryFactor(nb.size(), s.k, fixed), r2, sup.measure);
     // Each photon's boundary factor (photons/kernel_support.h), once for every slot.
     thread_local std::vector<double> factor;
@@ -131,11 +135,41 @@ void ViewRadianceCache::build(const PhotonMap& map, const Settings& s, const Rad
       for (int c = 0; c < 3; ++c) out[sl * 3 + size_t(c)] = float(std::max(0.0, sum[c] * scale));
     }
   });
+  // Second differences along each axis, for eval's curvature term. Left out
+  // (0) where the kernel reaches past the medium (at a point or a neighbour):
+  // the support fraction's estimate has a first-order bias at a boundary
+  // (photons/kernel_support.h), not a curvature, and a quadratic model there
+  // raised the HG 0.9 furnace's 16-pass mean from 1.003 to 1.024). Also
+  // left out on an axis whose neighbour is missing (beyond the photons: 0
+  // there would make a kink of the lattice's own) or cannot represent the
+  // estimate.
+  impl_->curv.assign(coords.size() * S * 9, 0.0f);
+  tbb::parallel_for(size_t(0), coords.size(), [&](size_t i) {
+    if (impl_->fine[i] || impl_->edge[i]) return;
+    openvdb::tree::ValueAccessor<const IndexTree, false> acc(impl_->tree);
+    for (int a = 0; a < 3; ++a) {
+      openvdb::Coord lo = coords[i], hi = coords[i];
+      lo[a] -= 1, hi[a] += 1;
+      const int32_t il = acc.getValue(lo), ih = acc.getValue(hi);
+      if (il < 0 || ih < 0 || impl_->fine[size_t(il)] || impl_->fine[size_t(ih)] || impl_->edge[size_t(il)] ||
+          impl_->edge[size_t(ih)])
+        continue;
+      for (size_t sl = 0; sl < S; ++sl)
+        for (int c = 0; c < 3; ++c) {
+          const size_t at = sl * 3 + size_t(c);
+          const double l = impl_->values[size_t(il) * S * 3 + at], u = impl_->values[size_t(ih) * S * 3 + at];
+          impl_->curv[(i * S + sl) * 9 + size_t(a) * 3 + size_t(c)] =
+              float(l + u - 2.0 * impl_->values[i * S * 3 + at]);
+        }
+    }
+  });
   points_ = coords.size();
 }
 
 size_t ViewRadianceCache::memoryBytes() const {
-  return impl_ ? impl_->values.capacity() * sizeof(float) + impl_->fine.capacity() + impl_->tree.memUsage() : 0;
+  return impl_ ? (impl_->values.capacity() + impl_->curv.capacity()) * sizeof(float) + impl_->fine.capacity() +
+                     impl_->tree.memUsage()
+               : 0;
 }
 
 bool ViewRadianceCache::eval(const Vec3& x, const Vec3& wo, const PhaseFunction& ph, RGB* result) const {
@@ -153,6 +187,12 @@ bool ViewRadianceCache::eval(const Vec3& x, const Vec3& wo, const PhaseFunction&
   const double* f = cell.f;
   openvdb::tree::ValueAccessor<const IndexTree, false> acc(impl_->tree);
   const size_t S = size_t(slots_);
+  // Trilinear interpolation exceeds a curved field by (1/2) f (1 - f) h^2
+  // d2L/dx^2 per axis (h^2/12 of it on average: at h = 1.5 r nearly twice
+  // the ball kernel's own smoothing, r^2/10). Subtracting that term with the
+  // corners' second differences makes the lookup exact for quadratics, so
+  // the lattice adds no second-order smoothing to the kernel's.
+  const double bend[3] = {0.5 * f[0] * (1 - f[0]), 0.5 * f[1] * (1 - f[1]), 0.5 * f[2] * (1 - f[2])};
   double v[3] = {0, 0, 0};
   for (int corner = 0; corner < 8; ++corner) {
     const int dx = corner & 1, dy = (corner >> 1) & 1, dz = corner >> 2;
@@ -161,8 +201,14 @@ bool ViewRadianceCache::eval(const Vec3& x, const Vec3& wo, const PhaseFunction&
     if (impl_->fine[size_t(idx)]) return false;
     const double w = (dx ? f[0] : 1 - f[0]) * (dy ? f[1] : 1 - f[1]) * (dz ? f[2] : 1 - f[2]);
     const float* rec = &impl_->values[(size_t(idx) * S + size_t(sl)) * 3];
-    for (int c = 0; c < 3; ++c) v[c] += w * rec[c];
+    const float* d2 = &impl_->curv[(size_t(idx) * S + size_t(sl)) * 9];
+    for (int c = 0; c < 3; ++c) v[c] += w * (rec[c] - bend[0] * d2[c] - bend[1] * d2[3 + c] - bend[2] * d2[6 + c]);
   }
+  // Not clamped at 0: the lookup is linear in the points' values, so it stays
+  // unbiased over the photons' noise (clamping the term's negative lobes read
+  // the HG 0.9 furnace 1.43 at one pass and 1.12 at 16, against 1.33 and
+  // 1.02 unclamped; the truth is 1); a step's estimate can be
+  // slightly negative where the noise is large.
   *result = RGB(v[0], v[1], v[2]);
   return true;
 }

@@ -13,8 +13,13 @@
 // point q stores L(q, wo(q)), summed photon by photon with the phase
 // function(s) of the scene, and a camera ray's lookup interpolates it: the
 // directional part is exact, and the only approximation is spatial, the
-// kernel convolved with the lattice's tent of width h (plus the change of
-// wo(q) across a cell, h / |e - q| rad).
+// kernel and the lattice's interpolation (plus the change of wo(q) across a
+// cell, h / |e - q| rad). The interpolation is trilinear with a curvature
+// term from the points' second differences, exact for quadratic fields, so
+// inside the medium its bias is of fourth order in h and the kernel's
+// (r^2/10) d2L/dx^2 is the estimate's leading bias, as with exact gathers
+// (where kernels cross the medium's boundary the term is left out and the
+// lookup is trilinear).
 //
 // Consistency (progressive passes, photons/progressive.h): the cache is
 // rebuilt every pass from that pass's photons with that pass's kernel radius

@@ -99,7 +99,7 @@ def table(R):
          f"{R['meta']['murk_commit']}, Mitsuba {R['meta']['mitsuba']} llvm_ad_rgb (volpath, default roulette). "
          "murk runs with `render.time_limit` (= `murk render --time`: wall time including scene load) at the "
          "scene's settings and murk's progressive defaults; Mitsuba's RMSE at each peer time comes from one "
-         "render of about 60 s (MSE x time constant for an unbiased renderer). RMSE over pixels "
+         f"render of about {R['meta']['peer_seconds']:g} s (MSE x time constant for an unbiased renderer). RMSE over pixels "
          "and channels with the reference's noise subtracted, as in the peer tables above; relMSE as `murk "
          "compare` (not noise-corrected, so it has a floor of the reference's own noise).", ""]
     L.append("| scene | murk --time | murk photon: wall s, passes, RMSE (relMSE) | Mitsuba llvm time | Mitsuba llvm RMSE "
@@ -151,7 +151,8 @@ def main():
 
         R = {"meta": {"date": f"{datetime.date.today()}", "machine": peers_run.machine(),
                       "murk_commit": peers_run.git_commit(), "mitsuba": mi.__version__, "threads": args.threads,
-                      "pairs": args.pairs, "loadavg_start": os.getloadavg()[0]}, "scenes": {}}
+                      "pairs": args.pairs, "peer_seconds": args.peer_seconds,
+                      "loadavg_start": os.getloadavg()[0]}, "scenes": {}}
         t0 = time.time()
         for name in [n for n in args.scenes.split(",") if n]:
             if name not in SCENES:

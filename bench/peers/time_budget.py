@@ -84,7 +84,6 @@ def bench_scene(name, args, murk, llvm, log):
             key = f"{integrator}-{m:g}"
             res["murk"][key] = {"time_limit": m, "wall": rec["wall_s"], "cpu": rec["cpu_s"], "rmse": e, "relmse": rel,
                                 "passes": int(float(rec.get("stat:passes", 1))),
-                                "spp": int(float(rec.get("stat:spp", 0) or 0)),
                                 "loadavg": round(rec["load_1min"], 2)}
             log(f"{name}: murk {key}: {rec['wall_s']:.1f} s wall, {res['murk'][key]['passes']} passes, rmse {e:.4g}")
     return res

@@ -138,8 +138,9 @@ void ViewRadianceCache::build(const PhotonMap& map, const Settings& s, const Rad
   // Second differences along each axis, for eval's curvature term. Left out
   // (0) where the kernel reaches past the medium (at a point or a neighbour):
   // the support fraction's estimate has a first-order bias at a boundary
-  // (photons/kernel_support.h), not a curvature, and a quadratic model there
-  // raised the HG 0.9 furnace's 16-pass mean from 1.003 to 1.024). Also
+  // (photons/kernel_support.h), not a curvature: a quadratic model there
+  // raised the HG 0.9 furnace's 16-pass mean from 1.003 to 1.024, both
+  // measured without the marcher's clamp of a ray's total). Also
   // left out on an axis whose neighbour is missing (beyond the photons: 0
   // there would make a kink of the lattice's own) or cannot represent the
   // estimate.
@@ -205,10 +206,11 @@ bool ViewRadianceCache::eval(const Vec3& x, const Vec3& wo, const PhaseFunction&
     for (int c = 0; c < 3; ++c) v[c] += w * (rec[c] - bend[0] * d2[c] - bend[1] * d2[3 + c] - bend[2] * d2[6 + c]);
   }
   // Not clamped at 0: the lookup is linear in the points' values, so it stays
-  // unbiased over the photons' noise (clamping the term's negative lobes read
-  // the HG 0.9 furnace 1.43 at one pass and 1.12 at 16, against 1.33 and
-  // 1.02 unclamped; the truth is 1); a step's estimate can be
-  // slightly negative where the noise is large.
+  // unbiased over the photons' noise (before the boundary rule above,
+  // clamping the term's negative lobes read the HG 0.9 furnace 1.43 at one
+  // pass and 1.12 at 16, against 1.33 and 1.02 unclamped; the truth is 1); a
+  // step's estimate can be slightly negative where the noise is large, and
+  // PhotonIntegrator::march clamps a camera ray's total instead.
   *result = RGB(v[0], v[1], v[2]);
   return true;
 }

@@ -117,6 +117,13 @@ def read_exr(path):
     return np.array(mi.Bitmap(str(path)), dtype=np.float64)[..., :3]
 
 
+def read_exr_noise(path):
+    """The "noise" layer of a murk reference ((A - B) / 2 of its halves per pixel), or None."""
+    import mitsuba as mi
+    layers = dict(mi.Bitmap(str(path)).split())
+    return np.array(layers["noise"], dtype=np.float64)[..., :3] if "noise" in layers else None
+
+
 def mse(img, ref):
     return float(np.mean((img - ref) ** 2))
 
@@ -155,6 +162,7 @@ class Murk:
         info = self.runs.reference(scene, [], spp=spp, threads=self.threads, output="", cache=str(cache))
         info["seconds"] = info["wall_s"]
         info["img"] = read_exr(info["reference"])
+        info["noise_px"] = read_exr_noise(info["reference"])
         return info
 
 
@@ -277,21 +285,24 @@ def analyse(R):
 
 def mitsuba_reference(scene, spp, peer):
     """Two independent halves of spp/2 with a Mitsuba variant, cached by scene
-    file, spp and variant; noise_rmse as murk reference computes it."""
+    file, spp and variant; noise_rmse and the per-pixel noise_px ((A - B) / 2)
+    as murk reference computes them."""
     import mitsuba as mi
     key = hashlib.sha256(pathlib.Path(scene).read_bytes() + f"{spp} {peer.variant} {mi.__version__} rr{MITSUBA_RR_DEPTH}".encode())
     cache = OUT / "refs" / f"mitsuba-{pathlib.Path(scene).stem}-{key.hexdigest()[:16]}.npz"
     t0 = time.perf_counter()
-    if cache.exists():
-        z = np.load(cache)
-        img, noise, hit = z["img"], float(z["noise"]), True
+    z = np.load(cache) if cache.exists() else None
+    if z is not None and "noise_px" in z.files:  # entries without noise_px are rendered again
+        img, noise, noise_px, hit = z["img"], float(z["noise"]), z["noise_px"], True
     else:
         passes, _ = peer.load(scene)
         a, b = (peer.render(passes, spp // 2, seed)["img"] for seed in (777, 778))
-        img, noise, hit = (a + b) / 2, float(np.sqrt(np.mean(((a - b) / 2) ** 2))), False
+        img, noise_px, hit = (a + b) / 2, (a - b) / 2, False
+        noise = float(np.sqrt(np.mean(noise_px ** 2)))
         cache.parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(cache, img=img, noise=noise)
-    return {"spp": spp, "noise_rmse": noise, "cached": hit, "seconds": time.perf_counter() - t0, "img": img}
+        np.savez_compressed(cache, img=img, noise=noise, noise_px=noise_px)
+    return {"spp": spp, "noise_rmse": noise, "cached": hit, "seconds": time.perf_counter() - t0, "img": img,
+            "noise_px": noise_px}
 
 
 def hg_variant(scene, out):

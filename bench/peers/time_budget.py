@@ -16,10 +16,13 @@ bench/peers/out/refs, its noise subtracted from every MSE), then
       integrators at the scene's settings, the progressive defaults
       choosing the passes; wall time, passes and RMSE of each.
 
-A budget pair "12:60" reads: murk photon with --time 12 against the RMSE
-Mitsuba llvm reaches in 60 s. relMSE (as `murk compare`, not corrected for
-the reference's noise) is listed beside RMSE; the targets use the
-noise-corrected RMSE, the measure of docs/performance.md's other tables.
+A budget pair "12:60" reads: murk photon with --time 12 against the error
+Mitsuba llvm reaches in 60 s, judged twice: by RMSE (the measure of
+docs/performance.md's other tables) and by relMSE (the issue's words), both
+with the reference's noise subtracted pixel by pixel (its "noise" layer, the
+halves' (A - B) / 2, as `murk compare` does). Mitsuba's corrected relMSE
+scales with 1 / time like its MSE. The uncorrected relMSE of `murk compare`
+is kept in the JSON.
 Results go to bench/peers/out/time_budget.json; --write puts the table into
 docs/performance.md (between <!-- timebudget:begin --> and <!-- timebudget:end -->).
 """
@@ -37,10 +40,12 @@ from docsection import write_section
 from run import OUT, REFS, ROOT, SCENES, Mitsuba, Murk, mitsuba_reference, mse, scene_info, setup_mitsuba
 
 
-def errors(img, ref_img, ref_var):
-    """(RMSE with the reference's noise subtracted, relMSE as murk compare)."""
-    return (math.sqrt(max(mse(img, ref_img) - ref_var, 1e-30)),
-            float(np.mean((img - ref_img) ** 2 / (ref_img ** 2 + 0.01))))
+def errors(img, ref_img, ref_var, ref_noise):
+    """(RMSE with the reference's noise subtracted, relMSE as murk compare, relMSE with the
+    reference's per-pixel noise subtracted, as murk compare's relmse_noise_corrected)."""
+    d2, w = (img - ref_img) ** 2, 1 / (ref_img ** 2 + 0.01)
+    return (math.sqrt(max(mse(img, ref_img) - ref_var, 1e-30)), float(np.mean(d2 * w)),
+            float(np.mean((d2 - ref_noise ** 2) * w)))
 
 
 def bench_scene(name, args, murk, llvm, log):
@@ -50,7 +55,9 @@ def bench_scene(name, args, murk, llvm, log):
     odir.mkdir(parents=True, exist_ok=True)
     who, rspp = REFS[name]
     ref = murk.reference(scene, rspp, OUT / "refs") if who == "murk" else mitsuba_reference(scene, rspp, llvm)
-    ref_img, ref_var = ref.pop("img"), float(ref["noise_rmse"]) ** 2
+    ref_img, ref_var, ref_noise = ref.pop("img"), float(ref["noise_rmse"]) ** 2, ref.pop("noise_px")
+    if ref_noise is None:
+        peers_run.die(f"{name}: the reference has no per-pixel noise layer")
     log(f"{name}: reference {who} {ref['spp']} spp, noise rmse {float(ref['noise_rmse']):.4g}")
     res = {"scene": str(SCENES[name]), "resolution": [W, H],
            "reference": {"renderer": who, "spp": ref["spp"], "noise_rmse": float(ref["noise_rmse"])}}
@@ -60,18 +67,20 @@ def bench_scene(name, args, murk, llvm, log):
     probe = llvm.render(passes, 4, 98)
     spp = max(4, round(4 * args.peer_seconds / probe["time"]))
     r = llvm.render(passes, spp, 97)
-    e, rel = errors(r.pop("img"), ref_img, ref_var)
+    e, rel, relc = errors(r.pop("img"), ref_img, ref_var, ref_noise)
     res["llvm"] = {"load_s": t_load, "spp": spp, "time": r["time"], "cpu": r["cpu"], "rmse": e, "relmse": rel,
-                   "loadavg": r["loadavg"]}
-    log(f"{name}: llvm {spp} spp {r['time']:.1f} s rmse {e:.4g}")
+                   "relmse_nc": relc, "loadavg": r["loadavg"]}
+    log(f"{name}: llvm {spp} spp {r['time']:.1f} s rmse {e:.4g} relmse {relc:.4g}")
     res["llvm_at"] = {}
     for _, p in args.pairs:
-        res["llvm_at"][str(p)] = {"rmse": e * math.sqrt(r["time"] / p), "how": "MSE x time"}
+        res["llvm_at"][str(p)] = {"rmse": e * math.sqrt(r["time"] / p), "relmse_nc": relc * r["time"] / p,
+                                  "how": "MSE x time"}
         if args.measure_peer and abs(p - r["time"]) > 0.05 * p:
             s = max(1, round(spp * p / r["time"]))
             q = llvm.render(passes, s, 96)
-            qe, qrel = errors(q.pop("img"), ref_img, ref_var)
-            res["llvm_at"][str(p)].update(measured_rmse=qe, measured_relmse=qrel, measured_time=q["time"], spp=s)
+            qe, qrel, qrelc = errors(q.pop("img"), ref_img, ref_var, ref_noise)
+            res["llvm_at"][str(p)].update(measured_rmse=qe, measured_relmse=qrel, measured_relmse_nc=qrelc,
+                                          measured_time=q["time"], spp=s)
             log(f"{name}: llvm {s} spp {q['time']:.1f} s rmse {qe:.4g} (predicted {res['llvm_at'][str(p)]['rmse']:.4g})")
 
     res["murk"] = {}
@@ -80,12 +89,13 @@ def bench_scene(name, args, murk, llvm, log):
             out = odir / f"{integrator}-{m:g}.exr"
             rec = murk.runs.render(scene, out, [f"render.integrator={integrator}", f"render.time_limit={m:g}",
                                                 "render.seed=4242"], threads=args.threads)
-            e, rel = errors(peers_run.read_exr(out), ref_img, ref_var)
+            e, rel, relc = errors(peers_run.read_exr(out), ref_img, ref_var, ref_noise)
             key = f"{integrator}-{m:g}"
             res["murk"][key] = {"time_limit": m, "wall": rec["wall_s"], "cpu": rec["cpu_s"], "rmse": e, "relmse": rel,
+                                "relmse_nc": relc,
                                 "passes": int(float(rec.get("stat:passes", 1))),
                                 "loadavg": round(rec["load_1min"], 2)}
-            log(f"{name}: murk {key}: {rec['wall_s']:.1f} s wall, {res['murk'][key]['passes']} passes, rmse {e:.4g}")
+            log(f"{name}: murk {key}: {rec['wall_s']:.1f} s wall, {res['murk'][key]['passes']} passes, rmse {e:.4g} relmse {relc:.4g}")
     return res
 
 
@@ -97,29 +107,34 @@ def table(R):
          f"{R['meta']['loadavg_end']:.1f} at the end, {R['meta']['threads']} threads for both. murk commit "
          f"{R['meta']['murk_commit']}, Mitsuba {R['meta']['mitsuba']} llvm_ad_rgb (volpath, default roulette). "
          "murk runs with `render.time_limit` (= `murk render --time`: wall time including scene load) at the "
-         "scene's settings and murk's progressive defaults; Mitsuba's RMSE at each peer time comes from one "
-         f"render of about {R['meta']['peer_seconds']:g} s (MSE x time constant for an unbiased renderer). RMSE over pixels "
-         "and channels with the reference's noise subtracted, as in the peer tables above; relMSE as `murk "
-         "compare` (not noise-corrected, so it has a floor of the reference's own noise).", ""]
-    L.append("| scene | murk --time | murk photon: wall s, passes, RMSE (relMSE) | Mitsuba llvm time | Mitsuba llvm RMSE "
-             "| photon / llvm RMSE | target met | murk path at the same --time: RMSE |")
-    L.append("|---|---:|---|---:|---:|---:|---|---:|")
+         "scene's settings and murk's progressive defaults; Mitsuba's error at each peer time comes from one "
+         f"render of about {R['meta']['peer_seconds']:g} s (MSE x time constant for an unbiased renderer). "
+         "Both measures have the reference's noise subtracted: RMSE over pixels and channels (as in the peer "
+         "tables above) and relMSE, the mean of (a - b)^2 / (b^2 + 0.01) with the reference's per-pixel "
+         "variance (its halves' ((A - B) / 2)^2) subtracted, as `murk compare` reports it "
+         "(`relmse_noise_corrected`). A ratio below 1 meets the target.", ""]
+    L.append("| scene | murk --time | photon: wall s, passes | Mitsuba llvm time | photon RMSE / llvm RMSE "
+             "| photon relMSE / llvm relMSE | met: RMSE, relMSE | path at the same --time: RMSE ratio, relMSE ratio |")
+    L.append("|---|---:|---|---:|---|---|---|---|")
     for name, r in R["scenes"].items():
         for m, p in pairs:
             ph = r["murk"][f"photon-{m:g}"]
             pa = r["murk"][f"path-{m:g}"]
             tgt = r["llvm_at"][str(p)]
             q = ph["rmse"] / tgt["rmse"]
+            qr = ph["relmse_nc"] / tgt["relmse_nc"]
             meas = f" (measured {tgt['measured_rmse']:.4g})" if "measured_rmse" in tgt else ""
-            L.append(f"| {name} | {m:g} | {ph['wall']:.1f}, {ph['passes']}, {ph['rmse']:.4g} ({ph['relmse']:.3g}) | "
-                     f"{p:g} s | {tgt['rmse']:.4g}{meas} | **{q:.2f}** | {'yes' if q <= 1 else 'no'} | "
-                     f"{pa['rmse']:.4g} |")
+            L.append(f"| {name} | {m:g} | {ph['wall']:.1f}, {ph['passes']} | {p:g} s | "
+                     f"{ph['rmse']:.4g} / {tgt['rmse']:.4g}{meas} = **{q:.2f}** | "
+                     f"{ph['relmse_nc']:.3g} / {tgt['relmse_nc']:.3g} = **{qr:.2f}** | "
+                     f"{'yes' if q <= 1 else 'no'}, {'yes' if qr <= 1 else 'no'} | "
+                     f"{pa['rmse'] / tgt['rmse']:.2f}, {pa['relmse_nc'] / tgt['relmse_nc']:.2f} |")
     L.append("")
     L.append("References: " + "; ".join(f"{n} {r['reference']['renderer']} {r['reference']['spp']} spp (noise "
                                           f"{r['reference']['noise_rmse']:.2g})" for n, r in R["scenes"].items())
              + ". Mitsuba's longest render per scene: " + "; ".join(
-                 f"{n} {r['llvm']['spp']} spp in {r['llvm']['time']:.0f} s, RMSE {r['llvm']['rmse']:.4g}"
-                 for n, r in R["scenes"].items()) + ".")
+                 f"{n} {r['llvm']['spp']} spp in {r['llvm']['time']:.0f} s, RMSE {r['llvm']['rmse']:.4g}, "
+                 f"relMSE {r['llvm']['relmse_nc']:.3g}" for n, r in R["scenes"].items()) + ".")
     return "\n".join(L)
 
 

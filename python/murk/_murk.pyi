@@ -142,7 +142,9 @@ def write_exr(
 def compare_exr(a: _Path, b: _Path) -> Dict[str, Any]:
     """Metrics of image a against reference b as `murk compare --json` gives
     them (width, height, rmse, relmse, mae, ssim, mean_a, mean_b,
-    nonfinite_a, nonfinite_b), without FLIP. Raises Error on size mismatch."""
+    nonfinite_a, nonfinite_b, rmse_noise_corrected, relmse_noise_corrected:
+    None unless b has murk reference's per-pixel "noise" layer), without
+    FLIP. Raises Error on size mismatch."""
 
 def unfinished_output(path: _Path) -> Optional[str]:
     """Why an existing output would not count as done (missing, truncated,

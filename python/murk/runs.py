@@ -229,14 +229,16 @@ def _num(v: Optional[str]) -> Any:
 
 
 def compare(image: os.PathLike, reference: os.PathLike, *, flip: bool = True) -> Dict[str, Any]:
-    """Every error metric of image against reference: rmse, relmse, mae, ssim (murk compare's code), flip (or None)."""
+    """Every error metric of image against reference: rmse, relmse, mae, ssim (murk compare's code), flip (or None),
+    and rmse / relmse with the reference's per-pixel noise subtracted (None unless it is a murk reference)."""
     from ._murk import compare_exr, read_exr
 
     try:
         m = compare_exr(str(image), str(reference))
     except Exception as e:  # noqa: BLE001 - murk.Error names both files
         raise RunError(f"comparing {image} with {reference}: {e}") from None
-    out = {k: m[k] for k in ("rmse", "relmse", "mae", "ssim", "mean_a", "mean_b")}
+    out = {k: m[k] for k in ("rmse", "relmse", "mae", "ssim", "mean_a", "mean_b", "rmse_noise_corrected",
+                             "relmse_noise_corrected")}
     a, b = read_exr(str(image))[0], read_exr(str(reference))[0]
     out["relmse_trim"] = trimmed_relmse(a, b)
     out["flip"] = None

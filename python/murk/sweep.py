@@ -35,7 +35,9 @@ from .config import expect as _expect, is_int as _is_int, is_num as _is_num, rea
 from .runs import (ConfigError, RunError, source_file, atomic_write_csv, atomic_write_json, compare, finite_or_none, machine_info, reference,
                    reference_seeds, render, run_seeds, set_args)
 
-METRICS = ("rmse", "relmse", "relmse_trim", "mae", "dssim", "flip")
+# *_noise_corrected: the reference's per-pixel variance subtracted (murk compare; None with a --reference
+# file that has no "noise" layer); the corrected relMSE can dip below 0 near the reference's noise floor.
+METRICS = ("rmse", "relmse", "relmse_trim", "mae", "dssim", "flip", "rmse_noise_corrected", "relmse_noise_corrected")
 # The charts' time axis: wall time of the render process, or its CPU time (user + system), which a shared
 # machine disturbs less.
 TIME_AXES = {"wall": ("wall_s", "wall time per run (s)", "wall time"),
@@ -43,7 +45,8 @@ TIME_AXES = {"wall": ("wall_s", "wall time per run (s)", "wall time"),
 
 RUN_COLUMNS = [
     "run_id", "family", "group", "step", "budget_key", "budget", "seed", "wall_s", "cpu_s", "load_1min", "peak_rss_mb",
-    "rmse", "relmse", "relmse_trim", "mae", "ssim", "dssim", "flip", "mean_a", "mean_b", "at_noise_floor",
+    "rmse", "relmse", "relmse_trim", "mae", "ssim", "dssim", "flip", "rmse_noise_corrected", "relmse_noise_corrected",
+    "mean_a", "mean_b", "at_noise_floor",
     "nonfinite_pixels", "nan_samples", "render_s", "load_s", "preprocess_s",
     "stat:photons.trace_seconds", "stat:photons.build_seconds", "stat:photons.memory_bytes", "stat:photons.emitted",
     "stat:march_steps_mean", "stat:march_steps_max", "stat:photons_per_lookup_count", "stat:photons_per_lookup_mean",
@@ -318,7 +321,9 @@ def summarise(runs: List[Dict[str, Any]]) -> List[Dict[str, Any]]:
 
 
 def _family_series(summary: List[Dict[str, Any]], fam: str, xkey: str, metric: str):
-    rows = sorted((s for s in summary if s["family"] == fam and s.get(metric) is not None), key=lambda s: s["step"])
+    # The charts' axes are logarithmic: a noise-corrected error at or below 0 has no point.
+    rows = sorted((s for s in summary if s["family"] == fam and s.get(metric) is not None and s[metric] > 0),
+                  key=lambda s: s["step"])
     return ([r[xkey] for r in rows], [r[metric] for r in rows], [r[f"{metric}_min"] for r in rows],
             [r[f"{metric}_max"] for r in rows], [rp.short_number(r["budget"]) for r in rows])
 

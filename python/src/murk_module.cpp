@@ -498,6 +498,8 @@ py::dict compareExr(const py::object& a, const py::object& b) {
   d["mean_b"] = mt.meanB;
   d["nonfinite_a"] = mt.nonFiniteA;
   d["nonfinite_b"] = mt.nonFiniteB;
+  d["rmse_noise_corrected"] = mt.noiseCorrected ? py::object(py::float_(mt.rmseNoiseCorrected)) : py::none();
+  d["relmse_noise_corrected"] = mt.noiseCorrected ? py::object(py::float_(mt.relMSENoiseCorrected)) : py::none();
   return d;
 }
 
@@ -517,7 +519,9 @@ A .exr path writes linear float (zip); a .png path writes an sRGB preview
 Error metrics of image a against the reference b, as `murk compare --json`
 computes them (without FLIP): dict with width, height, rmse, relmse
 (mean of (a-b)^2 / (b^2 + 0.01)), mae, ssim (luminance), mean_a, mean_b,
-nonfinite_a, nonfinite_b. Raises murk.Error when sizes differ.
+nonfinite_a, nonfinite_b; rmse_noise_corrected and relmse_noise_corrected
+(b's per-pixel "noise" layer, as murk reference writes it, subtracted; None
+without one). Raises murk.Error when sizes differ.
 )doc");
   m.def(
       "unfinished_output",

@@ -1,5 +1,6 @@
 #include "image/metrics.h"
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -60,12 +61,19 @@ double ssim(const Image& a, const Image& b) {
 
 }  // namespace
 
+const ImageLayer* referenceNoiseLayer(const Image& b) {
+  for (const ImageLayer& l : b.layers)
+    if (l.name == "noise" && l.channels == 3 && l.data.size() == b.rgb.size()) return &l;
+  return nullptr;
+}
+
 ImageMetrics compareImages(const Image& a, const Image& b, const std::string& nameA, const std::string& nameB) {
   if (a.width != b.width || a.height != b.height)
     fail("image sizes differ: ", nameA, " is ", a.width, "x", a.height, ", ", nameB, " is ", b.width, "x", b.height);
   ImageMetrics m;
   const size_t n = a.rgb.size();
-  double se = 0, rel = 0, ae = 0, sa = 0, sb = 0;
+  double se = 0, rel = 0, ae = 0, sa = 0, sb = 0, seC = 0, relC = 0;
+  const ImageLayer* noise = referenceNoiseLayer(b);
   for (size_t i = 0; i < n; ++i) {
     const double va = a.rgb[i], vb = b.rgb[i];
     if (!std::isfinite(va)) {
@@ -79,6 +87,11 @@ ImageMetrics compareImages(const Image& a, const Image& b, const std::string& na
     const double d = va - vb;
     se += d * d;
     rel += d * d / (vb * vb + 0.01);
+    if (noise) {
+      const double dn = noise->data[i], e = d * d - dn * dn;
+      seC += e;
+      relC += e / (vb * vb + 0.01);
+    }
     ae += std::abs(d);
     sa += va;
     sb += vb;
@@ -87,6 +100,11 @@ ImageMetrics compareImages(const Image& a, const Image& b, const std::string& na
   m.rmse = std::sqrt(se / N);
   m.relMSE = rel / N;
   m.mae = ae / N;
+  if (noise) {
+    m.noiseCorrected = true;
+    m.rmseNoiseCorrected = std::sqrt(std::max(0.0, seC / N));
+    m.relMSENoiseCorrected = relC / N;
+  }
   m.meanA = sa / N;
   m.meanB = sb / N;
   m.ssim = ssim(a, b);

@@ -12,7 +12,17 @@ struct ImageMetrics {
   double ssim = 0;    // SSIM of the luminance (Wang et al. 2004), values clamped to [0, 1]
   double meanA = 0, meanB = 0;
   long nonFiniteA = 0, nonFiniteB = 0;
+  // When the reference b carries a "noise" layer (murk reference: its two
+  // halves' (A - B) / 2 per pixel, whose square estimates the variance of
+  // b's value): the same errors with that variance subtracted pixel by
+  // pixel, so they estimate the error against the converged image.
+  bool noiseCorrected = false;
+  double rmseNoiseCorrected = 0;    // sqrt(max(0, mean of (a - b)^2 - d^2))
+  double relMSENoiseCorrected = 0;  // mean of ((a - b)^2 - d^2) / (b^2 + 0.01); may be < 0 by noise
 };
+
+// The reference's per-pixel noise layer (see above), or nullptr.
+const ImageLayer* referenceNoiseLayer(const Image& b);
 
 // b is the reference. Sizes must match (throws murk::Error naming both).
 ImageMetrics compareImages(const Image& a, const Image& b, const std::string& nameA = "A",

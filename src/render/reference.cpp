@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "core/rng.h"
 #include "image/image.h"
+#include "image/metrics.h"
 #include "integrators/integrator.h"
 #include "render/metadata.h"
 #include "render/renderer.h"
@@ -53,7 +54,8 @@ ReferenceResult renderReference(const std::string& scenePath, const std::vector<
     // refused (with a warning) as the wrong type on writing.
     for (auto& [k, v] : all)
       if (k.rfind("murk:", 0) == 0) meta.emplace(k, v);
-    out.hit = meta.count("murk:reference_noise_rmse") > 0;
+    // Entries written before the per-pixel noise layer are rendered again.
+    out.hit = meta.count("murk:reference_noise_rmse") > 0 && referenceNoiseLayer(ref);
   }
   if (!out.hit) {
     Image half[2];
@@ -70,12 +72,21 @@ ReferenceResult renderReference(const std::string& scenePath, const std::vector<
       half[h] = last.image;
     }
     ref = half[0];
+    for (size_t l = 0; l < ref.layers.size() && l < half[1].layers.size(); ++l)
+      for (size_t i = 0; i < ref.layers[l].data.size() && i < half[1].layers[l].data.size(); ++i)
+        ref.layers[l].data[i] = 0.5f * (ref.layers[l].data[i] + half[1].layers[l].data[i]);
+    // Per pixel, (A - B) / 2 of the halves: its square is an unbiased
+    // estimate of the variance of the average, which `murk compare` subtracts
+    // (image/metrics.h).
+    ImageLayer noise{"noise", 3, std::vector<float>(ref.rgb.size())};
     double se = 0;
     for (size_t i = 0; i < ref.rgb.size(); ++i) {
       const double d = 0.5 * (double(half[0].rgb[i]) - half[1].rgb[i]);
       se += d * d;
+      noise.data[i] = float(d);
       ref.rgb[i] = 0.5f * (half[0].rgb[i] + half[1].rgb[i]);
     }
+    ref.layers.push_back(std::move(noise));
     for (size_t i = 0; i < ref.alpha.size(); ++i) ref.alpha[i] = 0.5f * (half[0].alpha[i] + half[1].alpha[i]);
     meta = renderMetadata(desc, last, scenePath);
     meta["murk:spp"] = std::to_string(opt.spp);

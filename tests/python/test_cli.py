@@ -155,3 +155,34 @@ def test_reference_is_cached_and_reports_its_noise(murk_bin, tmp_path):
     # A changed scene is a different reference.
     r = run(murk_bin, "reference", str(scene), "--spp", "16", "--cache", str(cache), "--set", "render.seed=5", "-q")
     assert json.loads(r.stdout)["cached"] is False
+
+
+@pytest.mark.slow
+def test_compare_subtracts_the_references_own_noise(murk_bin, tmp_path):
+    """murk reference stores its halves' (A - B) / 2 per pixel; murk compare subtracts its square. Against a
+    16-spp reference, an 8-spp image's raw MSE is about 1.5x its error against the converged image (variance
+    v/8 + v/16); the corrected MSE must match the error measured against a 512-spp reference."""
+    scene = write_scene(tmp_path, dict(SMALL_SCENE, camera=dict(SMALL_SCENE["camera"], resolution=[48, 36]),
+                                       media=[{"type": "homogeneous", "min": [-1, -1, -1], "max": [1, 1, 1],
+                                               "sigma_s": 1}]))
+    cache = tmp_path / "cache"
+    refs = {}
+    for spp in (16, 512):
+        r = run(murk_bin, "reference", str(scene), "--spp", str(spp), "--cache", str(cache), "--set", "render.seed=7", "-q")
+        assert r.returncode == 0, r.stderr
+        refs[spp] = json.loads(r.stdout)["reference"]
+    img = tmp_path / "a.exr"
+    assert run(murk_bin, "render", str(scene), "-o", str(img), "--spp", "8", "--seed", "3", "-q").returncode == 0
+    low, high = (json.loads(run(murk_bin, "compare", str(img), refs[s], "--json", "--no-flip").stdout) for s in (16, 512))
+    truth = high["rmse_noise_corrected"] ** 2
+    assert low["rmse"] ** 2 > 1.3 * truth  # the raw MSE carries the 16-spp reference's noise
+    assert abs(low["rmse_noise_corrected"] ** 2 / truth - 1) < 0.15
+    assert abs(low["relmse_noise_corrected"] / high["relmse_noise_corrected"] - 1) < 0.2
+    # A cache hit keeps the layer; an image without one (the render) corrects nothing.
+    r = run(murk_bin, "reference", str(scene), "--spp", "16", "--cache", str(cache), "--set", "render.seed=7", "-q")
+    hit = json.loads(r.stdout)
+    assert hit["cached"] is True
+    again = json.loads(run(murk_bin, "compare", str(img), hit["reference"], "--json", "--no-flip").stdout)
+    assert again["rmse_noise_corrected"] == low["rmse_noise_corrected"]
+    plain = json.loads(run(murk_bin, "compare", refs[16], str(img), "--json", "--no-flip").stdout)
+    assert plain["rmse_noise_corrected"] is None and plain["relmse_noise_corrected"] is None

@@ -620,9 +620,12 @@ const char* kReferenceHelp =
     "Renders a converged image with the unbiased path tracer, as two independent\n"
     "halves (different seeds) averaged, and estimates its own noise from them:\n"
     "noise_rmse = RMS over pixels and channels of (A - B) / 2, the standard error\n"
-    "of the average. Results are cached in DIR (default ~/.cache/murk/references),\n"
-    "keyed by the effective scene, the spp and murk's version; a cached reference\n"
-    "is reused. Prints the reference path and noise as JSON on stdout.\n";
+    "of the average. The EXR keeps (A - B) / 2 per pixel as its \"noise\" layer,\n"
+    "which `murk compare` subtracts (rmse/relmse_noise_corrected). Results are\n"
+    "cached in DIR (default ~/.cache/murk/references), keyed by the effective\n"
+    "scene, the spp and murk's version; a cached reference is reused (entries\n"
+    "without the noise layer are rendered again). Prints the reference path and\n"
+    "noise as JSON on stdout.\n";
 
 int cmdReference(const std::vector<std::string>& args) {
   std::string scenePath, output, cacheDir;
@@ -675,6 +678,10 @@ const char* kCompareHelp =
     "SSIM of the luminance (clamped to [0,1]), and FLIP (HDR-FLIP, mean over pixels,\n"
     "0 = identical) where Python has the flip-evaluator package (through\n"
     "python -m murk.flip; MURK_PYTHON picks the interpreter; --no-flip skips it).\n"
+    "When B is a `murk reference` (it has a \"noise\" layer), its own variance is\n"
+    "also subtracted pixel by pixel: rmse_noise_corrected and\n"
+    "relmse_noise_corrected estimate the error against the converged image (null\n"
+    "otherwise; the corrected relMSE can be slightly negative by noise).\n"
     "--json prints one JSON object (\"flip\": null when FLIP is unavailable).\n"
     "--heatmap writes the per-pixel relative error |a-b|/(|b|+0.01) (viridis, 0 to\n"
     "its 99th percentile, which the colour bar is labelled with).\n";
@@ -707,6 +714,11 @@ int cmdCompare(const std::vector<std::string>& args) {
   double flip = 0;
   std::string flipWhy = "skipped (--no-flip)";
   const bool hasFlip = !noFlip && computeFlip(files[0], files[1], &flip, &flipWhy);
+  // B's per-pixel noise layer (murk reference) subtracted: null without one.
+  char noiseJson[160] = "\"rmse_noise_corrected\": null, \"relmse_noise_corrected\": null";
+  if (m.noiseCorrected)
+    std::snprintf(noiseJson, sizeof noiseJson, "\"rmse_noise_corrected\": %.9g, \"relmse_noise_corrected\": %.9g",
+                  m.rmseNoiseCorrected, m.relMSENoiseCorrected);
   if (json) {
     char flipNum[64];
     std::snprintf(flipNum, sizeof flipNum, "\"flip\": %.9g", flip);
@@ -715,9 +727,9 @@ int cmdCompare(const std::vector<std::string>& args) {
     std::printf(
         "{\"a\": \"%s\", \"b\": \"%s\", \"width\": %d, \"height\": %d, \"rmse\": %.9g, \"relmse\": %.9g, "
         "\"mae\": %.9g, \"ssim\": %.9g, %s, \"mean_a\": %.9g, \"mean_b\": %.9g, \"nonfinite_a\": %ld, "
-        "\"nonfinite_b\": %ld, \"heatmap_max\": %.9g}\n",
+        "\"nonfinite_b\": %ld, \"heatmap_max\": %.9g, %s}\n",
         jsonEscape(files[0]).c_str(), jsonEscape(files[1]).c_str(), a.width, a.height, m.rmse, m.relMSE, m.mae, m.ssim,
-        flipJson.c_str(), m.meanA, m.meanB, m.nonFiniteA, m.nonFiniteB, heatMax);
+        flipJson.c_str(), m.meanA, m.meanB, m.nonFiniteA, m.nonFiniteB, heatMax, noiseJson);
   } else {
     std::printf("%s against %s (%dx%d)\n  rmse    %.6g\n  relmse  %.6g\n  mae     %.6g\n  ssim    %.6f\n",
                 files[0].c_str(), files[1].c_str(), a.width, a.height, m.rmse, m.relMSE, m.mae, m.ssim);
@@ -725,6 +737,8 @@ int cmdCompare(const std::vector<std::string>& args) {
       std::printf("  flip    %.6f\n", flip);
     else
       std::printf("  FLIP: unavailable: %s\n", flipWhy.c_str());
+    if (m.noiseCorrected)
+      std::printf("  B's noise subtracted: rmse %.6g, relmse %.6g\n", m.rmseNoiseCorrected, m.relMSENoiseCorrected);
     std::printf("  means   %.6g vs %.6g\n", m.meanA, m.meanB);
     if (m.nonFiniteA || m.nonFiniteB)
       std::printf("  non-finite values: %ld in A, %ld in B\n", m.nonFiniteA, m.nonFiniteB);

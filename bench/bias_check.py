@@ -64,9 +64,21 @@ SCENES = [
     ("dense-albedo-099", "scenes/stability/dense-albedo-099.json", [], "dense medium, albedo 0.99"),
     ("thin-wisp", "scenes/stability/thin-wisp.json", [], "thin medium (optical depth ~0.1)"),
     ("volume-caustic", "scenes/stability/volume-caustic.json", [], "volume caustic under a glass sphere"),
+    # The same with a 0.6 x 0.6 light of the same power: the path tracer reaches light -> glass -> fog -> glass
+    # -> camera only by hitting the light with BSDF samples, so behind the sphere the 0.1 x 0.1 light leaves
+    # the references themselves heavy-tailed; the wider light makes those blocks checkable.
+    ("volume-caustic-wide", "scenes/stability/volume-caustic.json",
+     ['lights=[{"type":"quad","corner":[-0.3,3.0,-0.3],"u":[0.6,0,0],"v":[0,0,0.6],"radiance":100}]'],
+     "volume caustic, 36x wider light of the same power"),
     ("cloud", "scenes/cloud.json", ["camera.resolution=[80,60]"], "example cloud at 80x60"),
     ("cornell-smoke", "scenes/cornell-smoke.json", ["camera.resolution=[64,64]"], "example Cornell smoke at 64x64"),
     ("fog-glass", "scenes/fog-glass.json", ["camera.resolution=[80,60]"], "example fog and glass at 80x60"),
+    # As volume-caustic-wide: the light's image in the sphere and the caustics seen through it are heavy-tailed
+    # for both integrators with the 0.3 x 0.3 light (the path tracer finds them by hitting the light).
+    ("fog-glass-wide", "scenes/fog-glass.json",
+     ["camera.resolution=[80,60]",
+      'lights=[{"type":"quad","corner":[-0.45,3.0,-0.45],"u":[0.9,0,0],"v":[0,0,0.9],"radiance":44.444444}]'],
+     "example fog and glass at 80x60, 9x wider light of the same power"),
 ]
 
 LUMA = np.array([0.2126, 0.7152, 0.0722])

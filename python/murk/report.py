@@ -24,6 +24,8 @@ METRIC_LABELS = {
     "mae": "MAE (linear radiance)",
     "flip": "FLIP (mean, HDR)",
     "dssim": "1 - SSIM (luminance)",
+    "rmse_noise_corrected": "RMSE, reference noise subtracted",
+    "relmse_noise_corrected": "relative MSE, reference noise subtracted",
 }
 MARKERS = "os^Dv<>pXh*P"
 LINESTYLES = ["-", "--", "-.", ":"]

@@ -604,7 +604,7 @@ def write_outputs(outdir: pathlib.Path, cfg: Dict[str, Any], meta: Dict[str, Any
 
 def _add_missing_metrics(runs: List[Dict[str, Any]], ref_file: str) -> None:
     """Metrics added to murk after a sweep ran (replot) are computed from the runs' EXRs."""
-    from ._murk import read_exr
+    from ._murk import compare_exr, read_exr
 
     from .runs import trimmed_relmse
 
@@ -613,6 +613,11 @@ def _add_missing_metrics(runs: List[Dict[str, Any]], ref_file: str) -> None:
         ref = read_exr(ref_file)[0]
         for r in missing:
             r["relmse_trim"] = trimmed_relmse(read_exr(r["exr"])[0], ref)
+    # None is a measured answer (a reference without a noise layer); an absent key was never measured.
+    for r in runs:
+        if r.get("exr") and "relmse_noise_corrected" not in r and os.path.isfile(r["exr"]):
+            m = compare_exr(r["exr"], ref_file)
+            r["rmse_noise_corrected"], r["relmse_noise_corrected"] = m["rmse_noise_corrected"], m["relmse_noise_corrected"]
 
 
 def replot(outdir: pathlib.Path, log, config: Optional[str] = None, time_axis: Optional[str] = None) -> Dict[str, Any]:

@@ -6,6 +6,7 @@ import math
 import os
 import pathlib
 import re
+import shutil
 import subprocess
 import sys
 
@@ -75,6 +76,9 @@ def test_sweep_writes_runs_with_every_metric(sweep):
         assert float(r["wall_s"]) > 0 and float(r["peak_rss_mb"]) > 10  # a real process: tens of MB at least
         assert int(r["nonfinite_pixels"]) == 0 and int(r["nan_samples"]) == 0
         assert (r["flip"] != "") == has_flip()
+        # The reference is a murk reference: its own noise comes off every squared error.
+        assert 0 <= float(r["rmse_noise_corrected"]) < float(r["rmse"])
+        assert float(r["relmse_noise_corrected"]) < float(r["relmse"])
     # Photon runs carry the photon statistics from their EXR header.
     photon = [r for r in rows if r["family"] == "photon"]
     assert photon and all(float(r["stat:photons.emitted"]) > 0 for r in photon)
@@ -84,6 +88,23 @@ def test_sweep_writes_runs_with_every_metric(sweep):
     assert len(data["runs"]) == expected_runs and "settings" in data["runs"][0]
     summary = read_csv(sweep / "summary.csv")
     assert {s["family"] for s in summary} == {f["name"] for f in cfg["families"]}
+
+
+@pytest.mark.slow
+def test_replot_measures_metrics_the_runs_lack(murk_bin, sweep, tmp_path):
+    """A sweep recorded before the noise-corrected metrics existed gets them from its EXRs on --replot."""
+    out = tmp_path / "old"
+    shutil.copytree(sweep, out)
+    data = json.loads((out / "runs.json").read_text())
+    want = {r["run_id"]: r["relmse_noise_corrected"] for r in data["runs"]}
+    for r in data["runs"]:
+        del r["rmse_noise_corrected"], r["relmse_noise_corrected"]
+    (out / "runs.json").write_text(json.dumps(data))
+    r = subprocess.run([murk_bin, "sweep", "unused.json", "--replot", "-o", str(out), "-q"], capture_output=True,
+                       text=True, env=env(), timeout=300)
+    assert r.returncode == 0, r.stderr
+    got = {r["run_id"]: r["relmse_noise_corrected"] for r in json.loads((out / "runs.json").read_text())["runs"]}
+    assert got == pytest.approx(want)
 
 
 @pytest.mark.slow
@@ -210,6 +231,12 @@ def test_compare_size_mismatch_is_an_error(murk_bin, images):
 def _load_sweep_module():
     from murk import sweep as sw
     return sw
+
+
+def test_every_metric_has_a_chart_label():
+    sw = _load_sweep_module()
+    from murk import report
+    assert set(sw.METRICS) <= set(report.METRIC_LABELS)
 
 
 def test_crossovers_of_known_curves():

@@ -111,7 +111,7 @@ TEST(ViewCache, CollimatedFieldIsThePhaseFunction) {
 // interpolation's error. Plain trilinear interpolation reads the peak low by
 // (h^2/12) sum_a d2L/dx_a^2 / L = 3 h^2 / (12 sigma^2) = 3.5% (beside the
 // kernel's own 1.9%, shared by both); with the curvature term it is exact for
-// quadratics and the rest is fourth order (~0.1%).
+// quadratics and the rest is of higher order (~0.1%).
 TEST(ViewCache, InterpolationAddsNoSecondOrderSmoothing) {
   constexpr int kPhotons = 400000;
   constexpr double kSigma = 0.2, kR = 0.05;

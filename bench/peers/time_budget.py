@@ -14,7 +14,7 @@ bench/peers/out/refs, its noise subtracted from every MSE), then
   murk: `render.time_limit` = each murk time of --budgets (the whole wall
       time, scene load included, as `murk render --time`), photon and path
       integrators at the scene's settings, the progressive defaults
-      choosing the passes; wall time, passes and RMSE of each.
+      choosing the passes; wall time, passes, RMSE and relMSE of each.
 
 A budget pair "12:60" reads: murk photon with --time 12 against the error
 Mitsuba llvm reaches in 60 s, judged twice: by RMSE (the measure of
@@ -37,15 +37,14 @@ import numpy as np
 
 import run as peers_run
 from docsection import write_section
-from run import OUT, REFS, ROOT, SCENES, Mitsuba, Murk, mitsuba_reference, mse, scene_info, setup_mitsuba
+from run import OUT, REFS, ROOT, SCENES, Mitsuba, Murk, mitsuba_reference, scene_info, setup_mitsuba
 
 
-def errors(img, ref_img, ref_var, ref_noise):
-    """(RMSE with the reference's noise subtracted, relMSE as murk compare, relMSE with the
-    reference's per-pixel noise subtracted, as murk compare's relmse_noise_corrected)."""
-    d2, w = (img - ref_img) ** 2, 1 / (ref_img ** 2 + 0.01)
-    return (math.sqrt(max(mse(img, ref_img) - ref_var, 1e-30)), float(np.mean(d2 * w)),
-            float(np.mean((d2 - ref_noise ** 2) * w)))
+def errors(img, ref_img, ref_noise):
+    """(RMSE, relMSE as murk compare, relMSE) of img: the first and last with the reference's per-pixel
+    noise subtracted, as murk compare's rmse_noise_corrected and relmse_noise_corrected."""
+    d2, n2, w = (img - ref_img) ** 2, ref_noise ** 2, 1 / (ref_img ** 2 + 0.01)
+    return (math.sqrt(max(float(np.mean(d2 - n2)), 1e-30)), float(np.mean(d2 * w)), float(np.mean((d2 - n2) * w)))
 
 
 def bench_scene(name, args, murk, llvm, log):
@@ -55,7 +54,7 @@ def bench_scene(name, args, murk, llvm, log):
     odir.mkdir(parents=True, exist_ok=True)
     who, rspp = REFS[name]
     ref = murk.reference(scene, rspp, OUT / "refs") if who == "murk" else mitsuba_reference(scene, rspp, llvm)
-    ref_img, ref_var, ref_noise = ref.pop("img"), float(ref["noise_rmse"]) ** 2, ref.pop("noise_px")
+    ref_img, ref_noise = ref.pop("img"), ref.pop("noise_px")
     if ref_noise is None:
         peers_run.die(f"{name}: the reference has no per-pixel noise layer")
     log(f"{name}: reference {who} {ref['spp']} spp, noise rmse {float(ref['noise_rmse']):.4g}")
@@ -67,7 +66,7 @@ def bench_scene(name, args, murk, llvm, log):
     probe = llvm.render(passes, 4, 98)
     spp = max(4, round(4 * args.peer_seconds / probe["time"]))
     r = llvm.render(passes, spp, 97)
-    e, rel, relc = errors(r.pop("img"), ref_img, ref_var, ref_noise)
+    e, rel, relc = errors(r.pop("img"), ref_img, ref_noise)
     res["llvm"] = {"load_s": t_load, "spp": spp, "time": r["time"], "cpu": r["cpu"], "rmse": e, "relmse": rel,
                    "relmse_nc": relc, "loadavg": r["loadavg"]}
     log(f"{name}: llvm {spp} spp {r['time']:.1f} s rmse {e:.4g} relmse {relc:.4g}")
@@ -78,7 +77,7 @@ def bench_scene(name, args, murk, llvm, log):
         if args.measure_peer and abs(p - r["time"]) > 0.05 * p:
             s = max(1, round(spp * p / r["time"]))
             q = llvm.render(passes, s, 96)
-            qe, qrel, qrelc = errors(q.pop("img"), ref_img, ref_var, ref_noise)
+            qe, qrel, qrelc = errors(q.pop("img"), ref_img, ref_noise)
             res["llvm_at"][str(p)].update(measured_rmse=qe, measured_relmse=qrel, measured_relmse_nc=qrelc,
                                           measured_time=q["time"], spp=s)
             log(f"{name}: llvm {s} spp {q['time']:.1f} s rmse {qe:.4g} (predicted {res['llvm_at'][str(p)]['rmse']:.4g})")
@@ -89,7 +88,7 @@ def bench_scene(name, args, murk, llvm, log):
             out = odir / f"{integrator}-{m:g}.exr"
             rec = murk.runs.render(scene, out, [f"render.integrator={integrator}", f"render.time_limit={m:g}",
                                                 "render.seed=4242"], threads=args.threads)
-            e, rel, relc = errors(peers_run.read_exr(out), ref_img, ref_var, ref_noise)
+            e, rel, relc = errors(peers_run.read_exr(out), ref_img, ref_noise)
             key = f"{integrator}-{m:g}"
             res["murk"][key] = {"time_limit": m, "wall": rec["wall_s"], "cpu": rec["cpu_s"], "rmse": e, "relmse": rel,
                                 "relmse_nc": relc,

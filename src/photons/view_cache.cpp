@@ -140,7 +140,7 @@ void ViewRadianceCache::build(const PhotonMap& map, const Settings& s, const Rad
   // the support fraction's estimate has a first-order bias at a boundary
   // (photons/kernel_support.h), not a curvature: a quadratic model there
   // raised the HG 0.9 furnace's 16-pass mean from 1.003 to 1.024, both
-  // measured without the marcher's clamp of a ray's total). Also
+  // measured without the marcher's clamp of a ray's total. Also
   // left out on an axis whose neighbour is missing (beyond the photons: 0
   // there would make a kink of the lattice's own) or cannot represent the
   // estimate.
@@ -169,7 +169,7 @@ void ViewRadianceCache::build(const PhotonMap& map, const Settings& s, const Rad
 
 size_t ViewRadianceCache::memoryBytes() const {
   return impl_ ? (impl_->values.capacity() + impl_->curv.capacity()) * sizeof(float) + impl_->fine.capacity() +
-                     impl_->tree.memUsage()
+                     impl_->edge.capacity() + impl_->tree.memUsage()
                : 0;
 }
 

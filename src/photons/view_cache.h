@@ -16,7 +16,7 @@
 // kernel and the lattice's interpolation (plus the change of wo(q) across a
 // cell, h / |e - q| rad). The interpolation is trilinear with a curvature
 // term from the points' second differences, exact for quadratic fields, so
-// inside the medium its bias is of fourth order in h and the kernel's
+// inside the medium its bias is of higher order in h and the kernel's
 // (r^2/10) d2L/dx^2 is the estimate's leading bias, as with exact gathers
 // (where kernels cross the medium's boundary the term is left out and the
 // lookup is trilinear).
